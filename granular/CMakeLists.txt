@@ -1,0 +1,11 @@
+add_library(molesim_granular
+  state.cpp
+  neighbor.cpp
+  body_contact.cpp
+  forces.cpp
+  timestep.cpp
+  simulation.cpp
+  deposition.cpp
+)
+target_include_directories(molesim_granular PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(molesim_granular PUBLIC molesim_warnings Eigen3::Eigen Boost::headers OpenMP::OpenMP_CXX)

@@ -1,0 +1,278 @@
+#include "granular/forces.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "granular/body_contact.hpp"
+#include "granular/contact_law.hpp"
+
+namespace molesim::granular {
+
+namespace {
+
+// Stage 1: grain-grain contacts.  Eq. 2 relative velocity at the contact point (with omega x r when
+// the rotation effect is on), Eq. 3 normal force, Eq. 4 tangential force; torques T = r x F_t (Eq. 8).
+void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
+                   ForceWork& w) {
+  const std::size_t n = s.n;
+  const double* x = q;
+  const double* y = q + n;
+  const double* vx = q + 2 * n;
+  const double* vy = q + 3 * n;
+  const double* om = q + 5 * n;
+  const double* r = s.r.data();
+  const double* im = s.inv_m.data();
+  const double width = model.width;
+  const ContactLaw c = model.grain;
+  const bool rot = model.effects.rotation.enabled;
+  const std::uint32_t* start = nl.start.data();
+  const std::uint32_t* nj = nl.j.data();
+  const std::int8_t* nsh = nl.shift.data();
+  const int T = w.threads;
+  double* buf = w.buf.data();
+
+#pragma omp parallel num_threads(T)
+  {
+    const int tid = omp_get_thread_num();
+    double* fx = buf + static_cast<std::size_t>(tid) * 3 * n;
+    double* fy = fx + n;
+    double* tq = fy + n;
+    std::fill(fx, fx + 3 * n, 0.0);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double xi = x[i], yi = y[i], ri = r[i];
+      double fxi = 0.0, fyi = 0.0, tqi = 0.0;
+      for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+        const std::uint32_t j = nj[k];
+        const double dx = x[j] + nsh[k] * width - xi;
+        const double dy = y[j] - yi;
+        const double rs = ri + r[j];
+        const double d2 = dx * dx + dy * dy;
+        if (d2 >= rs * rs) continue;
+        const double d = std::sqrt(d2);
+        const double inv_d = 1.0 / d;
+        const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
+        const double delta = rs - d;
+        const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+        const double vn = dvx * nx + dvy * ny;  // > 0 loading
+        double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
+        if (rot) vt += om[i] * ri + om[j] * r[j];
+        const double mr = 1.0 / (im[i] + im[j]);
+        const double fn = normal_force(c, c.k, mr, delta, vn);
+        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+        const double fix = -fn * nx - ft * ny;
+        const double fiy = -fn * ny + ft * nx;
+        fxi += fix;
+        fyi += fiy;
+        fx[j] -= fix;
+        fy[j] -= fiy;
+        if (rot) {
+          tqi += ri * ft;    // (r_i n) x (ft t) = r_i ft
+          tq[j] += r[j] * ft;  // (-r_j n) x (-ft t) = r_j ft
+        }
+      }
+      fx[i] += fxi;
+      fy[i] += fyi;
+      tq[i] += tqi;
+    }
+    // Stage 2: reduction in fixed thread order.
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      double sx = 0.0, sy = 0.0, st = 0.0;
+      for (int t = 0; t < T; ++t) {
+        const double* b = buf + static_cast<std::size_t>(t) * 3 * n;
+        sx += b[i];
+        sy += b[n + i];
+        st += b[2 * n + i];
+      }
+      w.fx[i] = sx;
+      w.fy[i] = sy;
+      w.tq[i] = st;
+    }
+  }
+}
+
+// Stage 3: bottom wall at y = wall.y.  Overlap delta = r - (y - y_wall); v_n = -v_y (into the wall).
+void bottom_wall(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
+                 ForceWork& w) {
+  const std::size_t n = s.n;
+  const double* y = q + n;
+  const double* vx = q + 2 * n;
+  const double* vy = q + 3 * n;
+  const double* om = q + 5 * n;
+  const ContactLaw& c = model.grain;
+  const BottomWall& wall = model.bottom;
+  const bool rot = model.effects.rotation.enabled;
+  for (const std::uint32_t i : nl.near_bottom) {
+    const double delta = s.r[i] - (y[i] - wall.y);
+    if (delta <= 0.0) continue;
+    const double m = s.m[i];
+    const double vn = -vy[i];
+    double fn;
+    if (wall.kind == BottomKind::Standard) {
+      fn = normal_force(c, c.k, m, delta, vn);  // Eq. 3 against an immovable plane (m_r = m)
+    } else {
+      // Eq. 10: (k_w delta + m eta_n v_n) theta(v_n), plus the frozen static reaction and backstop.
+      fn = s.wall_preload[i];
+      if (vn > 0.0) fn += wall.k_absorb * delta + m * c.eta_n * vn;
+      const double back = delta - wall.backstop_fraction * s.r[i];
+      if (back > 0.0) fn += c.k * back;
+    }
+    // Tangential Eq. 4 against the wall: slip of the disc's contact point along +x.
+    double vt = vx[i];
+    if (rot) vt += om[i] * s.r[i];  // contact point at -r e_y: omega x (-r e_y) = +omega r e_x
+    const double ft = tangential_force(c.mu, c.eta_t, m, fn, vt);
+    w.fy[i] += fn;
+    w.fx[i] += ft;
+    if (rot) w.tq[i] += s.r[i] * ft;  // (-r e_y) x (ft e_x) = r ft
+  }
+}
+
+// Stage 4: bodies vs grains.
+void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                   const double* q, ForceWork& w) {
+  const std::size_t n = s.n;
+  const double* x = q;
+  const double* y = q + n;
+  const double* vx = q + 2 * n;
+  const double* vy = q + 3 * n;
+  const double* om = q + 5 * n;
+  const ContactLaw& c = model.grain;
+  const bool rot = model.effects.rotation.enabled;
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const Body& body = bodies[b];
+    const double* bq = q + 6 * n + kBodyBlock * b;
+    const double X = bq[BX], Y = bq[BY], TH = bq[BTH], VX = bq[BVX], VY = bq[BVY], W = bq[BW];
+    const double cs = std::cos(TH), sn = std::sin(TH);
+    const double k = body.k_factor * c.k;
+    const double inv_mb = body.motion == BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
+    BodyLoad load;
+    for (const std::uint32_t i : w.body_candidates[b]) {
+      const double dxw = wrap_dx(x[i] - X, model.width), dyw = y[i] - Y;
+      // into the body frame: R(-TH)
+      const double px = cs * dxw + sn * dyw, py = -sn * dxw + cs * dyw;
+      const SurfaceContact sc = disc_vs_body(body, px, py, s.r[i]);
+      if (!sc.touching) continue;
+      const double nx = cs * sc.nx - sn * sc.ny, ny = sn * sc.nx + cs * sc.ny;  // world, body -> disc
+      const double cx = cs * sc.px - sn * sc.py, cy = sn * sc.px + cs * sc.py;  // contact arm
+      const double vbx = VX - W * cy, vby = VY + W * cx;  // body point velocity
+      double vdx = vx[i], vdy = vy[i];
+      if (rot) {  // disc contact point at -r n: omega x (-r n) = omega r (ny, -nx)
+        vdx += om[i] * s.r[i] * ny;
+        vdy -= om[i] * s.r[i] * nx;
+      }
+      const double rvx = vbx - vdx, rvy = vby - vdy;
+      const double vn = rvx * nx + rvy * ny;       // body approaching the disc: loading
+      const double vt = -(rvx * -ny + rvy * nx);   // slip of the disc relative to the body along t
+      const double mr = 1.0 / (s.inv_m[i] + inv_mb);
+      const double mu = sc.edge >= 0 ? body.edge_mu[static_cast<std::size_t>(sc.edge)] : body.circle_mu;
+      const double fn = normal_force(c, k, mr, sc.delta, vn);
+      const double ft = tangential_force(mu, c.eta_t, mr, fn, vt);  // on the disc along t
+      const double fdx = fn * nx - ft * ny, fdy = fn * ny + ft * nx;
+      w.fx[i] += fdx;
+      w.fy[i] += fdy;
+      if (rot) w.tq[i] -= s.r[i] * ft;  // (-r n) x (ft t) = -r ft, since n x t = 1
+      load.fx -= fdx;
+      load.fy -= fdy;
+      load.tq -= cx * fdy - cy * fdx;
+      ++load.contacts;
+    }
+    w.body[b] = load;
+  }
+}
+
+}  // namespace
+
+void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                    const double* q, const NeighborList& nl, ForceWork& w) {
+  const std::size_t n = s.n;
+  if (w.buf.size() != static_cast<std::size_t>(w.threads) * 3 * n) {
+    w.buf.assign(static_cast<std::size_t>(w.threads) * 3 * n, 0.0);
+    w.fx.assign(n, 0.0);
+    w.fy.assign(n, 0.0);
+    w.tq.assign(n, 0.0);
+  }
+  w.body.assign(bodies.size(), BodyLoad{});
+  pair_contacts(model, s, q, nl, w);
+  bottom_wall(model, s, q, nl, w);
+  body_contacts(model, bodies, s, q, w);
+  ++w.evaluations;
+}
+
+void build_body_candidates(const BedModel& model, const Body& body, std::size_t b,
+                           const BedState& s, const NeighborList& nl, ForceWork& w) {
+  if (w.body_candidates.size() <= b) {
+    w.body_candidates.resize(b + 1);
+    w.body_ref.resize(b + 1);
+    w.body_ref_th.resize(b + 1);
+  }
+  auto& cand = w.body_candidates[b];
+  cand.clear();
+  const double* bq = s.body(b);
+  const double X = bq[BX], Y = bq[BY];
+  double rmax = 0.0;
+  for (double r : s.r) rmax = std::max(rmax, r);
+  const double reach = body.bounding_radius() + rmax + model.body_skin;
+  const double box = reach + 0.5 * model.skin;  // discs moved < skin/2 since the grid was built
+  const CellGrid& g = nl.grid;
+  const int cy0 = g.cell_y(Y - box), cy1 = g.cell_y(Y + box);
+  const int ncx = std::min(g.nx, static_cast<int>(std::ceil(2.0 * box / g.cell_w)) + 2);
+  const int cx0 = g.cell_x(X - box);
+  const double* x = s.x();
+  const double* y = s.y();
+  if (Y - box > g.y0 + g.ny * g.cell_h || Y + box < g.y0) {  // body far above/below the grains
+    w.body_ref[b] = {X, Y};
+    w.body_ref_th[b] = bq[BTH];
+    return;
+  }
+  for (int cyy = cy0; cyy <= cy1; ++cyy) {
+    for (int k = 0; k < ncx; ++k) {
+      const int cxx = (cx0 + k) % g.nx;
+      const std::size_t c = static_cast<std::size_t>(cyy * g.nx + cxx);
+      for (std::uint32_t m = g.start[c]; m < g.start[c + 1]; ++m) {
+        const std::uint32_t i = g.items[m];
+        const double dx = wrap_dx(x[i] - X, model.width), dy = y[i] - Y;
+        const double lim = body.bounding_radius() + s.r[i] + model.body_skin;
+        if (dx * dx + dy * dy < lim * lim) cand.push_back(i);
+      }
+    }
+  }
+  std::sort(cand.begin(), cand.end());
+  w.body_ref[b] = {X, Y};
+  w.body_ref_th[b] = bq[BTH];
+}
+
+double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                      const double* q, const NeighborList& nl, const ForceWork& w) {
+  const std::size_t n = s.n;
+  const double* x = q;
+  const double* y = q + n;
+  double e = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const std::uint32_t j = nl.j[k];
+      const double dx = x[j] + nl.shift[k] * model.width - x[i], dy = y[j] - y[i];
+      const double delta = s.r[i] + s.r[j] - std::sqrt(dx * dx + dy * dy);
+      if (delta > 0.0) e += 0.5 * model.grain.k * delta * delta;
+    }
+  }
+  for (const std::uint32_t i : nl.near_bottom) {
+    const double delta = s.r[i] - (y[i] - model.bottom.y);
+    if (delta <= 0.0) continue;
+    if (model.bottom.kind == BottomKind::Standard) e += 0.5 * model.grain.k * delta * delta;
+  }
+  for (std::size_t b = 0; b < bodies.size() && b < w.body_candidates.size(); ++b) {
+    const double* bq = q + 6 * n + kBodyBlock * b;
+    const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
+    for (const std::uint32_t i : w.body_candidates[b]) {
+      const double dxw = wrap_dx(x[i] - bq[BX], model.width), dyw = y[i] - bq[BY];
+      const SurfaceContact sc = disc_vs_body(bodies[b], cs * dxw + sn * dyw, -sn * dxw + cs * dyw, s.r[i]);
+      if (sc.touching) e += 0.5 * bodies[b].k_factor * model.grain.k * sc.delta * sc.delta;
+    }
+  }
+  return e;
+}
+
+}  // namespace molesim::granular

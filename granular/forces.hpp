@@ -1,0 +1,54 @@
+#pragma once
+// Force evaluation: a fixed pipeline of named stages, run for every force evaluation
+// (once per velocity-Verlet step, four times per RK4 step):
+//   1. pair_contacts   grain-grain Eq. 3/4 over the Verlet list (OpenMP, per-thread buffers)
+//   2. reduce          sum the per-thread buffers (fixed order: deterministic at a fixed thread count)
+//   3. bottom_wall     standard wall (Eq. 3/4 against a plane) or absorbing wall (Eq. 10)
+//   4. body_contacts   tip/projectile vs grains, Eq. 3/4 with k scaled by Body::k_factor
+// Gravity and the accelerations are added when the derivative is assembled (simulation.cpp).
+#include <cstdint>
+#include <vector>
+
+#include "granular/model.hpp"
+#include "granular/neighbor.hpp"
+#include "granular/state.hpp"
+
+namespace molesim::granular {
+
+struct BodyLoad {
+  double fx = 0.0, fy = 0.0;  // N, grain force on the body (world frame)
+  double tq = 0.0;            // N m, torque about the body's reference point
+  int contacts = 0;
+};
+
+struct ForceWork {
+  int threads = 1;
+  std::vector<double> buf;         // threads * 3n: per-thread fx | fy | tq
+  std::vector<double> fx, fy, tq;  // reduced grain forces and torques
+  std::vector<BodyLoad> body;      // per body
+  std::vector<std::vector<std::uint32_t>> body_candidates;  // discs near each body
+  std::vector<Vec2> body_ref;      // body position when its candidate list was built
+  std::vector<double> body_ref_th;
+  long evaluations = 0;
+};
+
+// Compute all contact forces for the configuration q (same layout as BedState::q).
+void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                    const double* q, const NeighborList& nl, ForceWork& w);
+
+// Rebuild the candidate list of body b from the grid in nl (grid must be current within skin/2).
+void build_body_candidates(const BedModel& model, const Body& body, std::size_t b,
+                           const BedState& s, const NeighborList& nl, ForceWork& w);
+
+// Elastic energy stored in all contacts of configuration q (J), for energy balances.
+double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                      const double* q, const NeighborList& nl, const ForceWork& w);
+
+// Periodic minimum-image difference a - b in x.
+inline double wrap_dx(double d, double width) {
+  if (d > 0.5 * width) return d - width;
+  if (d < -0.5 * width) return d + width;
+  return d;
+}
+
+}  // namespace molesim::granular

@@ -1,0 +1,46 @@
+#pragma once
+// O(N) neighbour search: a cell grid (cell side >= largest contact distance + skin) feeds a Verlet
+// list of candidate pairs within r_i + r_j + skin.  The list is valid while no disc has moved more
+// than skin/2 since it was built (then no pair can have closed the skin gap).  Periodic in x: each
+// pair stores the image shift (-1, 0, +1 box widths) chosen when the list was built; positions are
+// wrapped into [0, width) only at rebuilds, so the shift stays consistent between them.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "granular/state.hpp"
+
+namespace molesim::granular {
+
+struct CellGrid {
+  double y0 = 0.0, cell_w = 1.0, cell_h = 1.0;
+  int nx = 0, ny = 0;
+  std::vector<std::uint32_t> start;  // nx*ny + 1, CSR into items
+  std::vector<std::uint32_t> items;  // disc indices, cell by cell (row-major: cy*nx + cx)
+  int cell_x(double x) const;
+  int cell_y(double y) const;
+};
+
+struct NeighborList {
+  std::vector<std::uint32_t> start;  // n + 1, CSR: neighbours of i are j[start[i] .. start[i+1])
+  std::vector<std::uint32_t> j;      // partner index, always > i (half list)
+  std::vector<std::int8_t> shift;    // x image of j: x_j + shift*width
+  std::vector<std::uint32_t> near_bottom;  // discs that may touch the bottom wall
+  std::vector<double> x_ref, y_ref;  // positions at build
+  CellGrid grid;
+  std::size_t builds = 0;
+};
+
+// Bin discs into a grid covering their current y range; cells at least `cell` wide and high.
+void build_grid(CellGrid& g, const BedState& s, double width, double cell);
+// Permutation that orders discs cell by cell (for cache locality of the force loop).
+std::vector<std::uint32_t> cell_order(const CellGrid& g);
+// Build the half list from the grid (the grid must be current).
+void build_pairs(NeighborList& nl, const BedState& s, double width, double skin, double wall_y);
+// Largest displacement of any disc since the last build.
+double max_displacement(const NeighborList& nl, const BedState& s);
+
+// Apply a permutation to every per-disc array of the state (new index k holds old disc perm[k]).
+void permute_discs(BedState& s, const std::vector<std::uint32_t>& perm);
+
+}  // namespace molesim::granular

@@ -1,0 +1,278 @@
+#include "granular/simulation.hpp"
+
+#include <algorithm>
+#include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
+#include <cmath>
+#include <stdexcept>
+
+namespace molesim::granular {
+
+namespace odeint = boost::numeric::odeint;
+
+// The paper's fixed-step fourth-order Runge-Kutta (Sec. 3.2, 30 us), Boost.Odeint's stepper over
+// the flat state vector.
+struct Simulation::Rk4 {
+  odeint::runge_kutta4<std::vector<double>> stepper;
+};
+
+Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state, Integrator integ,
+                       double dt, int threads)
+    : model_(std::move(model)), bodies_(std::move(bodies)), s_(state), integ_(integ), dt_(dt),
+      rk4_(std::make_unique<Rk4>()) {
+  if (s_.n_bodies != bodies_.size()) throw std::invalid_argument("state and model disagree on the number of bodies");
+  for (auto& b : bodies_) {
+    if (b.vertices.empty() && b.circle_radius <= 0.0) throw std::invalid_argument("body '" + b.name + "' has no shape");
+    if (!b.vertices.empty() && b.edge_mu.size() != b.vertices.size()) b.edge_mu.assign(b.vertices.size(), model_.grain.mu);
+  }
+  check_time_step(integ_, dt_, time_step_limits(model_, species_of(s_), bodies_));
+  work_.threads = std::max(1, threads);
+  last_mean_force_.assign(bodies_.size(), Vec2{});
+}
+
+Simulation::~Simulation() = default;
+
+std::vector<Species> species_of(const BedState& s) {
+  std::vector<Species> out;
+  for (std::size_t i = 0; i < s.n; ++i) {
+    const bool seen = std::any_of(out.begin(), out.end(), [&](const Species& sp) {
+      return sp.radius == s.r[i] && sp.mass == s.m[i];
+    });
+    if (!seen) out.push_back({s.r[i], s.m[i]});
+  }
+  if (out.empty()) out.push_back({1e-3, 1e-3});
+  return out;
+}
+
+void Simulation::rebuild() {
+  // wrap x into [0, width) (only here, so pair image shifts stay valid between rebuilds)
+  double* x = s_.x();
+  for (std::size_t i = 0; i < s_.n; ++i) {
+    x[i] = std::fmod(x[i], model_.width);
+    if (x[i] < 0.0) x[i] += model_.width;
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    double* bq = s_.body(b);
+    bq[BX] = std::fmod(bq[BX], model_.width);
+    if (bq[BX] < 0.0) bq[BX] += model_.width;
+  }
+  double rmax = 0.0;
+  for (double r : s_.r) rmax = std::max(rmax, r);
+  const double cell = 2.0 * rmax + model_.skin;
+  build_grid(nl_.grid, s_, model_.width, cell);
+  if (model_.sort_every > 0 && nl_.builds % static_cast<std::size_t>(model_.sort_every) == 0) {
+    permute_discs(s_, cell_order(nl_.grid));
+    build_grid(nl_.grid, s_, model_.width, cell);
+  }
+  build_pairs(nl_, s_, model_.width, model_.skin, model_.bottom.y);
+  for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
+  need_rebuild_ = false;
+  primed_ = false;
+}
+
+void Simulation::maybe_rebuild(double margin) {
+  if (need_rebuild_ || nl_.x_ref.size() != s_.n) {
+    rebuild();
+    return;
+  }
+  if (max_displacement(nl_, s_) + margin > 0.5 * model_.skin) {
+    rebuild();
+    return;
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const double* bq = s_.body(b);
+    const double dx = wrap_dx(bq[BX] - work_.body_ref[b].x, model_.width), dy = bq[BY] - work_.body_ref[b].y;
+    const double moved = std::sqrt(dx * dx + dy * dy) + std::abs(bq[BTH] - work_.body_ref_th[b]) * bodies_[b].bounding_radius();
+    const double vb = std::hypot(bq[BVX], bq[BVY]) + std::abs(bq[BW]) * bodies_[b].bounding_radius();
+    if (moved + vb * dt_ > 0.5 * model_.body_skin - 0.5 * model_.skin) {
+      build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
+      primed_ = false;
+    }
+  }
+}
+
+// Derivative assembly: dx = v, dv = F/m - g e_y, dth = w, dw = T/I (rotation effect), bodies by motion.
+void Simulation::evaluate(const double* q, double* dq) {
+  compute_forces(model_, bodies_, s_, q, nl_, work_);
+  const std::size_t n = s_.n;
+  const double g = model_.gravity;
+  const bool rot = model_.effects.rotation.enabled;
+  const double* im = s_.inv_m.data();
+  const double* iI = s_.inv_I.data();
+  const double* fx = work_.fx.data();
+  const double* fy = work_.fy.data();
+  const double* tq = work_.tq.data();
+  const int T = work_.threads;
+#pragma omp parallel for num_threads(T) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    dq[i] = q[2 * n + i];
+    dq[n + i] = q[3 * n + i];
+    dq[2 * n + i] = fx[i] * im[i];
+    dq[3 * n + i] = fy[i] * im[i] - g;
+    dq[4 * n + i] = rot ? q[5 * n + i] : 0.0;
+    dq[5 * n + i] = rot ? tq[i] * iI[i] : 0.0;
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const Body& body = bodies_[b];
+    const double* bq = q + 6 * n + kBodyBlock * b;
+    double* bd = dq + 6 * n + kBodyBlock * b;
+    const BodyLoad& L = work_.body[b];
+    const Vec2 ext = s_.body_force_ext[b];
+    const double gb = body.gravity ? g : 0.0;
+    std::fill(bd, bd + kBodyBlock, 0.0);
+    bd[BX] = bq[BVX];
+    bd[BY] = bq[BVY];
+    bd[BTH] = bq[BW];
+    switch (body.motion) {
+      case BodyMotion::Vertical:
+        bd[BX] = 0.0;
+        bd[BTH] = 0.0;
+        bd[BVY] = (L.fy + ext.y) / body.mass - gb;
+        break;
+      case BodyMotion::Free:
+        bd[BVX] = (L.fx + ext.x) / body.mass;
+        bd[BVY] = (L.fy + ext.y) / body.mass - gb;
+        bd[BW] = L.tq / body.inertia;
+        break;
+      case BodyMotion::Prescribed:  // constant velocity within the step; set from outside between steps
+        break;
+    }
+    bd[BIX] = L.fx;
+    bd[BIY] = L.fy;
+    bd[BWORK] = L.fx * bq[BVX] + L.fy * bq[BVY] + L.tq * bq[BW];
+  }
+}
+
+void Simulation::step_rk4() {
+  // margin: a disc can move about |v| dt inside the step's stages
+  double vmax2 = 0.0;
+  const double* vx = s_.vx();
+  const double* vy = s_.vy();
+  for (std::size_t i = 0; i < s_.n; ++i) vmax2 = std::max(vmax2, vx[i] * vx[i] + vy[i] * vy[i]);
+  maybe_rebuild(std::sqrt(vmax2) * dt_);
+  auto sys = [this](const std::vector<double>& q, std::vector<double>& dq, double) { evaluate(q.data(), dq.data()); };
+  rk4_->stepper.do_step(sys, s_.q, s_.t, dt_);
+}
+
+// Velocity Verlet (kick-drift-kick).  The damping and friction forces use the half-step velocity
+// v_{n+1/2}, the usual DEM choice (and LAMMPS's), which makes the scheme first-order in the dissipative
+// terms but keeps one force evaluation per step.  Hand-written rather than odeint's velocity_verlet,
+// whose force callback has no velocity argument at the new position.
+void Simulation::step_verlet() {
+  const std::size_t n = s_.n;
+  const std::size_t nq = s_.q.size();
+  double* q = s_.q.data();
+  if (!primed_ || acc_.size() != nq) {
+    maybe_rebuild(0.0);
+    acc_.assign(nq, 0.0);
+    evaluate(q, acc_.data());
+    primed_ = true;
+  }
+  const double h = dt_, hh = 0.5 * dt_;
+  const int T = work_.threads;
+  // kick + drift (discs)
+  double* a = acc_.data();
+#pragma omp parallel for num_threads(T) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    q[2 * n + i] += hh * a[2 * n + i];
+    q[3 * n + i] += hh * a[3 * n + i];
+    q[5 * n + i] += hh * a[5 * n + i];
+    q[i] += h * q[2 * n + i];
+    q[n + i] += h * q[3 * n + i];
+    q[4 * n + i] += h * q[5 * n + i];
+  }
+  std::vector<double> acc_old(a + 6 * n, a + nq);
+  for (std::size_t k = 6 * n; k < nq; k += kBodyBlock) {
+    q[k + BVX] += hh * a[k + BVX];
+    q[k + BVY] += hh * a[k + BVY];
+    q[k + BW] += hh * a[k + BW];
+    q[k + BX] += h * q[k + BVX];
+    q[k + BY] += h * q[k + BVY];
+    q[k + BTH] += h * q[k + BW];
+  }
+  maybe_rebuild(0.0);
+  q = s_.q.data();  // rebuild may have re-ordered discs (same storage, but be explicit)
+  evaluate(q, a);
+#pragma omp parallel for num_threads(T) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    q[2 * n + i] += hh * a[2 * n + i];
+    q[3 * n + i] += hh * a[3 * n + i];
+    q[5 * n + i] += hh * a[5 * n + i];
+  }
+  for (std::size_t k = 6 * n, b = 0; k < nq; k += kBodyBlock, ++b) {
+    q[k + BVX] += hh * a[k + BVX];
+    q[k + BVY] += hh * a[k + BVY];
+    q[k + BW] += hh * a[k + BW];
+    // trapezoidal impulse/work accumulators
+    const double* ao = acc_old.data() + (k - 6 * n);
+    q[k + BIX] += hh * (ao[BIX] + a[k + BIX]);
+    q[k + BIY] += hh * (ao[BIY] + a[k + BIY]);
+    q[k + BWORK] += hh * (ao[BWORK] + a[k + BWORK]);
+  }
+  primed_ = true;  // acc_ holds the derivative of the current state
+  s_.t += dt_;
+}
+
+void Simulation::step() {
+  std::vector<double> imp0(2 * bodies_.size());
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    imp0[2 * b] = s_.body(b)[BIX];
+    imp0[2 * b + 1] = s_.body(b)[BIY];
+  }
+  if (integ_ == Integrator::RK4) {
+    step_rk4();
+    primed_ = false;
+  } else {
+    step_verlet();
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b)
+    last_mean_force_[b] = {(s_.body(b)[BIX] - imp0[2 * b]) / dt_, (s_.body(b)[BIY] - imp0[2 * b + 1]) / dt_};
+  ++steps_;
+}
+
+void Simulation::advance(double duration) {
+  const long k = std::lround(duration / dt_);
+  for (long i = 0; i < k; ++i) step();
+}
+
+void Simulation::freeze_wall_preload() {
+  const double* y = s_.y();
+  for (std::size_t i = 0; i < s_.n; ++i) {
+    const double delta = s_.r[i] - (y[i] - model_.bottom.y);
+    s_.wall_preload[i] = delta > 0.0 ? model_.grain.k * delta : 0.0;
+  }
+}
+
+double Simulation::kinetic_energy() const {
+  const std::size_t n = s_.n;
+  const double* vx = s_.vx();
+  const double* vy = s_.vy();
+  const double* w = s_.w();
+  double e = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    e += 0.5 * s_.m[i] * (vx[i] * vx[i] + vy[i] * vy[i]);
+    if (model_.effects.rotation.enabled) e += 0.5 * w[i] * w[i] / s_.inv_I[i];
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const double* bq = s_.body(b);
+    if (bodies_[b].motion == BodyMotion::Prescribed) continue;
+    e += 0.5 * bodies_[b].mass * (bq[BVX] * bq[BVX] + bq[BVY] * bq[BVY]);
+    if (bodies_[b].motion == BodyMotion::Free) e += 0.5 * bodies_[b].inertia * bq[BW] * bq[BW];
+  }
+  return e;
+}
+
+double Simulation::potential_energy() const {
+  double e = 0.0;
+  const double* y = s_.y();
+  for (std::size_t i = 0; i < s_.n; ++i) e += s_.m[i] * model_.gravity * y[i];
+  for (std::size_t b = 0; b < bodies_.size(); ++b)
+    if (bodies_[b].motion != BodyMotion::Prescribed && bodies_[b].gravity) e += bodies_[b].mass * model_.gravity * s_.body(b)[BY];
+  return e;
+}
+
+double Simulation::elastic_energy() {
+  maybe_rebuild(0.0);
+  return granular::elastic_energy(model_, bodies_, s_, s_.q.data(), nl_, work_);
+}
+
+}  // namespace molesim::granular

@@ -1,0 +1,76 @@
+#pragma once
+// One granular simulation: model (BedModel + bodies, immutable) acting on a BedState (mutable).
+// A step is a fixed pipeline:  [neighbour check/rebuild] -> integrator stages, each calling
+// compute_forces (forces.hpp) -> derivative assembly (gravity, accelerations, body motion).
+#include <memory>
+#include <vector>
+
+#include "granular/forces.hpp"
+#include "granular/model.hpp"
+#include "granular/neighbor.hpp"
+#include "granular/state.hpp"
+#include "granular/timestep.hpp"
+
+namespace molesim::granular {
+
+class Simulation {
+ public:
+  // Checks dt against time_step_limits (throws std::invalid_argument with the limit).
+  Simulation(BedModel model, std::vector<Body> bodies, BedState& state, Integrator integ, double dt,
+             int threads = 1);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  void step();
+  void advance(double duration);  // whole steps covering duration
+
+  // Step-averaged grain force on body b over the last step (from the impulse accumulators).
+  Vec2 body_mean_force(std::size_t b) const { return last_mean_force_[b]; }
+  // Force of the last evaluation (per disc arrays in forces()).
+  const ForceWork& forces() const { return work_; }
+  const NeighborList& neighbors() const { return nl_; }
+  const BedModel& model() const { return model_; }
+  const std::vector<Body>& bodies() const { return bodies_; }
+  BedState& state() { return s_; }
+  double dt() const { return dt_; }
+  Integrator integrator() const { return integ_; }
+  long steps() const { return steps_; }
+  long rebuilds() const { return static_cast<long>(nl_.builds); }
+
+  // Call after changing positions from outside (e.g. the coupling moved a body, or discs were edited).
+  void invalidate() { need_rebuild_ = true; primed_ = false; }
+  // Freeze the absorbing wall's static reaction: each disc's current standard-wall force k*delta.
+  void freeze_wall_preload();
+  // Energies of the current state (J): translational+rotational kinetic, gravity, elastic.
+  double kinetic_energy() const;
+  double potential_energy() const;
+  double elastic_energy();
+
+ private:
+  void maybe_rebuild(double margin);
+  void rebuild();
+  void evaluate(const double* q, double* dq);
+  void step_rk4();
+  void step_verlet();
+
+  BedModel model_;
+  std::vector<Body> bodies_;
+  BedState& s_;
+  Integrator integ_;
+  double dt_;
+  NeighborList nl_;
+  ForceWork work_;
+  std::vector<double> acc_;  // Verlet: derivative of the last evaluation
+  std::vector<Vec2> last_mean_force_;
+  bool need_rebuild_ = true;
+  bool primed_ = false;
+  long steps_ = 0;
+  struct Rk4;
+  std::unique_ptr<Rk4> rk4_;
+};
+
+// Species list of a state (distinct radius/mass pairs), for time-step checks.
+std::vector<Species> species_of(const BedState& s);
+
+}  // namespace molesim::granular

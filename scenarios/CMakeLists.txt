@@ -1,0 +1,11 @@
+add_library(molesim_scenarios
+  schema.cpp
+  scenario.cpp
+  h5.cpp
+  setup.cpp
+  impact.cpp
+  tips.cpp
+)
+target_include_directories(molesim_scenarios PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(molesim_scenarios PUBLIC molesim_coupling tomlplusplus::tomlplusplus
+  nlohmann_json::nlohmann_json hdf5::hdf5_cpp hdf5::hdf5)

@@ -1,0 +1,112 @@
+#include "scenarios/h5.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace molesim::scenarios::h5 {
+
+H5::Group group(H5::Group& parent, const std::string& name) {
+  if (parent.nameExists(name)) return parent.openGroup(name);
+  return parent.createGroup(name);
+}
+
+void write(H5::Group& g, const std::string& name, const std::vector<double>& v) {
+  hsize_t dims[1] = {v.size()};
+  H5::DataSpace sp(1, dims);
+  H5::DataSet ds = g.createDataSet(name, H5::PredType::NATIVE_DOUBLE, sp);
+  if (!v.empty()) ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
+}
+
+void write(H5::Group& g, const std::string& name, const std::vector<int>& v) {
+  hsize_t dims[1] = {v.size()};
+  H5::DataSpace sp(1, dims);
+  H5::DataSet ds = g.createDataSet(name, H5::PredType::NATIVE_INT, sp);
+  if (!v.empty()) ds.write(v.data(), H5::PredType::NATIVE_INT);
+}
+
+void write2d(H5::Group& g, const std::string& name, const std::vector<double>& v, std::size_t rows, std::size_t cols) {
+  if (v.size() != rows * cols) throw std::logic_error("write2d: size mismatch for " + name);
+  hsize_t dims[2] = {rows, cols};
+  H5::DataSpace sp(2, dims);
+  H5::DataSet ds = g.createDataSet(name, H5::PredType::NATIVE_DOUBLE, sp);
+  if (!v.empty()) ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
+}
+
+void attr(H5::H5Object& o, const std::string& name, const std::string& v) {
+  H5::StrType st(H5::PredType::C_S1, H5T_VARIABLE);
+  H5::Attribute a = o.createAttribute(name, st, H5::DataSpace(H5S_SCALAR));
+  a.write(st, v);
+}
+
+void attr(H5::H5Object& o, const std::string& name, double v) {
+  H5::Attribute a = o.createAttribute(name, H5::PredType::NATIVE_DOUBLE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_DOUBLE, &v);
+}
+
+std::vector<double> read(const H5::Group& g, const std::string& name) {
+  H5::DataSet ds = g.openDataSet(name);
+  const hssize_t n = ds.getSpace().getSimpleExtentNpoints();
+  std::vector<double> v(static_cast<std::size_t>(n));
+  if (n > 0) ds.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+  return v;
+}
+
+std::vector<int> read_int(const H5::Group& g, const std::string& name) {
+  H5::DataSet ds = g.openDataSet(name);
+  const hssize_t n = ds.getSpace().getSimpleExtentNpoints();
+  std::vector<int> v(static_cast<std::size_t>(n));
+  if (n > 0) ds.read(v.data(), H5::PredType::NATIVE_INT);
+  return v;
+}
+
+std::string attr_str(const H5::H5Object& o, const std::string& name) {
+  H5::Attribute a = o.openAttribute(name);
+  H5::StrType st(H5::PredType::C_S1, H5T_VARIABLE);
+  std::string s;
+  a.read(st, s);
+  return s;
+}
+
+double attr_double(const H5::H5Object& o, const std::string& name) {
+  H5::Attribute a = o.openAttribute(name);
+  double v = 0.0;
+  a.read(H5::PredType::NATIVE_DOUBLE, &v);
+  return v;
+}
+
+bool has(const H5::Group& g, const std::string& name) { return g.nameExists(name); }
+
+AtomicH5::AtomicH5(std::string path)
+    : path_(std::move(path)), tmp_(path_ + ".tmp-" + std::to_string(::getpid())),
+      file_(tmp_, H5F_ACC_TRUNC) {}
+
+void AtomicH5::commit() {
+  file_.close();
+  std::filesystem::rename(tmp_, path_);
+  done_ = true;
+}
+
+AtomicH5::~AtomicH5() {
+  if (!done_) {
+    try { file_.close(); } catch (...) {}
+    std::error_code ec;
+    std::filesystem::remove(tmp_, ec);
+  }
+}
+
+void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
+    out << text;
+    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace molesim::scenarios::h5

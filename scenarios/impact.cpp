@@ -1,0 +1,185 @@
+#include "scenarios/impact.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "granular/simulation.hpp"
+#include "mole/tip.hpp"
+#include "scenarios/setup.hpp"
+
+namespace molesim::scenarios {
+
+namespace {
+
+Snapshot take_snapshot(granular::Simulation& sim, std::size_t body) {
+  granular::BedState& s = sim.state();
+  Snapshot sn;
+  sn.t = s.t;
+  sn.x.assign(s.x(), s.x() + s.n);
+  sn.y.assign(s.y(), s.y() + s.n);
+  sn.vx.assign(s.vx(), s.vx() + s.n);
+  sn.vy.assign(s.vy(), s.vy() + s.n);
+  sn.r = s.r;
+  sn.id.assign(s.id.begin(), s.id.end());
+  const auto& f = sim.forces();
+  sn.force.resize(s.n);
+  for (std::size_t i = 0; i < s.n; ++i) sn.force[i] = f.fx.size() == s.n ? std::hypot(f.fx[i], f.fy[i]) : 0.0;
+  const granular::Body& b = sim.bodies()[body];
+  const double* bq = s.body(body);
+  const double c = std::cos(bq[granular::BTH]), sn_ = std::sin(bq[granular::BTH]);
+  if (b.vertices.empty()) {
+    for (int k = 0; k <= 48; ++k) {
+      const double a = 2.0 * M_PI * k / 48.0;
+      sn.outline_x.push_back(bq[granular::BX] + b.circle_radius * std::cos(a));
+      sn.outline_y.push_back(bq[granular::BY] + b.circle_radius * std::sin(a));
+    }
+  } else {
+    for (std::size_t k = 0; k <= b.vertices.size(); ++k) {
+      const auto& v = b.vertices[k % b.vertices.size()];
+      sn.outline_x.push_back(bq[granular::BX] + c * v.x - sn_ * v.y);
+      sn.outline_y.push_back(bq[granular::BY] + sn_ * v.x + c * v.y);
+    }
+  }
+  return sn;
+}
+
+}  // namespace
+
+ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
+                        bool with_probes, const Progress& progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  ImpactResult res;
+  res.name = body.name;
+  res.particles = bed.n;
+  res.angle_deg = std::numeric_limits<double>::quiet_NaN();
+  const granular::BedModel model = bed_model(sc);
+  res.bottom = sc.s("bed.bottom");
+  const bool is_tip = !body.vertices.empty();
+  if (is_tip) {
+    double ymin = 0.0;
+    for (const auto& v : body.vertices) ymin = std::min(ymin, v.y);
+    res.tip_length = -ymin;
+    if (sc.s("penetrator.shape") != "disc" && body.name.rfind("cone", 0) == 0) res.angle_deg = std::stod(body.name.substr(4));
+  }
+  bed.clear_bodies();
+  const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"),
+                                   sc.f("penetrator.speed"), &res.surface_y);
+  const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
+  const double low_off = lowest_point_offset(body);
+  granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
+  if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
+  granular::BedState& s = sim.state();
+
+  // Fig. 7 probes: the discs within 3 mm of points equally spaced below the initial tip, tracked by id
+  std::vector<std::vector<std::uint32_t>> probe_ids;
+  if (with_probes) {
+    const double x0 = s.body(b)[granular::BX], ytip = s.body(b)[granular::BY] - low_off;
+    const long np = sc.i("tips.probes");
+    for (long k = 1; k <= np; ++k) {
+      const double py = ytip - static_cast<double>(k) * sc.f("tips.probe_spacing");
+      res.probe_depth.push_back(static_cast<double>(k) * sc.f("tips.probe_spacing"));
+      std::vector<std::uint32_t> ids;
+      for (std::size_t i = 0; i < s.n; ++i) {
+        const double dx = granular::wrap_dx(s.x()[i] - x0, model.width), dy = s.y()[i] - py;
+        if (dx * dx + dy * dy < 9e-6) ids.push_back(s.id[i]);
+      }
+      probe_ids.push_back(ids);
+    }
+  }
+  std::vector<std::size_t> where;  // id -> index, refreshed when discs are re-ordered
+  auto probe_values = [&]() {
+    where.assign(s.n, 0);
+    for (std::size_t i = 0; i < s.n; ++i) where[s.id[i]] = i;
+    for (const auto& ids : probe_ids) {
+      double v = 0.0;
+      for (auto id : ids) v += s.vy()[where[id]];
+      res.probe_vy.push_back(ids.empty() ? 0.0 : v / static_cast<double>(ids.size()));
+    }
+  };
+
+  const double dt = sc.f("run.dt"), t_end = sc.f("run.duration");
+  const long sample_every = std::max(1L, std::lround(sc.f("run.sample_every") / dt));
+  const long nsnap = sc.i("run.snapshots");
+  const double snap_dt = nsnap > 0 ? t_end / static_cast<double>(nsnap) : 1e300;
+  double next_snap = 0.0;
+  const double v_stop = sc.f("run.stop_speed"), w_stop = sc.f("run.stop_window");
+  double rest_since = -1.0;
+  auto record = [&]() {
+    const double* bq = s.body(b);
+    res.t.push_back(s.t);
+    res.depth.push_back(res.surface_y - (bq[granular::BY] - ref_off));
+    res.tip_depth.push_back(res.surface_y - (bq[granular::BY] - low_off));
+    res.velocity.push_back(-bq[granular::BVY]);
+    res.force.push_back(sim.steps() > 0 ? sim.body_mean_force(b).y : 0.0);
+    if (with_probes) probe_values();
+  };
+  record();
+  long k = 0;
+  while (s.t < t_end - 0.5 * dt) {
+    if (s.t >= next_snap - 0.5 * dt) {
+      res.snapshots.push_back(take_snapshot(sim, b));
+      next_snap += snap_dt;
+    }
+    sim.step();
+    ++k;
+    const double* bq = s.body(b);
+    if (!std::isfinite(bq[granular::BY])) throw std::runtime_error("penetrator state became non-finite at t = " + std::to_string(s.t));
+    if (k % sample_every == 0) record();
+    const double speed = std::hypot(bq[granular::BVX], bq[granular::BVY]);
+    if (speed < v_stop && s.t > 0.005) {
+      if (rest_since < 0.0) rest_since = s.t;
+      if (s.t - rest_since >= w_stop) { res.stopped = true; break; }
+    } else {
+      rest_since = -1.0;
+    }
+    if (progress && k % 200 == 0) progress(s.t, t_end, k);
+  }
+  if (k % sample_every != 0) record();
+  res.snapshots.push_back(take_snapshot(sim, b));
+  res.stop_time = res.stopped ? rest_since : s.t;
+  res.final_depth = res.depth.back();
+  res.max_depth = *std::max_element(res.depth.begin(), res.depth.end());
+  res.steps = sim.steps();
+  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return res;
+}
+
+void write_impact(H5::Group& g, const ImpactResult& r) {
+  H5::Group tr = h5::group(g, "trajectory");
+  h5::write(tr, "t", r.t);
+  h5::write(tr, "depth", r.depth);
+  h5::write(tr, "velocity", r.velocity);
+  h5::write(tr, "force", r.force);
+  h5::write(tr, "tip_depth", r.tip_depth);
+  h5::attr(tr, "units", "t s; depth m below the free surface (+ down) of the reference point; velocity m/s (+ down); force N, upward grain force on the penetrator; tip_depth m");
+  h5::attr(g, "name", r.name);
+  h5::attr(g, "final_depth_m", r.final_depth);
+  h5::attr(g, "max_depth_m", r.max_depth);
+  h5::attr(g, "stop_time_s", r.stop_time);
+  h5::attr(g, "tip_length_m", r.tip_length);
+  h5::attr(g, "surface_y_m", r.surface_y);
+  h5::attr(g, "bottom", r.bottom);
+  if (!r.probe_depth.empty()) {
+    H5::Group pg = h5::group(g, "probes");
+    h5::write(pg, "depth", r.probe_depth);
+    h5::write2d(pg, "vy", r.probe_vy, r.t.size(), r.probe_depth.size());
+  }
+  H5::Group sg = h5::group(g, "snapshots");
+  for (std::size_t k = 0; k < r.snapshots.size(); ++k) {
+    const Snapshot& s = r.snapshots[k];
+    H5::Group one = h5::group(sg, std::to_string(k));
+    h5::attr(one, "t", s.t);
+    h5::write(one, "x", s.x);
+    h5::write(one, "y", s.y);
+    h5::write(one, "r", s.r);
+    h5::write(one, "vx", s.vx);
+    h5::write(one, "vy", s.vy);
+    h5::write(one, "force", s.force);
+    h5::write(one, "id", s.id);
+    h5::write(one, "outline_x", s.outline_x);
+    h5::write(one, "outline_y", s.outline_y);
+  }
+}
+
+}  // namespace molesim::scenarios

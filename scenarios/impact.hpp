@@ -1,0 +1,50 @@
+#pragma once
+// Single-impact runner (paper Sec. 3 and 4): a penetrator dropped into a relaxed bed, followed until
+// it comes to rest.  Used by `molesim impact` and, once per tip, by `molesim tips`.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "granular/model.hpp"
+#include "granular/state.hpp"
+#include "scenarios/h5.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace molesim::scenarios {
+
+struct Snapshot {
+  double t = 0.0;
+  std::vector<double> x, y, r, vx, vy, force;  // per disc; force = |contact force| (N)
+  std::vector<int> id;
+  std::vector<double> outline_x, outline_y;    // penetrator outline, world frame (closed polygon)
+};
+
+struct ImpactResult {
+  std::string name;          // tip name ("cone60", "ogive", "disc")
+  double angle_deg = 0.0;    // NaN when not a cone
+  double tip_length = 0.0;   // m (0 for discs)
+  double surface_y = 0.0;    // m, local free surface at the impact point
+  // samples: t (s), depth of the reference point below the free surface (m, + down),
+  // velocity (m/s, + down), force = upward grain force on the penetrator (N), tip_depth (m)
+  std::vector<double> t, depth, velocity, force, tip_depth;
+  std::vector<double> probe_depth;  // Fig. 7 probes: depth below the initial tip (m)
+  std::vector<double> probe_vy;     // samples x probes, mean vertical velocity of the probe discs (m/s)
+  double final_depth = 0.0, max_depth = 0.0, stop_time = 0.0;
+  bool stopped = false;
+  long steps = 0;
+  double wall_s = 0.0;
+  std::size_t particles = 0;
+  std::string bottom;
+  std::vector<Snapshot> snapshots;
+};
+
+using Progress = std::function<void(double t_sim, double t_end, long steps)>;
+
+// Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
+ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
+                        bool with_probes, const Progress& progress = {});
+
+// HDF5: /<prefix>trajectory/{t,depth,velocity,force,tip_depth}, /<prefix>snapshots/<k>/..., attrs.
+void write_impact(H5::Group& g, const ImpactResult& r);
+
+}  // namespace molesim::scenarios

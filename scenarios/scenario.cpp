@@ -1,0 +1,258 @@
+#include "scenarios/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace molesim::scenarios {
+
+namespace {
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+std::string allowed(const KeySpec& k) {
+  switch (k.type) {
+    case KType::Float: return "a number in [" + fmt(k.min) + ", " + fmt(k.max) + "]" + (k.unit.empty() ? "" : " " + k.unit);
+    case KType::Int: return "an integer in [" + fmt(k.min) + ", " + fmt(k.max) + "]";
+    case KType::Bool: return "true or false";
+    case KType::FloatList: return "a list of numbers in [" + fmt(k.min) + ", " + fmt(k.max) + "]" + (k.unit.empty() ? "" : " " + k.unit);
+    case KType::String: {
+      std::string s = "one of ";
+      for (std::size_t c = 0; c < k.choices.size(); ++c) s += (c ? ", \"" : "\"") + k.choices[c] + "\"";
+      return s;
+    }
+  }
+  return "";
+}
+
+std::string show(const toml::node& n) {
+  std::ostringstream os;
+  if (n.is_string()) os << '"' << *n.value<std::string>() << '"';
+  else if (n.is_table()) os << "a table";
+  else if (n.is_array()) os << *n.as_array();
+  else if (auto* v = n.as_floating_point()) os << v->get();
+  else if (auto* vi = n.as_integer()) os << vi->get();
+  else if (auto* vb = n.as_boolean()) os << (vb->get() ? "true" : "false");
+  else os << "a value";
+  return os.str();
+}
+
+// Convert and range-check one TOML node against its spec.
+Value convert(const KeySpec& k, const toml::node& n, const std::string& where) {
+  auto bad = [&](const std::string& why) {
+    return InputError(where + ": " + k.key + " = " + show(n) + ": " + why + "; allowed: " + allowed(k));
+  };
+  auto num = [&](const toml::node& x, double& out) {
+    if (auto* f = x.as_floating_point()) { out = f->get(); return true; }
+    if (auto* i = x.as_integer()) { out = static_cast<double>(i->get()); return true; }
+    return false;
+  };
+  switch (k.type) {
+    case KType::Float: {
+      double v;
+      if (!num(n, v)) throw bad("not a number");
+      if (!std::isfinite(v) || v < k.min || v > k.max) throw bad("out of range");
+      return v;
+    }
+    case KType::Int: {
+      auto* i = n.as_integer();
+      if (!i) throw bad("not an integer");
+      const double v = static_cast<double>(i->get());
+      if (v < k.min || v > k.max) throw bad("out of range");
+      return static_cast<long>(i->get());
+    }
+    case KType::Bool: {
+      auto* b = n.as_boolean();
+      if (!b) throw bad("not a boolean");
+      return b->get();
+    }
+    case KType::String: {
+      auto* s = n.as_string();
+      if (!s) throw bad("not a string");
+      if (std::find(k.choices.begin(), k.choices.end(), s->get()) == k.choices.end()) throw bad("not a valid choice");
+      return s->get();
+    }
+    case KType::FloatList: {
+      auto* a = n.as_array();
+      if (!a) throw bad("not a list");
+      if (a->empty()) throw bad("empty list");
+      std::vector<double> out;
+      for (const auto& e : *a) {
+        double v;
+        if (!num(e, v)) throw bad("element is not a number");
+        if (!std::isfinite(v) || v < k.min || v > k.max) throw bad("element out of range");
+        out.push_back(v);
+      }
+      return out;
+    }
+  }
+  throw bad("unsupported");
+}
+
+std::size_t index_of(const std::string& key) {
+  const auto& s = schema();
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (s[i].key == key) return i;
+  return s.size();
+}
+
+void unknown(const std::string& key, const std::string& where) {
+  throw InputError(where + ": unknown key '" + key + "' (did you mean '" + closest_key(key) + "'?)");
+}
+
+void apply_table(Scenario& sc, const toml::table& t, const std::string& prefix, const std::string& where) {
+  for (auto&& [k, node] : t) {
+    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (node.is_table()) {
+      apply_table(sc, *node.as_table(), key, where);
+      continue;
+    }
+    const KeySpec* spec = find_key(key);
+    if (!spec) unknown(key, where);
+    sc.set_value(key, convert(*spec, node, where), where);
+  }
+}
+
+std::string toml_value(const Value& v) {
+  std::ostringstream os;
+  os.precision(17);
+  std::visit([&](const auto& x) {
+    using T = std::decay_t<decltype(x)>;
+    if constexpr (std::is_same_v<T, double>) {
+      toml::value<double> tv(x);
+      os << tv;
+    } else if constexpr (std::is_same_v<T, long>) {
+      os << x;
+    } else if constexpr (std::is_same_v<T, bool>) {
+      os << (x ? "true" : "false");
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      os << toml::value<std::string>(x);
+    } else {
+      toml::array a;
+      for (double d : x) a.push_back(d);
+      os << a;
+    }
+  }, v);
+  return os.str();
+}
+
+}  // namespace
+
+const KeySpec* find_key(const std::string& key) {
+  const std::size_t i = index_of(key);
+  return i < schema().size() ? &schema()[i] : nullptr;
+}
+
+std::string closest_key(const std::string& key) {
+  std::string best;
+  std::size_t bd = static_cast<std::size_t>(-1);
+  for (const auto& k : schema()) {
+    const std::size_t d = edit_distance(key, k.key);
+    if (d < bd) { bd = d; best = k.key; }
+  }
+  return best;
+}
+
+Scenario Scenario::defaults() {
+  Scenario s;
+  for (const auto& k : schema()) s.values_.push_back(k.def);
+  s.origin = "<defaults>";
+  return s;
+}
+
+Scenario Scenario::from_string(const std::string& text, const std::vector<std::string>& sets, const std::string& origin) {
+  Scenario sc = defaults();
+  sc.origin = origin;
+  toml::table t;
+  try {
+    t = toml::parse(text, origin);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << origin << ":" << e.source().begin.line << ":" << e.source().begin.column << ": TOML syntax error: " << e.description();
+    throw InputError(os.str());
+  }
+  apply_table(sc, t, "", origin);
+  for (const auto& a : sets) sc.set(a);
+  return sc;
+}
+
+Scenario Scenario::load_file(const std::string& path, const std::vector<std::string>& sets) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("scenario file '" + path + "' cannot be read");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return from_string(ss.str(), sets, path);
+}
+
+void Scenario::set(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set '" + assignment + "': expected key=value");
+  const std::string key = assignment.substr(0, eq);
+  const std::string val = assignment.substr(eq + 1);
+  const KeySpec* spec = find_key(key);
+  if (!spec) unknown(key, "--set");
+  toml::table t;
+  try {
+    t = toml::parse("v = " + val);
+  } catch (const toml::parse_error&) {
+    t = toml::table{};
+    t.insert("v", val);  // bare word: a string
+  }
+  set_value(key, convert(*spec, *t.get("v"), "--set"), "--set");
+}
+
+void Scenario::set_value(const std::string& key, const Value& v, const std::string&) {
+  const std::size_t i = index_of(key);
+  values_.at(i) = v;
+}
+
+const Value& Scenario::get(const std::string& key) const {
+  const std::size_t i = index_of(key);
+  if (i >= values_.size()) throw std::logic_error("scenario key not in schema: " + key);
+  return values_[i];
+}
+
+double Scenario::f(const std::string& key) const { return std::get<double>(get(key)); }
+long Scenario::i(const std::string& key) const { return std::get<long>(get(key)); }
+bool Scenario::b(const std::string& key) const { return std::get<bool>(get(key)); }
+const std::string& Scenario::s(const std::string& key) const { return std::get<std::string>(get(key)); }
+const std::vector<double>& Scenario::fl(const std::string& key) const { return std::get<std::vector<double>>(get(key)); }
+
+std::string Scenario::to_toml() const {
+  // group by section (everything before the last dot)
+  std::ostringstream os;
+  std::string section = "\x01";
+  const auto& s = schema();
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const auto dot = s[i].key.rfind('.');
+    const std::string sec = s[i].key.substr(0, dot);
+    if (sec != section) {
+      os << (i ? "\n" : "") << "[" << sec << "]\n";
+      section = sec;
+    }
+    os << s[i].key.substr(dot + 1) << " = " << toml_value(values_[i]) << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace molesim::scenarios

@@ -1,0 +1,122 @@
+// The one list of scenario keys.  Defaults are the reference paper's where it gives them; where it
+// gives none (penetrator mass, impact speed) the default is ours and the doc says so.
+#include <sstream>
+
+#include "scenarios/scenario.hpp"
+
+namespace molesim::scenarios {
+
+namespace {
+KeySpec F(std::string k, double d, double lo, double hi, std::string unit, std::string doc) {
+  return {std::move(k), KType::Float, d, lo, hi, {}, std::move(unit), std::move(doc)};
+}
+KeySpec I(std::string k, long d, double lo, double hi, std::string unit, std::string doc) {
+  return {std::move(k), KType::Int, d, lo, hi, {}, std::move(unit), std::move(doc)};
+}
+KeySpec B(std::string k, bool d, std::string doc) { return {std::move(k), KType::Bool, d, 0, 1, {}, "", std::move(doc)}; }
+KeySpec S(std::string k, std::string d, std::vector<std::string> ch, std::string doc) {
+  return {std::move(k), KType::String, std::move(d), 0, 0, std::move(ch), "", std::move(doc)};
+}
+KeySpec L(std::string k, std::vector<double> d, double lo, double hi, std::string unit, std::string doc) {
+  return {std::move(k), KType::FloatList, std::move(d), lo, hi, {}, std::move(unit), std::move(doc)};
+}
+
+std::vector<KeySpec> make_schema() {
+  return {
+      // ---- run control
+      F("run.dt", 3e-5, 1e-8, 1e-3, "s", "integration step; checked against Eq. 9 and the integrator's stability limit for the stiffest contact"),
+      S("run.integrator", "rk4", {"rk4", "verlet"}, "rk4: the paper's fixed-step 4th-order Runge-Kutta (Boost.Odeint); verlet: velocity Verlet"),
+      F("run.duration", 0.4, 1e-4, 100.0, "s", "longest simulated time of one impact (the run stops earlier once the penetrator is at rest)"),
+      F("run.stop_speed", 0.01, 0.0, 10.0, "m/s", "penetrator at rest: |v| below this ..."),
+      F("run.stop_window", 0.02, 0.0, 10.0, "s", "... continuously for this long (stop_time_s is the start of that window)"),
+      F("run.sample_every", 2e-4, 1e-6, 1.0, "s", "interval of the stored trajectory samples"),
+      I("run.snapshots", 6, 0, 1000, "", "bed snapshots stored in the HDF5 file (for plots and ParaView)"),
+      I("run.threads", 0, 0, 256, "", "OpenMP threads (0 = all cores)"),
+      B("run.plot", true, "write PNG plots next to the results (needs /usr/bin/python3 with matplotlib and h5py)"),
+      // ---- bed
+      F("bed.width", 0.25, 0.005, 10.0, "m", "box width, periodic left/right (paper: 25 cm in Sec. 3.2, 20 cm in Sec. 4; we keep both as given and default to 25 cm)"),
+      I("bed.particles", 15000, 10, 2000000, "", "number of discs"),
+      I("bed.seed", 1, 0, 4294967295.0, "", "seed of the sequential deposition"),
+      F("bed.small_radius", 0.6e-3, 1e-6, 1.0, "m", "radius R1 of the small discs (paper 0.6 mm)"),
+      F("bed.small_mass", 0.022e-3, 1e-12, 10.0, "kg", "3D-equivalent mass M1 of the small discs (paper 0.022 g)"),
+      F("bed.large_radius", 0.9e-3, 1e-6, 1.0, "m", "radius R2 of the large discs (paper 0.9 mm)"),
+      F("bed.large_mass", 0.05e-3, 1e-12, 10.0, "kg", "3D-equivalent mass M2 of the large discs (paper 0.05 g)"),
+      F("bed.large_fraction", 0.5, 0.0, 1.0, "", "number fraction of large discs"),
+      S("bed.bottom", "absorbing", {"absorbing", "standard"}, "bottom boundary: the wave-absorbing wall of Eq. 10, or a standard Eq. 3/4 wall"),
+      F("bed.absorbing_k", 1.0, 0.0, 1e6, "N/m", "k of Eq. 10 (paper: k = 1)"),
+      F("bed.backstop_fraction", 0.1, 0.0, 1.0, "", "absorbing wall: overlap (fraction of the radius) beyond which the elastic backstop acts"),
+      F("bed.gravity", 9.81, 0.0, 100.0, "m/s^2", "gravitational acceleration (Mars: 3.71)"),
+      I("bed.deposition_candidates", 8, 1, 1000, "", "trial columns per disc in the sequential deposition"),
+      F("bed.relax_tolerance", 1e-6, 1e-12, 1.0, "", "relaxation ends when the kinetic energy per disc stays below this times mean(m) g mean(r)"),
+      F("bed.relax_window", 0.02, 0.0, 10.0, "s", "... over this whole window"),
+      F("bed.relax_max_time", 3.0, 0.01, 100.0, "s", "relaxation gives up after this much simulated time (a warning)"),
+      F("bed.skin", 0.3e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list"),
+      B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed and material parameter and the seed)"),
+      // ---- grain contact law
+      F("material.k", 1e3, 1e-3, 1e9, "N/m", "normal stiffness k of Eq. 3 (paper 1e3)"),
+      F("material.eta_n", 1e4, 0.0, 1e8, "1/s", "normal damping eta_n of Eq. 3 (paper 1e4)"),
+      F("material.eta_t", 8e3, 0.0, 1e8, "1/s", "tangential viscous constant eta_t of Eq. 4 (paper 8e3)"),
+      F("material.mu", 0.674, 0.0, 10.0, "", "Coulomb friction coefficient of Eq. 4 (paper 0.674)"),
+      S("material.damping", "loading", {"loading", "always"}, "theta(v_n) of Eq. 3: damping only while the contact loads (paper), or always"),
+      // ---- penetrator
+      S("penetrator.shape", "cone", {"cone", "ogive", "disc"}, "cone: polygon tip of full angle angle_deg; ogive: circular-arc tip; disc: disc projectile or ball"),
+      F("penetrator.angle_deg", 60.0, 1.0, 179.0, "deg", "full cone angle alpha"),
+      F("penetrator.base_width", 0.02, 1e-4, 1.0, "m", "width of the tip base (paper 20 mm)"),
+      F("penetrator.base_height", 0.02, 0.0, 10.0, "m", "height of the straight body above the tip base (paper 20 mm)"),
+      F("penetrator.ogive_radius", 0.2, 1e-3, 100.0, "m", "radius of the ogive's circular arc (paper 200 mm)"),
+      F("penetrator.ogive_base_angle_deg", 25.0, 1.0, 179.0, "deg", "full angle of the ogive at its base (paper 25 deg)"),
+      I("penetrator.ogive_segments", 24, 2, 1000, "", "chords per ogive flank"),
+      F("penetrator.radius", 0.0122, 1e-4, 1.0, "m", "disc/ball radius (shape = disc)"),
+      F("penetrator.mass", 0.1, 1e-6, 1e3, "kg", "penetrator mass (paper gives none; ours: 100 g, 3D-equivalent like the discs)"),
+      F("penetrator.speed", 3.6, 0.0, 1e3, "m/s", "downward impact speed (paper gives none for tips; 3.6 m/s as the ball drop)"),
+      F("penetrator.gap", 1e-3, 0.0, 1.0, "m", "initial gap between the penetrator's lowest point and the free surface"),
+      F("penetrator.x", 0.5, 0.0, 1.0, "", "horizontal position as a fraction of the bed width"),
+      F("penetrator.k_factor", 100.0, 1e-3, 1e6, "", "penetrator-grain stiffness / grain k (paper: two orders of magnitude higher)"),
+      F("penetrator.mu", 0.674, 0.0, 10.0, "", "penetrator-grain friction coefficient"),
+      S("penetrator.motion", "vertical", {"vertical", "free"}, "vertical: moves along the vertical only (default); free: planar rigid motion"),
+      // ---- tip study
+      L("tips.angles_deg", {120, 90, 60, 45, 30}, 1.0, 179.0, "deg", "cone angles of the tip study"),
+      B("tips.ogive", true, "include the ogive tip (and the 25 deg cone it is compared with)"),
+      B("tips.wall_contrast", false, "also run the default penetrator on a standard and an absorbing bottom and store the velocity below the tip (Fig. 7)"),
+      I("tips.probes", 5, 1, 50, "", "Fig. 7 probes: equally spaced points below the tip"),
+      F("tips.probe_spacing", 0.015, 1e-4, 1.0, "m", "Fig. 7 probe spacing"),
+      // ---- effects
+      B("effects.rotation.enabled", false, "Eq. 8 rotation with omega x r in Eq. 2 (off in the paper)"),
+      F("effects.rotation.inertia_factor", 0.5, 0.01, 1.0, "", "disc moment of inertia I = factor * m r^2 (0.5: uniform disc)"),
+  };
+}
+}  // namespace
+
+const std::vector<KeySpec>& schema() {
+  static const std::vector<KeySpec> s = make_schema();
+  return s;
+}
+
+std::string schema_markdown() {
+  std::ostringstream os;
+  os << "| key | type | default | allowed | unit | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& k : schema()) {
+    os << "| `" << k.key << "` | ";
+    switch (k.type) {
+      case KType::Float: os << "float | " << std::get<double>(k.def) << " | [" << k.min << ", " << k.max << "]"; break;
+      case KType::Int: os << "int | " << std::get<long>(k.def) << " | [" << k.min << ", " << k.max << "]"; break;
+      case KType::Bool: os << "bool | " << (std::get<bool>(k.def) ? "true" : "false") << " | true, false"; break;
+      case KType::String: {
+        os << "string | \"" << std::get<std::string>(k.def) << "\" | ";
+        for (std::size_t c = 0; c < k.choices.size(); ++c) os << (c ? ", " : "") << k.choices[c];
+        break;
+      }
+      case KType::FloatList: {
+        os << "list | [";
+        const auto& v = std::get<std::vector<double>>(k.def);
+        for (std::size_t c = 0; c < v.size(); ++c) os << (c ? ", " : "") << v[c];
+        os << "] | elements in [" << k.min << ", " << k.max << "]";
+        break;
+      }
+    }
+    os << " | " << k.unit << " | " << k.doc << " |\n";
+  }
+  return os.str();
+}
+
+}  // namespace molesim::scenarios

@@ -1,0 +1,230 @@
+#include "scenarios/setup.hpp"
+
+#include <omp.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "coupling/penetrator.hpp"
+#include "granular/forces.hpp"
+#include "scenarios/h5.hpp"
+
+namespace molesim::scenarios {
+
+namespace fs = std::filesystem;
+
+granular::BedModel bed_model(const Scenario& sc) {
+  granular::BedModel m;
+  m.width = sc.f("bed.width");
+  m.gravity = sc.f("bed.gravity");
+  m.grain.k = sc.f("material.k");
+  m.grain.eta_n = sc.f("material.eta_n");
+  m.grain.eta_t = sc.f("material.eta_t");
+  m.grain.mu = sc.f("material.mu");
+  m.grain.phase = sc.s("material.damping") == "always" ? granular::DampingPhase::Always : granular::DampingPhase::Loading;
+  m.bottom.kind = sc.s("bed.bottom") == "standard" ? granular::BottomKind::Standard : granular::BottomKind::Absorbing;
+  m.bottom.k_absorb = sc.f("bed.absorbing_k");
+  m.bottom.backstop_fraction = sc.f("bed.backstop_fraction");
+  m.effects.rotation.enabled = sc.b("effects.rotation.enabled");
+  m.effects.rotation.inertia_factor = sc.f("effects.rotation.inertia_factor");
+  m.skin = sc.f("bed.skin");
+  return m;
+}
+
+granular::DepositionParams deposition_params(const Scenario& sc) {
+  granular::DepositionParams p;
+  p.width = sc.f("bed.width");
+  p.species = {{sc.f("bed.small_radius"), sc.f("bed.small_mass")}, {sc.f("bed.large_radius"), sc.f("bed.large_mass")}};
+  p.fractions = {1.0 - sc.f("bed.large_fraction"), sc.f("bed.large_fraction")};
+  p.particles = static_cast<std::size_t>(sc.i("bed.particles"));
+  p.seed = static_cast<std::uint64_t>(sc.i("bed.seed"));
+  p.candidates = static_cast<int>(sc.i("bed.deposition_candidates"));
+  p.inertia_factor = sc.f("effects.rotation.inertia_factor");
+  return p;
+}
+
+granular::Integrator integrator(const Scenario& sc) {
+  return sc.s("run.integrator") == "verlet" ? granular::Integrator::Verlet : granular::Integrator::RK4;
+}
+
+int threads(const Scenario& sc) {
+  const long t = sc.i("run.threads");
+  return t > 0 ? static_cast<int>(t) : omp_get_max_threads();
+}
+
+mole::TipSpec tip_spec(const Scenario& sc) {
+  mole::TipSpec t;
+  t.kind = sc.s("penetrator.shape") == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;
+  t.angle_deg = sc.f("penetrator.angle_deg");
+  t.base_width = sc.f("penetrator.base_width");
+  t.ogive_radius = sc.f("penetrator.ogive_radius");
+  t.ogive_base_angle_deg = sc.f("penetrator.ogive_base_angle_deg");
+  t.segments = static_cast<int>(sc.i("penetrator.ogive_segments"));
+  return t;
+}
+
+granular::Body penetrator_body(const Scenario& sc) {
+  const auto motion = sc.s("penetrator.motion") == "free" ? granular::BodyMotion::Free : granular::BodyMotion::Vertical;
+  if (sc.s("penetrator.shape") == "disc")
+    return coupling::make_disc_body(sc.f("penetrator.radius"), sc.f("penetrator.mass"), sc.f("penetrator.mu"),
+                                    sc.f("penetrator.k_factor"), motion);
+  const mole::TipSpec t = tip_spec(sc);
+  try {
+    mole::validate(t);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("penetrator: ") + e.what());
+  }
+  return coupling::make_tip_body(t, sc.f("penetrator.base_height"), sc.f("penetrator.mass"), sc.f("penetrator.mu"),
+                                 sc.f("penetrator.k_factor"), motion);
+}
+
+double lowest_point_offset(const granular::Body& b) {
+  if (b.vertices.empty()) return b.circle_radius;
+  double ymin = 0.0;
+  for (const auto& v : b.vertices) ymin = std::min(ymin, v.y);
+  return -ymin;
+}
+
+std::string bed_cache_key(const Scenario& sc) {
+  std::ostringstream os;
+  os.precision(17);
+  for (const char* k : {"bed.width", "bed.small_radius", "bed.small_mass", "bed.large_radius", "bed.large_mass",
+                        "bed.large_fraction", "bed.gravity", "bed.relax_tolerance", "bed.relax_window",
+                        "bed.relax_max_time", "material.k", "material.eta_n", "material.eta_t", "material.mu",
+                        "effects.rotation.inertia_factor"})
+    os << k << "=" << sc.f(k) << ";";
+  for (const char* k : {"bed.particles", "bed.seed", "bed.deposition_candidates"}) os << k << "=" << sc.i(k) << ";";
+  os << "material.damping=" << sc.s("material.damping") << ";rotation=" << sc.b("effects.rotation.enabled") << ";v1";
+  return os.str();
+}
+
+namespace {
+std::string cache_dir() {
+  if (const char* c = std::getenv("MOLESIM_CACHE")) return c;
+  if (const char* x = std::getenv("XDG_CACHE_HOME")) return std::string(x) + "/molesim";
+  if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/molesim";
+  return ".molesim-cache";
+}
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) { h ^= c; h *= 1099511628211ull; }
+  return h;
+}
+
+void save_bed(const std::string& path, const granular::BedState& s, const std::string& key, const granular::RelaxReport& rep) {
+  fs::create_directories(fs::path(path).parent_path());
+  h5::AtomicH5 f(path);
+  H5::Group g = f.root();
+  h5::attr(g, "key", key);
+  h5::attr(g, "surface_y", s.surface_y);
+  h5::attr(g, "relax_time", rep.time);
+  h5::attr(g, "relax_converged", rep.converged ? 1.0 : 0.0);
+  std::vector<double> x(s.x(), s.x() + s.n), y(s.y(), s.y() + s.n);
+  h5::write(g, "x", x);
+  h5::write(g, "y", y);
+  h5::write(g, "r", s.r);
+  h5::write(g, "m", s.m);
+  h5::write(g, "wall_preload", s.wall_preload);
+  std::vector<int> sp(s.species.begin(), s.species.end()), id(s.id.begin(), s.id.end());
+  h5::write(g, "species", sp);
+  h5::write(g, "id", id);
+  f.commit();
+}
+
+bool load_bed(const std::string& path, const std::string& key, granular::BedState& s, double inertia_factor,
+              granular::RelaxReport& rep) {
+  if (!fs::exists(path)) return false;
+  try {
+    H5::H5File f(path, H5F_ACC_RDONLY);
+    H5::Group g = f.openGroup("/");
+    if (h5::attr_str(g, "key") != key) return false;
+    const auto x = h5::read(g, "x"), y = h5::read(g, "y"), r = h5::read(g, "r"), m = h5::read(g, "m");
+    const auto sp = h5::read_int(g, "species"), id = h5::read_int(g, "id");
+    s.resize(x.size(), 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      granular::set_disc(s, i, {r[i], m[i]}, static_cast<std::uint8_t>(sp[i]), inertia_factor);
+      s.x()[i] = x[i];
+      s.y()[i] = y[i];
+      s.id[i] = static_cast<std::uint32_t>(id[i]);
+    }
+    s.surface_y = h5::attr_double(g, "surface_y");
+    rep.time = h5::attr_double(g, "relax_time");
+    rep.converged = h5::attr_double(g, "relax_converged") > 0.5;
+    return true;
+  } catch (const H5::Exception&) {
+    return false;  // unreadable cache entry: rebuild
+  }
+}
+}  // namespace
+
+granular::BedState make_bed(const Scenario& sc, BedInfo* info, bool verbose) {
+  BedInfo local;
+  BedInfo& bi = info ? *info : local;
+  const std::string key = bed_cache_key(sc);
+  std::ostringstream name;
+  name << cache_dir() << "/beds/bed-" << std::hex << fnv1a(key) << ".h5";
+  bi.cache_file = name.str();
+  granular::BedState s;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (sc.b("bed.cache") && load_bed(bi.cache_file, key, s, sc.f("effects.rotation.inertia_factor"), bi.relax)) {
+    bi.from_cache = true;
+    if (verbose) std::cerr << "molesim: bed from cache " << bi.cache_file << "\n";
+    return s;
+  }
+  if (verbose) std::cerr << "molesim: building bed (" << sc.i("bed.particles") << " discs: deposition + relaxation)\n";
+  s = granular::deposit(deposition_params(sc));
+  granular::RelaxParams rp;
+  rp.dt = sc.f("run.dt");
+  rp.tolerance = sc.f("bed.relax_tolerance");
+  rp.window = sc.f("bed.relax_window");
+  rp.max_time = sc.f("bed.relax_max_time");
+  rp.threads = threads(sc);
+  granular::BedModel m = bed_model(sc);
+  // relaxation step: the grains' own stability limit (no penetrator yet), capped at the run's dt scale
+  const auto lim = granular::time_step_limits(m, deposition_params(sc).species, {});
+  rp.dt = std::min(0.5 * std::min(lim.dt_max_verlet, lim.t_contact_eq9), 3e-5);
+  try {
+    bi.relax = granular::relax(m, s, rp);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("bed relaxation: ") + e.what());
+  }
+  bi.build_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (verbose)
+    std::cerr << "molesim: bed relaxed in " << bi.relax.time << " s simulated (" << bi.build_wall_s << " s wall)"
+              << (bi.relax.converged ? "" : " -- WARNING: energy criterion not reached") << "\n";
+  if (sc.b("bed.cache")) {
+    try {
+      save_bed(bi.cache_file, s, key, bi.relax);
+    } catch (const std::exception& e) {
+      if (verbose) std::cerr << "molesim: could not cache the bed: " << e.what() << "\n";
+    }
+  }
+  return s;
+}
+
+std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
+                       double x_frac, double gap, double speed, double* surface_y) {
+  const double x0 = x_frac * m.width;
+  double half = 0.0;
+  for (const auto& v : b.vertices) half = std::max(half, std::abs(v.x));
+  if (b.vertices.empty()) half = b.circle_radius;
+  double top = -1e300;
+  for (std::size_t i = 0; i < s.n; ++i) {
+    const double dx = granular::wrap_dx(s.x()[i] - x0, m.width);
+    if (std::abs(dx) < half + s.r[i]) top = std::max(top, s.y()[i] + s.r[i]);
+  }
+  if (top < -1e299) top = 0.0;
+  const double surf = granular::free_surface_near(s, m.width, x0, 0.025);
+  if (surface_y) *surface_y = surf;
+  const std::size_t k = s.add_body();
+  double* bq = s.body(k);
+  bq[granular::BX] = x0;
+  bq[granular::BY] = top + gap + lowest_point_offset(b);
+  bq[granular::BVY] = -speed;
+  return k;
+}
+
+}  // namespace molesim::scenarios

@@ -1,0 +1,94 @@
+#include "scenarios/tips.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "scenarios/setup.hpp"
+
+namespace molesim::scenarios {
+
+std::vector<std::pair<std::string, double>> tip_list(const Scenario& sc) {
+  std::vector<std::pair<std::string, double>> out;
+  for (double a : sc.fl("tips.angles_deg")) out.emplace_back("cone", a);
+  if (sc.b("tips.ogive")) {
+    const bool has25 = std::any_of(out.begin(), out.end(), [](const auto& p) { return p.second == 25.0; });
+    if (!has25) out.emplace_back("cone", 25.0);
+    out.emplace_back("ogive", std::nan(""));
+  }
+  return out;
+}
+
+namespace {
+// Root-mean-square vertical velocity of the probes after the first passage of the wave (t > t0).
+double late_rms(const ImpactResult& r, double t0) {
+  const std::size_t np = r.probe_depth.size();
+  double s = 0.0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < r.t.size(); ++k) {
+    if (r.t[k] < t0) continue;
+    for (std::size_t p = 0; p < np; ++p) {
+      const double v = r.probe_vy[k * np + p];
+      s += v * v;
+      ++n;
+    }
+  }
+  return n ? std::sqrt(s / static_cast<double>(n)) : 0.0;
+}
+}  // namespace
+
+TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress) {
+  TipsResult out;
+  nlohmann::json tips = nlohmann::json::array();
+  for (const auto& [kind, angle] : tip_list(sc)) {
+    Scenario one = sc;
+    one.set("penetrator.shape=" + kind);
+    if (kind == "cone") one.set_value("penetrator.angle_deg", angle, "tips");
+    ImpactResult r = run_impact(one, bed, penetrator_body(one), false, progress);
+    nlohmann::json j = {{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
+                        {"tip_length_m", r.tip_length}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped},
+                        {"steps", r.steps}, {"wall_s", r.wall_s}};
+    j["angle_deg"] = kind == "cone" ? nlohmann::json(angle) : nlohmann::json(nullptr);
+    tips.push_back(j);
+    out.tips.push_back(std::move(r));
+  }
+  out.summary["tips"] = tips;
+  // Paper's finding: final depth increases as alpha decreases (cones of tips.angles_deg, in order).
+  std::vector<std::pair<double, double>> cones;
+  for (const auto& j : tips)
+    if (!j["angle_deg"].is_null()) cones.emplace_back(j["angle_deg"].get<double>(), j["final_depth_m"].get<double>());
+  std::sort(cones.begin(), cones.end(), [](auto a, auto b) { return a.first > b.first; });
+  bool mono = true;
+  for (std::size_t k = 1; k < cones.size(); ++k) mono = mono && cones[k].second > cones[k - 1].second;
+  out.summary["depth_increases_as_angle_decreases"] = mono;
+  const ImpactResult* og = nullptr;
+  const ImpactResult* c25 = nullptr;
+  const ImpactResult* c45 = nullptr;
+  for (const auto& r : out.tips) {
+    if (r.name == "ogive") og = &r;
+    if (r.name == "cone25") c25 = &r;
+    if (r.name == "cone45") c45 = &r;
+  }
+  if (og && c25) {
+    nlohmann::json o = {{"ogive_final_depth_m", og->final_depth}, {"cone25_final_depth_m", c25->final_depth},
+                        {"depth_ratio_ogive_to_cone25", og->final_depth / c25->final_depth},
+                        {"ogive_tip_length_m", og->tip_length}, {"cone25_tip_length_m", c25->tip_length},
+                        {"length_shorter_fraction", 1.0 - og->tip_length / c25->tip_length}};
+    if (c45) o["cone45_final_depth_m"] = c45->final_depth;
+    out.summary["ogive_vs_cone25"] = o;
+  }
+  if (sc.b("tips.wall_contrast")) {
+    nlohmann::json wc;
+    for (const char* bottom : {"standard", "absorbing"}) {
+      Scenario one = sc;
+      one.set(std::string("bed.bottom=") + bottom);
+      ImpactResult r = run_impact(one, bed, penetrator_body(one), true, progress);
+      // after the penetrator has stopped the probes should be quiet; a reflecting bottom keeps them ringing
+      wc[bottom] = {{"final_depth_m", r.final_depth}, {"probe_rms_velocity_after_20ms_mps", late_rms(r, 0.02)}};
+      out.wall_contrast.push_back(std::move(r));
+    }
+    out.summary["wall_contrast"] = wc;
+  }
+  return out;
+}
+
+}  // namespace molesim::scenarios
