@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "scenarios/h5.hpp"
+#include "scenarios/hammer.hpp"
 #include "scenarios/impact.hpp"
 #include "scenarios/scenario.hpp"
 #include "scenarios/setup.hpp"
@@ -23,6 +24,7 @@
 
 namespace fs = std::filesystem;
 using namespace molesim::scenarios;
+namespace mole = molesim::mole;
 using nlohmann::json;
 
 namespace {
@@ -95,7 +97,7 @@ int cmd_impact(const Common& o) {
   }
   json s = base_summary(sc, "impact", bi);
   s.update({{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
-            {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"particles", r.particles}, {"steps", r.steps},
+            {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"particles", r.particles}, {"steps", r.steps},
             {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});
   h5::write_text_atomic(o.out + "/summary.json", s.dump(2) + "\n");
   h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
@@ -153,14 +155,127 @@ int cmd_tips(const Common& o) {
   return 0;
 }
 
+
+json stroke_json(const HammerResult& r) {
+  json a = json::array();
+  for (const auto& s : r.strokes)
+    a.push_back({{"index", s.index}, {"depth_m", s.depth}, {"progress_m", s.progress}, {"recoil_m", s.recoil},
+                 {"casing_peak_velocity_mps", s.v_peak}, {"energy_closure", s.closure}, {"duration_s", s.duration},
+                 {"at_rest", s.at_rest}, {"released_J", s.released}, {"work_bed_J", s.work_bed},
+                 {"work_bed_bedside_J", s.work_bed_bedside}, {"max_overlap_fraction", s.max_overlap_fraction}});
+  return a;
+}
+
+json hammer_json(const HammerResult& r) {
+  double worst_closure = 0.0, worst_overlap = 0.0, min_prog = 1e300;
+  bool stair = true;
+  for (const auto& s : r.strokes) {
+    worst_closure = std::max(worst_closure, s.closure);
+    worst_overlap = std::max(worst_overlap, s.max_overlap_fraction);
+    min_prog = std::min(min_prog, s.progress);
+    stair = stair && s.progress >= -s.recoil - 1e-12;
+  }
+  json j = {{"name", r.name}, {"initial_depth_m", r.initial_depth}, {"final_depth_m", r.final_depth},
+            {"mean_progress_per_stroke_m", r.mean_progress}, {"max_energy_closure", worst_closure},
+            {"max_overlap_fraction", worst_overlap}, {"min_progress_m", min_prog},
+            {"slice_fraction", r.slice_fraction}, {"particles", r.particles}, {"steps", r.steps}, {"run_wall_s", r.wall_s}};
+  j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
+  return j;
+}
+
+int cmd_hammer(const Common& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Scenario sc = Scenario::load_file(o.scenario, o.sets);
+  prepare_out(o.out);
+  BedInfo bi;
+  auto bed = make_bed(sc, &bi, !o.quiet);
+  std::vector<HammerResult> runs;
+  std::vector<mole::TipSpec> tips;
+  if (sc.b("hammer.compare_tips")) {
+    for (const auto& [kind, angle] : tip_list(sc)) {
+      mole::TipSpec t = mole_tip(sc);
+      t.kind = kind == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;
+      if (kind == "cone") t.angle_deg = angle;
+      tips.push_back(t);
+    }
+  } else {
+    tips.push_back(mole_tip(sc));
+  }
+  Progress prog;
+  if (!o.quiet && ::isatty(2))
+    prog = [](double st, double n, long steps) { std::fprintf(stderr, "\r  stroke %.0f / %.0f  (%ld steps)   ", st, n, steps); if (st >= n) std::fputc('\n', stderr); };
+  for (const auto& t : tips) runs.push_back(run_hammer(sc, bed, t, prog));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  {
+    h5::AtomicH5 f(o.out + "/results.h5");
+    H5::Group root = f.root();
+    h5::attr(root, "scenario", sc.to_toml());
+    h5::attr(root, "command", "hammer");
+    if (runs.size() == 1) {
+      write_hammer(root, runs[0]);
+    } else {
+      H5::Group tg = h5::group(root, "tips");
+      for (const auto& r : runs) {
+        H5::Group g = h5::group(tg, r.name);
+        write_hammer(g, r);
+      }
+    }
+    f.commit();
+  }
+  json s = base_summary(sc, "hammer", bi);
+  if (runs.size() == 1) {
+    s.update(hammer_json(runs[0]));
+    s["strokes"] = stroke_json(runs[0]);
+  } else {
+    json arr = json::array();
+    for (const auto& r : runs) {
+      json j = hammer_json(r);
+      j["strokes"] = stroke_json(r);
+      arr.push_back(j);
+    }
+    s["tips"] = arr;
+    // multi-cycle ranking vs the single-impact finding (depth grows as the cone angle shrinks)
+    std::vector<std::pair<double, double>> cones;
+    for (const auto& r : runs)
+      if (!std::isnan(r.angle_deg)) cones.emplace_back(r.angle_deg, r.mean_progress);
+    std::sort(cones.begin(), cones.end(), [](auto a, auto b) { return a.first > b.first; });
+    json disagree = json::array();
+    for (std::size_t k = 1; k < cones.size(); ++k)
+      if (!(cones[k].second > cones[k - 1].second))
+        disagree.push_back({{"sharper_deg", cones[k].first}, {"blunter_deg", cones[k - 1].first},
+                            {"progress_sharper_m", cones[k].second}, {"progress_blunter_m", cones[k - 1].second}});
+    s["ranking_agrees_with_single_impact"] = disagree.empty();
+    s["ranking_disagreements"] = disagree;
+  }
+  s["wall_s"] = wall;
+  h5::write_text_atomic(o.out + "/summary.json", s.dump(2) + "\n");
+  h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
+  if (!o.quiet) {
+    for (const auto& r : runs)
+      std::printf("%-8s %4zu strokes: depth %.2f -> %.2f mm, mean progress %.3f mm/stroke\n", r.name.c_str(),
+                  r.strokes.size(), 1e3 * r.initial_depth, 1e3 * r.final_depth, 1e3 * r.mean_progress);
+    std::printf("(%.1f s wall)\n", wall);
+  }
+  if (sc.b("run.plot") && !o.no_plot) plot(o.out, "hammer", o.quiet);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  // libgomp's default active (spinning) wait collapses throughput when the two cores are shared
+  // with other processes (measured: >100 s instead of 14 s for the same run).  The policy is read when
+  // the runtime loads, so set it and re-execute once unless the user chose one.
+  if (!std::getenv("OMP_WAIT_POLICY")) {
+    ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+    ::execv("/proc/self/exe", argv);  // on failure, just continue with the default policy
+  }
   CLI::App app{"molesim: a planetary mole penetrator in a 2D DEM granular bed"};
   app.require_subcommand(1);
-  Common impact_o, tips_o;
+  Common impact_o, tips_o, hammer_o;
   add_common(app.add_subcommand("impact", "one impact of the scenario's penetrator"), impact_o);
   add_common(app.add_subcommand("tips", "the tip study: cones and the ogive from one shared bed"), tips_o);
+  add_common(app.add_subcommand("hammer", "the three-mass mole hammering itself into the bed, N strokes"), hammer_o);
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
   auto* check = app.add_subcommand("check", "validate a scenario file and print the resolved scenario");
   std::string check_file;
@@ -175,6 +290,7 @@ int main(int argc, char** argv) {
   try {
     if (app.got_subcommand("impact")) return cmd_impact(impact_o);
     if (app.got_subcommand("tips")) return cmd_tips(tips_o);
+    if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
     if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }
   } catch (const InputError& e) {

@@ -28,8 +28,8 @@ BedState deposit(const DepositionParams& p);
 
 struct RelaxParams {
   double dt = 3e-5;            // s
-  double tolerance = 1e-6;     // kinetic energy per disc, in units of mean(m) * g * mean(r)
-  double window = 0.02;        // s, criterion must hold over this whole window...
+  double tolerance = 1e-4;     // kinetic energy per disc, in units of mean(m) * g * mean(r)
+  double window = 0.05;        // s, criterion must hold over this whole window...
   double check_every = 1e-3;   // s, ...checked at this interval
   double min_time = 0.05;      // s, never stop before
   double max_time = 3.0;       // s, give up (reported as not converged)

@@ -151,6 +151,7 @@ void Simulation::step_rk4() {
   maybe_rebuild(std::sqrt(vmax2) * dt_);
   auto sys = [this](const std::vector<double>& q, std::vector<double>& dq, double) { evaluate(q.data(), dq.data()); };
   rk4_->stepper.do_step(sys, s_.q, s_.t, dt_);
+  s_.t += dt_;  // odeint's do_step(sys, x, t, dt) takes t by value: it does not advance the clock
 }
 
 // Velocity Verlet (kick-drift-kick).  The damping and friction forces use the half-step velocity

@@ -49,3 +49,36 @@ double Body::bounding_radius() const {
 }
 
 }  // namespace molesim::granular
+
+namespace molesim::granular {
+void remove_discs(BedState& s, const std::vector<bool>& drop) {
+  const std::size_t n = s.n;
+  std::vector<double> body(s.q.begin() + static_cast<std::ptrdiff_t>(6 * n), s.q.end());
+  std::size_t k = 0;
+  std::vector<double> q2;
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!drop[i]) keep.push_back(i);
+  const std::size_t m = keep.size();
+  q2.resize(6 * m + body.size());
+  for (std::size_t blk = 0; blk < 6; ++blk)
+    for (k = 0; k < m; ++k) q2[blk * m + k] = s.q[blk * n + keep[k]];
+  std::copy(body.begin(), body.end(), q2.begin() + static_cast<std::ptrdiff_t>(6 * m));
+  auto sel = [&](auto& v) {
+    auto out = v;
+    out.resize(m);
+    for (std::size_t j = 0; j < m; ++j) out[j] = v[keep[j]];
+    v.swap(out);
+  };
+  sel(s.r);
+  sel(s.m);
+  sel(s.inv_m);
+  sel(s.inv_I);
+  sel(s.wall_preload);
+  sel(s.species);
+  s.id.resize(m);
+  for (std::size_t j = 0; j < m; ++j) s.id[j] = static_cast<std::uint32_t>(j);  // ids renumbered
+  s.q.swap(q2);
+  s.n = m;
+}
+}  // namespace molesim::granular

@@ -60,3 +60,8 @@ void set_disc(BedState& s, std::size_t i, const Species& sp, std::uint8_t specie
               double inertia_factor);
 
 }  // namespace molesim::granular
+
+namespace molesim::granular {
+// Remove the discs for which drop[i] is true (keeps order; bodies untouched).
+void remove_discs(BedState& s, const std::vector<bool>& drop);
+}  // namespace molesim::granular

@@ -126,6 +126,10 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     const double* bq = s.body(b);
     if (!std::isfinite(bq[granular::BY])) throw std::runtime_error("penetrator state became non-finite at t = " + std::to_string(s.t));
     if (k % sample_every == 0) record();
+    if (bq[granular::BY] - low_off < model.bottom.y) {  // fell through the whole bed: nothing stops it
+      res.passed_through = true;
+      break;
+    }
     const double speed = std::hypot(bq[granular::BVX], bq[granular::BVY]);
     if (speed < v_stop && s.t > 0.005) {
       if (rest_since < 0.0) rest_since = s.t;
@@ -138,7 +142,19 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   if (k % sample_every != 0) record();
   res.snapshots.push_back(take_snapshot(sim, b));
   res.stop_time = res.stopped ? rest_since : s.t;
-  res.final_depth = res.depth.back();
+  // Final depth: mean depth over the last stop_window of the run.  When the penetrator has come to
+  // rest that window is the rest period; when it is still rocking on the elastic bed (soft grains,
+  // loading-only damping) the mean over the window is the depth it oscillates about.
+  {
+    double sum = 0.0;
+    int cnt = 0;
+    for (std::size_t k2 = res.t.size(); k2-- > 0;) {
+      if (res.t[k2] < s.t - w_stop && cnt > 0) break;
+      sum += res.depth[k2];
+      ++cnt;
+    }
+    res.final_depth = sum / cnt;
+  }
   res.max_depth = *std::max_element(res.depth.begin(), res.depth.end());
   res.steps = sim.steps();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -31,6 +31,7 @@ struct ImpactResult {
   std::vector<double> probe_vy;     // samples x probes, mean vertical velocity of the probe discs (m/s)
   double final_depth = 0.0, max_depth = 0.0, stop_time = 0.0;
   bool stopped = false;
+  bool passed_through = false;  // the penetrator left through the bottom of the bed
   long steps = 0;
   double wall_s = 0.0;
   std::size_t particles = 0;

@@ -1,0 +1,64 @@
+#include "coupling/mole_coupler.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "coupling/penetrator.hpp"
+
+namespace molesim::coupling {
+
+double SliceMapping::fraction() const { return 4.0 * slice_thickness / (std::numbers::pi * mole_diameter); }
+
+mole::MoleParams scale_to_slice(const mole::MoleParams& p, const SliceMapping& map) {
+  const double f = map.fraction();
+  mole::MoleParams s = p;
+  s.m_hammer *= f;
+  s.m_casing *= f;
+  s.m_suppressor *= f;
+  s.k_drive *= f;
+  s.k_brake *= f;
+  s.c_brake *= f;
+  s.tether_force *= f;
+  return s;
+}
+
+granular::Body make_casing_body(const CasingGeometry& g, double slice_mass) {
+  const double hull = g.length - mole::tip_length(g.tip);
+  granular::Body b = make_tip_body(g.tip, hull, slice_mass, g.tip_mu, g.k_factor, granular::BodyMotion::Prescribed);
+  b.name = "casing-" + g.tip.name();
+  // tip_outline order: point, right flank..., base-right, top-right, top-left, left flank... .
+  // Edges whose both ends are at y >= 0 (at or above the tip base) are hull or back cap.
+  for (std::size_t e = 0; e < b.vertices.size(); ++e) {
+    const auto& a = b.vertices[e];
+    const auto& c = b.vertices[(e + 1) % b.vertices.size()];
+    if (a.y >= -1e-12 && c.y >= -1e-12) b.edge_mu[e] = g.hull_mu;
+  }
+  b.gravity = false;  // gravity on the casing is in the mole model
+  return b;
+}
+
+MoleCoupler::MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole)
+    : bed_(bed), casing_(casing), mole_(mole) {
+  y_ref_ = bed_.state().body(casing_)[granular::BY];
+}
+
+void MoleCoupler::sync(const mole::MoleState& ms) {
+  double* bq = bed_.state().body(casing_);
+  bq[granular::BY] = y_ref_ - ms.z_c;
+  bq[granular::BVY] = -ms.v_c;
+  bq[granular::BVX] = 0.0;
+  bq[granular::BW] = 0.0;
+}
+
+double MoleCoupler::step(mole::MoleState& ms) {
+  sync(ms);                                   // 1. casing kinematics into the bed
+  bed_.step();                                // 2. bed step, step-averaged grain force
+  f_last_ = -bed_.body_mean_force(casing_).y; //    upward force on the casing acts along -z
+  mole_.advance(ms, bed_.dt(), f_last_);      // 3. mole over the same dt (CVODE, impacts)
+  sync(ms);                                   // 4. casing motion back to the bed
+  return f_last_;
+}
+
+double MoleCoupler::bed_work() const { return bed_.state().body(casing_)[granular::BWORK]; }
+
+}  // namespace molesim::coupling

@@ -1,0 +1,69 @@
+#pragma once
+// Bed <-> mole co-simulation (docs/coupling.md).
+//
+// Scheme: explicit, staggered (Gauss-Seidel, bed first), multirate.  For each bed step of fixed dt:
+//   1. the casing is a PRESCRIBED rigid body of the bed, moving at the mole's casing velocity v_c
+//      (constant over the step) from the mole's casing position;
+//   2. the bed advances one step with its own integrator; the grain force on the casing is taken as
+//      its step average F = (impulse over the step)/dt, from the integrator's own quadrature
+//      (BedState body accumulators);
+//   3. the mole's internal dynamics (three_mass.hpp) are integrated by SUNDIALS/CVODE over the same dt
+//      with that force held constant (zero-order hold), resolving any number of hammer and
+//      suppressor impacts inside the step with root finding;
+//   4. the casing's new position and velocity go back to the bed.
+// The hold makes the scheme first order in dt (global error O(dt)); the test suite checks that the
+// depth after a few strokes converges as dt is halved.
+//
+// 2D slice <-> 3D mole mapping: the bed is a slice of thickness b (one composite disc diameter) with
+// 3D-equivalent disc masses.  A slab of thickness b through the axis of a cylinder of diameter D holds
+// the fraction f = 4 b / (pi D) of its cross-section, so every extensive quantity of the mole is scaled
+// by f for the slice: masses, spring stiffnesses, damper, tether force (hence forces and energies);
+// lengths, velocities, times and accelerations are unchanged (all frequencies k/m are preserved).
+// Bed forces on the slice casing are used as they are; to quote a 3D force or energy divide by f.
+#include "granular/simulation.hpp"
+#include "mole/three_mass.hpp"
+#include "mole/tip.hpp"
+
+namespace molesim::coupling {
+
+struct SliceMapping {
+  double slice_thickness = 1.5e-3;  // m, b
+  double mole_diameter = 0.027;     // m, D
+  double fraction() const;          // f = 4 b / (pi D)
+};
+
+mole::MoleParams scale_to_slice(const mole::MoleParams& p3d, const SliceMapping& map);
+
+struct CasingGeometry {
+  mole::TipSpec tip;         // tip.base_width = mole diameter
+  double length = 0.4;       // m, whole casing (tip + hull)
+  double hull_mu = 0.674;    // grain-hull friction ("skin friction")
+  double tip_mu = 0.674;     // grain-tip friction
+  double k_factor = 100.0;
+};
+
+// The casing as a bed body: tip + straight hull; hull edges (and the back cap) get hull_mu.
+granular::Body make_casing_body(const CasingGeometry& g, double slice_mass);
+
+class MoleCoupler {
+ public:
+  // `casing` is the index of the casing body in the bed (motion must be Prescribed).  The current
+  // casing position defines z_c = 0.
+  MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole);
+  // One coupled step of the bed's dt.  Returns the bed force on the casing along +z (N, slice).
+  double step(mole::MoleState& ms);
+  // Put the casing at the mole's position/velocity (after start_stroke or external edits).
+  void sync(const mole::MoleState& ms);
+  double last_force() const { return f_last_; }
+  double bed_work() const;  // J, work of the grains on the casing so far (bed-side accumulator)
+  double y_of(double z_c) const { return y_ref_ - z_c; }
+
+ private:
+  granular::Simulation& bed_;
+  std::size_t casing_;
+  mole::MoleIntegrator& mole_;
+  double y_ref_ = 0.0;
+  double f_last_ = 0.0;
+};
+
+}  // namespace molesim::coupling

@@ -1,0 +1,257 @@
+#include "scenarios/hammer.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "coupling/mole_coupler.hpp"
+#include "granular/body_contact.hpp"
+#include "granular/deposition.hpp"
+#include "scenarios/setup.hpp"
+
+namespace molesim::scenarios {
+
+namespace {
+
+mole::MoleParams mole_params(const Scenario& sc) {
+  mole::MoleParams p = mole::hp3_like_preset();
+  p.m_hammer = sc.f("mole.m_hammer");
+  p.m_casing = sc.f("mole.m_casing");
+  p.m_suppressor = sc.f("mole.m_suppressor");
+  p.k_drive = sc.f("mole.k_drive");
+  p.drive_preload = sc.f("mole.drive_preload");
+  p.stroke = sc.f("mole.stroke");
+  p.k_brake = sc.f("mole.k_brake");
+  p.c_brake = sc.f("mole.c_brake");
+  p.return_gap = sc.f("mole.return_gap");
+  p.e_hammer = sc.f("mole.e_hammer");
+  p.e_return = sc.f("mole.e_return");
+  p.tether_force = sc.f("mole.tether_force");
+  p.gravity = sc.f("bed.gravity");
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("mole: ") + e.what());
+  }
+  return p;
+}
+
+// Largest overlap / radius of grains touching the casing or each other within `reach` of it.
+double max_overlap_near(const granular::Simulation& sim, std::size_t b, double reach) {
+  const granular::BedState& s = const_cast<granular::Simulation&>(sim).state();
+  const auto& body = sim.bodies()[b];
+  const double* bq = s.body(b);
+  const auto& nl = sim.neighbors();
+  const double W = sim.model().width;
+  double worst = 0.0;
+  std::vector<char> near(s.n, 0);
+  for (std::size_t i = 0; i < s.n; ++i) {
+    const double dx = granular::wrap_dx(s.x()[i] - bq[granular::BX], W), dy = s.y()[i] - bq[granular::BY];
+    const auto c = granular::disc_vs_body(body, dx, dy, s.r[i] + reach);
+    if (!c.touching) continue;
+    near[i] = 1;
+    const auto c0 = granular::disc_vs_body(body, dx, dy, s.r[i]);
+    if (c0.touching) worst = std::max(worst, c0.delta / s.r[i]);
+  }
+  for (std::size_t i = 0; i < s.n; ++i) {
+    if (!near[i]) continue;
+    for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const std::uint32_t j = nl.j[k];
+      const double dx = s.x()[j] + nl.shift[k] * W - s.x()[i], dy = s.y()[j] - s.y()[i];
+      const double d = std::sqrt(dx * dx + dy * dy);
+      const double delta = s.r[i] + s.r[j] - d;
+      if (delta > 0.0) worst = std::max(worst, delta / std::min(s.r[i], s.r[j]));
+    }
+  }
+  return worst;
+}
+
+}  // namespace
+
+mole::TipSpec mole_tip(const Scenario& sc) {
+  mole::TipSpec t;
+  t.kind = sc.s("mole.tip") == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;
+  t.angle_deg = sc.f("mole.tip_angle_deg");
+  t.base_width = sc.f("mole.diameter");
+  t.ogive_radius = sc.f("penetrator.ogive_radius");
+  t.ogive_base_angle_deg = sc.f("penetrator.ogive_base_angle_deg");
+  t.segments = static_cast<int>(sc.i("penetrator.ogive_segments"));
+  return t;
+}
+
+HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip, const Progress& progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  HammerResult res;
+  res.name = tip.name();
+  res.angle_deg = tip.kind == mole::TipKind::Cone ? tip.angle_deg : std::numeric_limits<double>::quiet_NaN();
+  try {
+    mole::validate(tip);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("mole tip: ") + e.what());
+  }
+  const granular::BedModel model = bed_model(sc);
+  coupling::SliceMapping map{sc.f("mole.slice_thickness"), sc.f("mole.diameter")};
+  res.slice_fraction = map.fraction();
+  const mole::MoleParams p3 = mole_params(sc);
+  const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
+  coupling::CasingGeometry geo{tip, sc.f("mole.length"), sc.f("mole.hull_mu"), sc.f("mole.tip_mu"), sc.f("penetrator.k_factor")};
+  if (geo.length <= mole::tip_length(tip)) throw InputError("mole.length = " + std::to_string(geo.length) + ": must exceed the tip length");
+  granular::Body casing = coupling::make_casing_body(geo, ps.m_casing);
+
+  // Insertion: carve the casing's shape (plus clearance) out of the relaxed bed at the initial depth,
+  // then let the grains settle against the fixed casing.
+  bed.clear_bodies();
+  const double x0 = 0.5 * model.width;
+  const double surface = granular::free_surface_near(bed, model.width, x0, 0.03);
+  const double L = mole::tip_length(tip);
+  const double y_base = surface - sc.f("mole.initial_depth") + L;
+  std::vector<bool> drop(bed.n, false);
+  for (std::size_t i = 0; i < bed.n; ++i) {
+    const double dx = granular::wrap_dx(bed.x()[i] - x0, model.width), dy = bed.y()[i] - y_base;
+    drop[i] = granular::disc_vs_body(casing, dx, dy, bed.r[i] + sc.f("mole.clearance")).touching;
+  }
+  granular::remove_discs(bed, drop);
+  const std::size_t b = bed.add_body();
+  bed.body(b)[granular::BX] = x0;
+  bed.body(b)[granular::BY] = y_base;
+  res.particles = bed.n;
+  granular::Simulation sim(model, {casing}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
+  granular::BedState& s = sim.state();
+  double mm = 0.0, mr = 0.0;
+  for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
+  mm /= static_cast<double>(s.n);
+  mr /= static_cast<double>(s.n);
+  const double ke_rest = sc.f("hammer.rest_tolerance") * mm * model.gravity * mr * static_cast<double>(s.n);
+  {
+    // settle with the standard wall's static reaction frozen into the absorbing wall
+    if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
+    const long nset = std::lround(sc.f("mole.settle_time") / sim.dt());
+    double quiet = 0.0;
+    for (long k = 0; k < nset; ++k) {
+      sim.step();
+      if (k % 20 == 0) {
+        quiet = sim.kinetic_energy() < ke_rest ? quiet + 20 * sim.dt() : 0.0;
+        if (quiet > sc.f("hammer.rest_window")) break;
+      }
+    }
+  }
+
+  mole::MoleIntegrator mole(ps);
+  mole::MoleState ms;
+  coupling::MoleCoupler coupler(sim, b, mole);
+  res.initial_depth = sc.f("mole.initial_depth");
+  const double dt = sim.dt();
+  const long sample_every = std::max(1L, std::lround(sc.f("hammer.sample_every") / dt));
+  const long nstrokes = sc.i("hammer.strokes");
+  const double t_max = sc.f("hammer.stroke_max_time"), t_min = sc.f("hammer.min_stroke_time");
+  const double v_rest = sc.f("hammer.rest_speed"), w_rest = sc.f("hammer.rest_window");
+  double depth_prev = res.initial_depth;
+  long step_count = 0;
+  for (long st = 1; st <= nstrokes; ++st) {
+    ms.t = 0.0;
+    mole.start_stroke(ms);
+    coupler.sync(ms);
+    const double z0 = ms.z_c;
+    const double bed_w0 = coupler.bed_work();
+    StrokeRecord rec;
+    rec.index = static_cast<int>(st);
+    double quiet = 0.0;
+    double t_st = 0.0;
+    long k = 0;
+    while (t_st < t_max) {
+      const double f = coupler.step(ms);
+      t_st += dt;
+      ++k;
+      ++step_count;
+      rec.recoil = std::max(rec.recoil, z0 - ms.z_c);
+      rec.v_peak = std::max(rec.v_peak, ms.v_c);
+      if (!std::isfinite(ms.z_c)) throw std::runtime_error("mole state became non-finite in stroke " + std::to_string(st));
+      if (k % sample_every == 0) {
+        res.t.push_back(static_cast<double>(st - 1) * 0.0 + s.t);
+        res.z_h.push_back(ms.z_h);
+        res.z_c.push_back(ms.z_c);
+        res.z_s.push_back(ms.z_s);
+        res.v_h.push_back(ms.v_h);
+        res.v_c.push_back(ms.v_c);
+        res.v_s.push_back(ms.v_s);
+        res.a_c.push_back(mole.casing_acceleration(ms, f));
+        res.f_bed.push_back(f);
+        res.stroke.push_back(static_cast<double>(st));
+      }
+      if (k % 10 == 0) {
+        const bool still = std::abs(ms.v_c) < v_rest && std::abs(ms.v_h - ms.v_c) < v_rest &&
+                           std::abs(ms.v_s - ms.v_c) < v_rest && sim.kinetic_energy() < ke_rest;
+        quiet = still ? quiet + 10 * dt : 0.0;
+        if (t_st >= t_min && quiet >= w_rest) { rec.at_rest = true; break; }
+      }
+    }
+    if (progress) progress(static_cast<double>(st), static_cast<double>(nstrokes), step_count);
+    const mole::EnergyLedger led = mole::energy_ledger(ps, ms);
+    rec.duration = t_st;
+    rec.depth = res.initial_depth + ms.z_c;
+    rec.progress = rec.depth - depth_prev;
+    depth_prev = rec.depth;
+    rec.released = led.released;
+    rec.d_kinetic = led.d_kinetic;
+    rec.d_brake = led.d_brake;
+    rec.damper = led.damper;
+    rec.impacts = led.impact;
+    rec.work_gravity = led.gravity;
+    rec.work_bed = -led.external;
+    rec.work_bed_bedside = -(coupler.bed_work() - bed_w0);
+    rec.closure = led.released > 0.0 ? std::abs(led.closure) / led.released : 0.0;
+    rec.max_overlap_fraction = max_overlap_near(sim, b, 0.02);
+    res.strokes.push_back(rec);
+  }
+  res.final_depth = depth_prev;
+  res.mean_progress = (res.final_depth - res.initial_depth) / static_cast<double>(nstrokes);
+  res.steps = step_count;
+  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return res;
+}
+
+void write_hammer(H5::Group& g, const HammerResult& r) {
+  h5::attr(g, "name", r.name);
+  h5::attr(g, "initial_depth_m", r.initial_depth);
+  h5::attr(g, "final_depth_m", r.final_depth);
+  h5::attr(g, "mean_progress_per_stroke_m", r.mean_progress);
+  h5::attr(g, "slice_fraction", r.slice_fraction);
+  auto col = [&](auto get) {
+    std::vector<double> v;
+    for (const auto& s : r.strokes) v.push_back(get(s));
+    return v;
+  };
+  H5::Group sg = h5::group(g, "strokes");
+  h5::write(sg, "index", col([](const StrokeRecord& s) { return double(s.index); }));
+  h5::write(sg, "depth_m", col([](const StrokeRecord& s) { return s.depth; }));
+  h5::write(sg, "progress_m", col([](const StrokeRecord& s) { return s.progress; }));
+  h5::write(sg, "recoil_m", col([](const StrokeRecord& s) { return s.recoil; }));
+  h5::write(sg, "casing_peak_velocity_mps", col([](const StrokeRecord& s) { return s.v_peak; }));
+  h5::write(sg, "energy_closure", col([](const StrokeRecord& s) { return s.closure; }));
+  h5::write(sg, "duration_s", col([](const StrokeRecord& s) { return s.duration; }));
+  h5::write(sg, "max_overlap_fraction", col([](const StrokeRecord& s) { return s.max_overlap_fraction; }));
+  H5::Group lg = h5::group(g, "ledger");
+  h5::attr(lg, "units", "J in the 2D slice (divide by slice_fraction for the whole mole)");
+  h5::write(lg, "released", col([](const StrokeRecord& s) { return s.released; }));
+  h5::write(lg, "kinetic", col([](const StrokeRecord& s) { return s.d_kinetic; }));
+  h5::write(lg, "brake_potential", col([](const StrokeRecord& s) { return s.d_brake; }));
+  h5::write(lg, "dissipation_internal", col([](const StrokeRecord& s) { return s.damper + s.impacts; }));
+  h5::write(lg, "work_bed", col([](const StrokeRecord& s) { return s.work_bed; }));
+  h5::write(lg, "work_bed_bedside", col([](const StrokeRecord& s) { return s.work_bed_bedside; }));
+  h5::write(lg, "work_gravity", col([](const StrokeRecord& s) { return s.work_gravity; }));
+  h5::write(lg, "closure", col([](const StrokeRecord& s) { return s.closure; }));
+  H5::Group tg = h5::group(g, "series");
+  h5::attr(tg, "units", "t s; z_* m (+ down, from the start); v_* m/s; a_casing m/s^2; force_bed N (slice, + down)");
+  h5::write(tg, "t", r.t);
+  h5::write(tg, "z_hammer", r.z_h);
+  h5::write(tg, "z_casing", r.z_c);
+  h5::write(tg, "z_suppressor", r.z_s);
+  h5::write(tg, "v_hammer", r.v_h);
+  h5::write(tg, "v_casing", r.v_c);
+  h5::write(tg, "v_suppressor", r.v_s);
+  h5::write(tg, "a_casing", r.a_c);
+  h5::write(tg, "force_bed", r.f_bed);
+  h5::write(tg, "stroke", r.stroke);
+}
+
+}  // namespace molesim::scenarios

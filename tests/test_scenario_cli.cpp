@@ -1,0 +1,207 @@
+// Scenario loading (scenarios/scenario.hpp) and the molesim binary's handling of bad input:
+// unknown keys, out-of-range values and wrong types are rejected with messages naming the key, the
+// value, the allowed range (and for unknown keys the closest valid key); the app prints one line on
+// stderr and exits with code 2.
+#include <catch2/catch.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "scenarios/scenario.hpp"
+
+using molesim::scenarios::InputError;
+using molesim::scenarios::Scenario;
+
+namespace {
+
+std::string error_of(const std::string& toml, const std::vector<std::string>& sets = {}) {
+  try {
+    Scenario::from_string(toml, sets);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+}  // namespace
+
+TEST_CASE("Scenario: unknown key names the key and the closest valid one", "[granular][scenario]") {
+  const std::string msg = error_of("[bed]\nwidht = 0.3\n");
+  INFO(msg);
+  CHECK(has(msg, "unknown key 'bed.widht'"));
+  CHECK(has(msg, "did you mean 'bed.width'"));
+  const std::string msg2 = error_of("[material]\neta_m = 1e4\n");
+  INFO(msg2);
+  CHECK(has(msg2, "'material.eta_m'"));
+  CHECK((has(msg2, "'material.eta_n'") || has(msg2, "'material.eta_t'")));
+  const std::string msg3 = error_of("", {"run.dtt=1e-5"});
+  INFO(msg3);
+  CHECK(has(msg3, "'run.dtt'"));
+  CHECK(has(msg3, "'run.dt'"));
+}
+
+TEST_CASE("Scenario: out-of-range values and wrong types name key, value and allowed range", "[granular][scenario]") {
+  {
+    const std::string msg = error_of("[bed]\nwidth = 100.0\n");
+    INFO(msg);
+    CHECK(has(msg, "bed.width"));
+    CHECK(has(msg, "100"));
+    CHECK(has(msg, "[0.005, 10]"));
+  }
+  {
+    const std::string msg = error_of("[material]\nmu = -0.5\n");
+    INFO(msg);
+    CHECK(has(msg, "material.mu"));
+    CHECK(has(msg, "-0.5"));
+    CHECK(has(msg, "[0, 10]"));
+  }
+  {
+    const std::string msg = error_of("[bed]\nparticles = \"many\"\n");
+    INFO(msg);
+    CHECK(has(msg, "bed.particles"));
+    CHECK(has(msg, "\"many\""));
+    CHECK(has(msg, "an integer in [10, "));
+  }
+  {
+    const std::string msg = error_of("[bed]\nparticles = 1.5\n");  // a float where an integer is needed
+    INFO(msg);
+    CHECK(has(msg, "bed.particles"));
+    CHECK(has(msg, "1.5"));
+  }
+  {
+    const std::string msg = error_of("[bed]\nbottom = \"soft\"\n");
+    INFO(msg);
+    CHECK(has(msg, "bed.bottom"));
+    CHECK(has(msg, "\"soft\""));
+    CHECK(has(msg, "\"absorbing\""));
+    CHECK(has(msg, "\"standard\""));
+  }
+  {
+    const std::string msg = error_of("", {"material.k=-1"});
+    INFO(msg);
+    CHECK(has(msg, "material.k"));
+    CHECK(has(msg, "-1"));
+    CHECK(has(msg, "[0.001, 1e+09]"));
+  }
+  {
+    const std::string msg = error_of("[bed\nwidth = 0.1\n");  // TOML syntax error: line reported
+    INFO(msg);
+    CHECK(has(msg, "TOML syntax error"));
+  }
+}
+
+TEST_CASE("Scenario: --set overrides the file, and valid files load", "[granular][scenario]") {
+  const std::string toml = "[bed]\nwidth = 0.2\nparticles = 500\n[material]\ndamping = \"always\"\n";
+  const Scenario a = Scenario::from_string(toml);
+  CHECK(a.f("bed.width") == 0.2);
+  CHECK(a.i("bed.particles") == 500);
+  CHECK(a.s("material.damping") == "always");
+  CHECK(a.f("material.k") == Scenario::defaults().f("material.k"));  // untouched key keeps its default
+  const Scenario b = Scenario::from_string(toml, {"bed.width=0.3", "material.damping=loading", "run.integrator=\"verlet\""});
+  CHECK(b.f("bed.width") == 0.3);
+  CHECK(b.i("bed.particles") == 500);
+  CHECK(b.s("material.damping") == "loading");
+  CHECK(b.s("run.integrator") == "verlet");
+  // the resolved scenario round-trips
+  const Scenario c = Scenario::from_string(b.to_toml());
+  CHECK(c.f("bed.width") == 0.3);
+  CHECK(c.s("run.integrator") == "verlet");
+  CHECK_THROWS_AS(Scenario::from_string("", {"bed.width"}), InputError);  // no '='
+}
+
+namespace {
+
+struct Run {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct TempDir {
+  std::filesystem::path p;
+  TempDir() {
+    p = std::filesystem::temp_directory_path() / ("molesim_cli_test_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(p);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(p, ec);
+  }
+};
+
+Run run_molesim(const TempDir& d, const std::string& args) {
+  const std::string out = (d.p / "stdout.txt").string(), err = (d.p / "stderr.txt").string();
+  const std::string cmd = std::string("'") + MOLESIM_BINARY + "' " + args + " >'" + out + "' 2>'" + err + "'";
+  const int rc = std::system(cmd.c_str());
+  Run r;
+  r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+long lines(const std::string& s) {
+  long n = 0;
+  for (char ch : s) n += ch == '\n';
+  if (!s.empty() && s.back() != '\n') ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("molesim binary: bad scenario file -> exit 2 and one line on stderr naming the key", "[granular][scenario][cli]") {
+  TempDir d;
+  const std::string bad = (d.p / "bad.toml").string();
+  std::ofstream(bad) << "[bed]\nparticles = 300\nwidht = 0.03\n";
+  for (const std::string sub : {"check", "impact"}) {
+    const std::string args = sub + " '" + bad + "'" + (sub == "impact" ? " --quiet --no-plot --out '" + (d.p / "out").string() + "'" : "");
+    const Run r = run_molesim(d, args);
+    INFO(sub << ": stderr = " << r.err);
+    CHECK(r.code == 2);
+    CHECK(lines(r.err) == 1);
+    CHECK(has(r.err, "bed.widht"));
+    CHECK(has(r.err, "bed.width"));
+  }
+  // out of range through --set on a valid file
+  const std::string good = (d.p / "good.toml").string();
+  std::ofstream(good) << "[bed]\nparticles = 300\n";
+  const Run r = run_molesim(d, "check '" + good + "' --set bed.gravity=1000");
+  INFO("stderr = " << r.err);
+  CHECK(r.code == 2);
+  CHECK(lines(r.err) == 1);
+  CHECK(has(r.err, "bed.gravity"));
+  CHECK(has(r.err, "1000"));
+  CHECK(has(r.err, "[0, 100]"));
+  // and the valid file with a valid --set is accepted and resolved
+  const Run ok = run_molesim(d, "check '" + good + "' --set bed.gravity=3.71");
+  INFO("stderr = " << ok.err);
+  CHECK(ok.code == 0);
+  CHECK(has(ok.out, "gravity = 3.71"));
+  CHECK(has(ok.out, "particles = 300"));
+}
+
+TEST_CASE("molesim binary: missing scenario file -> exit 2, one line naming the file", "[granular][scenario][cli]") {
+  TempDir d;
+  const std::string missing = (d.p / "no_such_scenario.toml").string();
+  for (const std::string sub : {"check", "impact"}) {
+    const std::string args = sub + " '" + missing + "'" + (sub == "impact" ? " --quiet --no-plot --out '" + (d.p / "out").string() + "'" : "");
+    const Run r = run_molesim(d, args);
+    INFO(sub << ": stderr = " << r.err);
+    CHECK(r.code == 2);
+    CHECK(lines(r.err) == 1);
+    CHECK(has(r.err, "no_such_scenario.toml"));
+  }
+}

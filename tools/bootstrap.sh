@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Set up a fresh Debian 12 machine, build molesim (Release, build/molesim), then either run the main
+# job or the whole test suite.   Usage:  bash tools/bootstrap.sh run|test|build
+set -euo pipefail
+cd "$(dirname "$0")/.."
+what="${1:-run}"
+
+PKGS=(cmake ninja-build g++ pkg-config libeigen3-dev libsundials-dev libboost-dev libhdf5-dev hdf5-tools
+      catch2 nlohmann-json3-dev libcli11-dev libtomlplusplus-dev libbenchmark-dev libopenmpi-dev openmpi-bin
+      python3-numpy python3-matplotlib python3-h5py)
+missing=()
+for p in "${PKGS[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  echo "== installing: ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+echo "== building (Release) in build/"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j "$(nproc)"
+
+case "$what" in
+  run)
+    main="${MOLESIM_MAIN:-hammer}"
+    if [ "$main" = hammer ] && grep -q '"hammer"' app/main.cpp; then
+      ./build/molesim hammer scenarios/hammering.toml --out out/hammering
+    else
+      ./build/molesim tips scenarios/tip_study.toml --out out/tip_study
+    fi ;;
+  test)
+    cd build && ctest --output-on-failure -j 2 --timeout 1500 ;;
+  build) ;;
+  *) echo "usage: bash tools/bootstrap.sh run|test|build" >&2; exit 2 ;;
+esac
