@@ -53,7 +53,7 @@ std::vector<KeySpec> make_schema() {
       F("bed.skin", 0.3e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list"),
       B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed and material parameter and the seed)"),
       // ---- grain contact law
-      F("material.k", 1e3, 1e-3, 1e9, "N/m", "normal stiffness k of Eq. 3 (paper 1e3)"),
+      F("material.k", 1.5e3, 1e-3, 1e9, "N/m", "normal stiffness k of Eq. 3 (paper 1e3; default: our fit to the steel-ball drop, docs/calibration.md)"),
       F("material.eta_n", 1e4, 0.0, 1e8, "1/s", "normal damping eta_n of Eq. 3 (paper 1e4)"),
       F("material.eta_t", 8e3, 0.0, 1e8, "1/s", "tangential viscous constant eta_t of Eq. 4 (paper 8e3)"),
       F("material.mu", 0.674, 0.0, 10.0, "", "Coulomb friction coefficient of Eq. 4 (paper 0.674)"),
