@@ -167,7 +167,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       rec.v_peak = std::max(rec.v_peak, ms.v_c);
       if (!std::isfinite(ms.z_c)) throw std::runtime_error("mole state became non-finite in stroke " + std::to_string(st));
       if (k % sample_every == 0) {
-        res.t.push_back(static_cast<double>(st - 1) * 0.0 + s.t);
+        res.t.push_back(s.t);
         res.z_h.push_back(ms.z_h);
         res.z_c.push_back(ms.z_c);
         res.z_s.push_back(ms.z_s);

@@ -28,11 +28,12 @@ std::string fmt(double v) {
   os << v;
   return os.str();
 }
+std::string fmt_int(double v) { return std::to_string(static_cast<long long>(v)); }  // e.g. a seed's 4294967295
 
 std::string allowed(const KeySpec& k) {
   switch (k.type) {
     case KType::Float: return "a number in [" + fmt(k.min) + ", " + fmt(k.max) + "]" + (k.unit.empty() ? "" : " " + k.unit);
-    case KType::Int: return "an integer in [" + fmt(k.min) + ", " + fmt(k.max) + "]";
+    case KType::Int: return "an integer in [" + fmt_int(k.min) + ", " + fmt_int(k.max) + "]";
     case KType::Bool: return "true or false";
     case KType::FloatList: return "a list of numbers in [" + fmt(k.min) + ", " + fmt(k.max) + "]" + (k.unit.empty() ? "" : " " + k.unit);
     case KType::String: {

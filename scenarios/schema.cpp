@@ -68,6 +68,8 @@ std::vector<KeySpec> make_schema() {
       I("penetrator.ogive_segments", 24, 2, 1000, "", "chords per ogive flank"),
       F("penetrator.radius", 0.0122, 1e-4, 1.0, "m", "disc/ball radius (shape = disc)"),
       F("penetrator.mass", 0.1, 1e-6, 1e3, "kg", "penetrator mass (paper gives none; ours: 100 g, 3D-equivalent like the discs)"),
+      S("penetrator.mass_mode", "fixed", {"fixed", "density"}, "fixed: every penetrator has penetrator.mass; density: mass = penetrator.areal_density x its 2D area (a solid tip: sharper cones are longer, hence heavier)"),
+      F("penetrator.areal_density", 35.0, 1e-3, 1e6, "kg/m^2", "2D areal density for mass_mode = density (35: ~2x the bed's ~16 kg/m^2; a 60 deg tip weighs 20 g)"),
       F("penetrator.speed", 3.6, 0.0, 1e3, "m/s", "downward impact speed (paper gives none for tips; 3.6 m/s as the ball drop)"),
       F("penetrator.gap", 1e-3, 0.0, 1.0, "m", "initial gap between the penetrator's lowest point and the free surface"),
       F("penetrator.x", 0.5, 0.0, 1.0, "", "horizontal position as a fraction of the bed width"),

@@ -9,7 +9,9 @@
 #include <sstream>
 
 #include "coupling/penetrator.hpp"
+#include "granular/body_contact.hpp"
 #include "granular/forces.hpp"
+#include <numbers>
 #include "scenarios/h5.hpp"
 
 namespace molesim::scenarios {
@@ -68,17 +70,26 @@ mole::TipSpec tip_spec(const Scenario& sc) {
 
 granular::Body penetrator_body(const Scenario& sc) {
   const auto motion = sc.s("penetrator.motion") == "free" ? granular::BodyMotion::Free : granular::BodyMotion::Vertical;
-  if (sc.s("penetrator.shape") == "disc")
-    return coupling::make_disc_body(sc.f("penetrator.radius"), sc.f("penetrator.mass"), sc.f("penetrator.mu"),
-                                    sc.f("penetrator.k_factor"), motion);
+  const bool by_density = sc.s("penetrator.mass_mode") == "density";
+  if (sc.s("penetrator.shape") == "disc") {
+    const double R = sc.f("penetrator.radius");
+    const double mass = by_density ? sc.f("penetrator.areal_density") * std::numbers::pi * R * R : sc.f("penetrator.mass");
+    return coupling::make_disc_body(R, mass, sc.f("penetrator.mu"), sc.f("penetrator.k_factor"), motion);
+  }
   const mole::TipSpec t = tip_spec(sc);
   try {
     mole::validate(t);
   } catch (const std::invalid_argument& e) {
     throw InputError(std::string("penetrator: ") + e.what());
   }
-  return coupling::make_tip_body(t, sc.f("penetrator.base_height"), sc.f("penetrator.mass"), sc.f("penetrator.mu"),
-                                 sc.f("penetrator.k_factor"), motion);
+  granular::Body b = coupling::make_tip_body(t, sc.f("penetrator.base_height"), sc.f("penetrator.mass"),
+                                             sc.f("penetrator.mu"), sc.f("penetrator.k_factor"), motion);
+  if (by_density) {
+    const double m0 = b.mass;
+    b.mass = sc.f("penetrator.areal_density") * granular::polygon_area(b.vertices);
+    b.inertia *= b.mass / m0;
+  }
+  return b;
 }
 
 double lowest_point_offset(const granular::Body& b) {

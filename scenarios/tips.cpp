@@ -45,7 +45,7 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
     if (kind == "cone") one.set_value("penetrator.angle_deg", angle, "tips");
     ImpactResult r = run_impact(one, bed, penetrator_body(one), false, progress);
     nlohmann::json j = {{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
-                        {"tip_length_m", r.tip_length}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped},
+                        {"tip_length_m", r.tip_length}, {"mass_kg", penetrator_body(one).mass}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped},
                         {"steps", r.steps}, {"wall_s", r.wall_s}};
     j["angle_deg"] = kind == "cone" ? nlohmann::json(angle) : nlohmann::json(nullptr);
     tips.push_back(j);
