@@ -33,6 +33,7 @@ class Simulation {
   const BedModel& model() const { return model_; }
   const std::vector<Body>& bodies() const { return bodies_; }
   BedState& state() { return s_; }
+  const BedState& state() const { return s_; }
   double dt() const { return dt_; }
   Integrator integrator() const { return integ_; }
   long steps() const { return steps_; }

@@ -38,7 +38,7 @@ mole::MoleParams mole_params(const Scenario& sc) {
 
 // Largest overlap / radius of grains touching the casing or each other within `reach` of it.
 double max_overlap_near(const granular::Simulation& sim, std::size_t b, double reach) {
-  const granular::BedState& s = const_cast<granular::Simulation&>(sim).state();
+  const granular::BedState& s = sim.state();
   const auto& body = sim.bodies()[b];
   const double* bq = s.body(b);
   const auto& nl = sim.neighbors();
