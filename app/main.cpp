@@ -78,6 +78,27 @@ json base_summary(const Scenario& sc, const std::string& command, const BedInfo&
           {"bed_relax_converged", bi.relax.converged}, {"bed_build_wall_s", bi.build_wall_s}};
 }
 
+
+// Penetration phase (Ciamarra et al. 2004: nearly constant deceleration): least-squares line through
+// v(t) over the samples with 0.2 v0 < v < 0.8 v0 before the first stop; deceleration = -slope, and R^2.
+json penetration_fit(const ImpactResult& r) {
+  if (r.velocity.empty()) return nullptr;
+  const double v0 = r.velocity.front();
+  double n = 0, st = 0, sv = 0, stt = 0, stv = 0, svv = 0, t0 = -1, t1 = -1;
+  for (std::size_t k = 0; k < r.t.size(); ++k) {
+    const double v = r.velocity[k];
+    if (v <= 0.2 * v0) break;
+    if (v >= 0.8 * v0) continue;
+    if (t0 < 0) t0 = r.t[k];
+    t1 = r.t[k];
+    n += 1; st += r.t[k]; sv += v; stt += r.t[k] * r.t[k]; stv += r.t[k] * v; svv += v * v;
+  }
+  if (n < 3) return nullptr;
+  const double cov = stv - st * sv / n, vt = stt - st * st / n, vv = svv - sv * sv / n;
+  const double slope = cov / vt;
+  return {{"from_s", t0}, {"to_s", t1}, {"deceleration_mps2", -slope}, {"r_squared", vv > 0 ? cov * cov / (vt * vv) : 1.0}};
+}
+
 int cmd_impact(const Common& o) {
   const auto t0 = std::chrono::steady_clock::now();
   Scenario sc = Scenario::load_file(o.scenario, o.sets);
@@ -96,6 +117,7 @@ int cmd_impact(const Common& o) {
     f.commit();
   }
   json s = base_summary(sc, "impact", bi);
+  s["penetration_phase"] = penetration_fit(r);
   s.update({{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
             {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"particles", r.particles}, {"steps", r.steps},
             {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});

@@ -200,6 +200,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.work_bed = -led.external;
     rec.work_bed_bedside = -(coupler.bed_work() - bed_w0);
     rec.closure = led.released > 0.0 ? std::abs(led.closure) / led.released : 0.0;
+    rec.closure_J = led.closure;
     rec.max_overlap_fraction = max_overlap_near(sim, b, 0.02);
     res.strokes.push_back(rec);
   }
@@ -239,7 +240,8 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::write(lg, "work_bed", col([](const StrokeRecord& s) { return s.work_bed; }));
   h5::write(lg, "work_bed_bedside", col([](const StrokeRecord& s) { return s.work_bed_bedside; }));
   h5::write(lg, "work_gravity", col([](const StrokeRecord& s) { return s.work_gravity; }));
-  h5::write(lg, "closure", col([](const StrokeRecord& s) { return s.closure; }));
+  h5::write(lg, "closure", col([](const StrokeRecord& s) { return s.closure_J; }));
+  h5::write(lg, "closure_relative", col([](const StrokeRecord& s) { return s.closure; }));
   H5::Group tg = h5::group(g, "series");
   h5::attr(tg, "units", "t s; z_* m (+ down, from the start); v_* m/s; a_casing m/s^2; force_bed N (slice, + down)");
   h5::write(tg, "t", r.t);

@@ -24,6 +24,7 @@ struct StrokeRecord {
   double work_gravity = 0.0, work_bed = 0.0;  // work_bed = work done BY the casing ON the bed (= -W_ext)
   double work_bed_bedside = 0.0;              // the same from the bed's own accumulator
   double closure = 0.0;                       // |E_rel - sum| / E_rel
+  double closure_J = 0.0;                     // E_rel - sum (J, slice)
   double max_overlap_fraction = 0.0;          // largest grain overlap / radius near the casing at the end
 };
 
