@@ -137,6 +137,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   }
 
   mole::MoleIntegrator mole(ps);
+  const mole::MoleGeometry geom = mole::geometry(ps);
   mole::MoleState ms;
   coupling::MoleCoupler coupler(sim, b, mole);
   res.initial_depth = sc.f("mole.initial_depth");
@@ -174,7 +175,14 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         res.v_h.push_back(ms.v_h);
         res.v_c.push_back(ms.v_c);
         res.v_s.push_back(ms.v_s);
-        res.a_c.push_back(mole.casing_acceleration(ms, f));
+        const double ac = mole.casing_acceleration(ms, f);
+        const double fd = ps.k_drive * mole::drive_compression(ps, ms);
+        const double fb = -ps.k_brake * ((ms.z_s - ms.z_c) - geom.brake_rest) - ps.c_brake * (ms.v_s - ms.v_c);
+        res.a_c.push_back(ac);
+        res.a_h.push_back(ms.hammer_on_anvil ? ac : fd / ps.m_hammer + ps.gravity);
+        res.a_s.push_back(ms.suppressor_on_stop ? ac : (fb - fd) / ps.m_suppressor + ps.gravity);
+        res.f_drive.push_back(fd);
+        res.f_brake.push_back(fb);
         res.f_bed.push_back(f);
         res.stroke.push_back(static_cast<double>(st));
       }
@@ -243,7 +251,7 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::write(lg, "closure", col([](const StrokeRecord& s) { return s.closure_J; }));
   h5::write(lg, "closure_relative", col([](const StrokeRecord& s) { return s.closure; }));
   H5::Group tg = h5::group(g, "series");
-  h5::attr(tg, "units", "t s; z_* m (+ down, from the start); v_* m/s; a_casing m/s^2; force_bed N (slice, + down)");
+  h5::attr(tg, "units", "t s; z_* m (+ down, from the start); v_* m/s; a_* m/s^2; force_* N (slice): force_bed on the casing + down, force_drive spring force + pushing the hammer forward, force_brake on the suppressor + forward");
   h5::write(tg, "t", r.t);
   h5::write(tg, "z_hammer", r.z_h);
   h5::write(tg, "z_casing", r.z_c);
@@ -252,6 +260,10 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::write(tg, "v_casing", r.v_c);
   h5::write(tg, "v_suppressor", r.v_s);
   h5::write(tg, "a_casing", r.a_c);
+  h5::write(tg, "a_hammer", r.a_h);
+  h5::write(tg, "a_suppressor", r.a_s);
+  h5::write(tg, "force_drive", r.f_drive);
+  h5::write(tg, "force_brake", r.f_brake);
   h5::write(tg, "force_bed", r.f_bed);
   h5::write(tg, "stroke", r.stroke);
 }

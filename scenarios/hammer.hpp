@@ -39,7 +39,10 @@ struct HammerResult {
   std::vector<StrokeRecord> strokes;
   // time series (sampled): t, positions (m, + down, relative to the start), velocities, casing
   // acceleration, bed force on the casing (N, slice, + down), stroke index
-  std::vector<double> t, z_h, z_c, z_s, v_h, v_c, v_s, a_c, f_bed, stroke;
+  // acceleration and internal forces of all three bodies: drive spring (+ pushes the hammer forward),
+  // brake spring + damper (on the suppressor, + forward); accelerations exclude impact impulses and a
+  // body merged with the casing (resting contact) moves with it
+  std::vector<double> t, z_h, z_c, z_s, v_h, v_c, v_s, a_h, a_c, a_s, f_bed, f_drive, f_brake, stroke;
 };
 
 // The bed for the mole (same cache as the impact beds).
