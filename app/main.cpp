@@ -292,6 +292,7 @@ int main(int argc, char** argv) {
     ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
     ::execv("/proc/self/exe", argv);  // on failure, just continue with the default policy
   }
+  H5::Exception::dontPrint();  // HDF5 errors are reported once, as one line, by the handlers below
   CLI::App app{"molesim: a planetary mole penetrator in a 2D DEM granular bed"};
   app.require_subcommand(1);
   Common impact_o, tips_o, hammer_o;

@@ -214,7 +214,9 @@ void build_body_candidates(const BedModel& model, const Body& body, std::size_t 
   const double X = bq[BX], Y = bq[BY];
   double rmax = 0.0;
   for (double r : s.r) rmax = std::max(rmax, r);
-  const double reach = body.bounding_radius() + rmax + model.body_skin;
+  const double brad = body.bounding_radius();
+  const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
+  const double reach = brad + rmax + model.body_skin;
   const double box = reach + 0.5 * model.skin;  // discs moved < skin/2 since the grid was built
   const CellGrid& g = nl.grid;
   const int cy0 = g.cell_y(Y - box), cy1 = g.cell_y(Y + box);
@@ -234,8 +236,10 @@ void build_body_candidates(const BedModel& model, const Body& body, std::size_t 
       for (std::uint32_t m = g.start[c]; m < g.start[c + 1]; ++m) {
         const std::uint32_t i = g.items[m];
         const double dx = wrap_dx(x[i] - X, model.width), dy = y[i] - Y;
-        const double lim = body.bounding_radius() + s.r[i] + model.body_skin;
-        if (dx * dx + dy * dy < lim * lim) cand.push_back(i);
+        const double lim = brad + s.r[i] + model.body_skin;
+        if (dx * dx + dy * dy >= lim * lim) continue;
+        // exact test against the shape grown by the skin (a long casing's bounding circle holds the whole bed)
+        if (disc_vs_body(body, cs * dx + sn * dy, -sn * dx + cs * dy, s.r[i] + model.body_skin).touching) cand.push_back(i);
       }
     }
   }

@@ -49,6 +49,8 @@ TimeStepLimits time_step_limits(const BedModel& model, const std::vector<Species
   std::vector<Cand> cands;
   cands.push_back({"grain-grain", model.grain.k, 0.5 * m_min});
   cands.push_back({"grain-wall", model.grain.k, m_min});
+  if (model.bottom.kind == BottomKind::Absorbing)  // beyond the backstop, Eq. 10's k_w and the backstop's k act together
+    cands.push_back({"grain-absorbing wall", model.bottom.k_absorb + model.grain.k, m_min});
   for (const auto& b : bodies) {
     const double mb = b.motion == BodyMotion::Prescribed ? 1e300 : b.mass;
     cands.push_back({"body '" + b.name + "'-grain", b.k_factor * model.grain.k, 1.0 / (1.0 / m_min + 1.0 / mb)});

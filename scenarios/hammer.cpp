@@ -105,6 +105,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const double surface = granular::free_surface_near(bed, model.width, x0, 0.03);
   const double L = mole::tip_length(tip);
   const double y_base = surface - sc.f("mole.initial_depth") + L;
+  if (2.0 * (0.5 * tip.base_width + 2e-3) >= model.width)
+    throw InputError("mole.diameter = " + std::to_string(tip.base_width) + " m: the casing must be narrower than bed.width = " +
+                     std::to_string(model.width) + " m minus two grains");
+  if (surface - sc.f("mole.initial_depth") <= model.bottom.y + 0.01)
+    throw InputError("mole.initial_depth = " + std::to_string(sc.f("mole.initial_depth")) + " m: the tip would be within 1 cm of the bottom of a " +
+                     std::to_string(surface) + " m deep bed; allowed: initial_depth < " + std::to_string(surface - 0.01) + " m");
   std::vector<bool> drop(bed.n, false);
   for (std::size_t i = 0; i < bed.n; ++i) {
     const double dx = granular::wrap_dx(bed.x()[i] - x0, model.width), dy = bed.y()[i] - y_base;
@@ -115,6 +121,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   bed.body(b)[granular::BX] = x0;
   bed.body(b)[granular::BY] = y_base;
   res.particles = bed.n;
+  if (bed.n < 10) throw InputError("bed.particles = " + std::to_string(sc.i("bed.particles")) + ": fewer than 10 discs remain around the mole");
   granular::Simulation sim(model, {casing}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
   granular::BedState& s = sim.state();
   double mm = 0.0, mr = 0.0;

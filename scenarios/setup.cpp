@@ -154,6 +154,8 @@ bool load_bed(const std::string& path, const std::string& key, granular::BedStat
     if (h5::attr_str(g, "key") != key) return false;
     const auto x = h5::read(g, "x"), y = h5::read(g, "y"), r = h5::read(g, "r"), m = h5::read(g, "m");
     const auto sp = h5::read_int(g, "species"), id = h5::read_int(g, "id");
+    const std::size_t n = x.size();
+    if (y.size() != n || r.size() != n || m.size() != n || sp.size() != n || id.size() != n || n == 0) return false;
     s.resize(x.size(), 0);
     for (std::size_t i = 0; i < x.size(); ++i) {
       granular::set_disc(s, i, {r[i], m[i]}, static_cast<std::uint8_t>(sp[i]), inertia_factor);
@@ -227,6 +229,12 @@ std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const
     const double dx = granular::wrap_dx(s.x()[i] - x0, m.width);
     if (std::abs(dx) < half + s.r[i]) top = std::max(top, s.y()[i] + s.r[i]);
   }
+  double rmax = 0.0;
+  for (double r : s.r) rmax = std::max(rmax, r);
+  if (2.0 * (half + rmax) >= m.width)
+    throw InputError("bed.width = " + std::to_string(m.width) + " m: the penetrator (" + std::to_string(2.0 * half) +
+                     " m wide) must be narrower than the periodic box minus a grain; allowed: bed.width > " +
+                     std::to_string(2.0 * (half + rmax)) + " m");
   if (top < -1e299) top = 0.0;
   const double surf = granular::free_surface_near(s, m.width, x0, 0.025);
   if (surface_y) *surface_y = surf;

@@ -9,7 +9,11 @@ namespace molesim::scenarios {
 
 std::vector<std::pair<std::string, double>> tip_list(const Scenario& sc) {
   std::vector<std::pair<std::string, double>> out;
-  for (double a : sc.fl("tips.angles_deg")) out.emplace_back("cone", a);
+  for (double a : sc.fl("tips.angles_deg")) {
+    const bool dup = std::any_of(out.begin(), out.end(), [&](const auto& p) { return p.second == a; });
+    if (dup) throw InputError("tips.angles_deg: angle " + std::to_string(a) + " is listed twice; allowed: distinct angles");
+    out.emplace_back("cone", a);
+  }
   if (sc.b("tips.ogive")) {
     const bool has25 = std::any_of(out.begin(), out.end(), [](const auto& p) { return p.second == 25.0; });
     if (!has25) out.emplace_back("cone", 25.0);
