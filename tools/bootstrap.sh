@@ -23,11 +23,11 @@ cmake --build build -j "$(nproc)"
 
 case "$what" in
   run)
-    main="${MOLESIM_MAIN:-hammer}"
-    if [ "$main" = hammer ] && grep -q '"hammer"' app/main.cpp; then
-      ./build/molesim hammer scenarios/hammering.toml --out out/hammering
-    else
+    # the main job: the hammering scenario (MOLESIM_MAIN=tips runs the single-impact tip study instead)
+    if [ "${MOLESIM_MAIN:-hammer}" = tips ]; then
       ./build/molesim tips scenarios/tip_study.toml --out out/tip_study
+    else
+      ./build/molesim hammer scenarios/hammering.toml --out out/hammering
     fi ;;
   test)
     cd build && ctest --output-on-failure -j 2 --timeout 1500 ;;
