@@ -267,6 +267,22 @@ int cmd_hammer(const Common& o) {
         disagree.push_back({{"sharper_deg", cones[k].first}, {"blunter_deg", cones[k - 1].first},
                             {"progress_sharper_m", cones[k].second}, {"progress_blunter_m", cones[k - 1].second}});
     s["ranking_agrees_with_single_impact"] = disagree.empty();
+    // single impact: the ogive goes about as deep as the 25 deg cone (paper Fig. 13); over many strokes?
+    const HammerResult* og = nullptr;
+    const HammerResult* c25 = nullptr;
+    for (const auto& r : runs) {
+      if (r.name == "ogive") og = &r;
+      if (r.name == "cone25") c25 = &r;
+    }
+    if (og && c25) {
+      json o = {{"ogive_progress_m", og->mean_progress}, {"cone25_progress_m", c25->mean_progress},
+                {"ratio", og->mean_progress / c25->mean_progress}};
+      // the cone whose progress is closest to the ogive's
+      double best = 1e300;
+      for (const auto& c : cones)
+        if (std::abs(c.second - og->mean_progress) < best) { best = std::abs(c.second - og->mean_progress); o["closest_cone_deg"] = c.first; }
+      s["ogive_vs_cone25"] = o;
+    }
     s["ranking_disagreements"] = disagree;
   }
   s["wall_s"] = wall;

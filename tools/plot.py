@@ -811,7 +811,48 @@ def fig_energy_ledger(out, f):
     out.save(fig, "energy_ledger.png")
 
 
+def fig_hammer_tips(out, f):
+    """hammer.compare_tips: depth vs stroke of every tip, and mean progress per stroke vs cone angle."""
+    tg = get_group(f, "tips")
+    if tg is None:
+        raise Skip("no /tips group")
+    rows = []
+    for name in tg.keys():
+        g = tg[name]
+        depth = get_data(g, "strokes/depth_m", 1)
+        if depth is None:
+            continue
+        d0 = get_float(g, "initial_depth_m", depth[0])
+        rows.append((name, np.concatenate([[d0], depth]), get_float(g, "mean_progress_per_stroke_m")))
+    if not rows:
+        raise Skip("no tip has strokes/depth_m")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for k, (name, depth, _) in enumerate(rows):
+        a1.plot(np.arange(len(depth)), 1e3 * depth, "-o", ms=3, color="C%d" % (k % 10), label=name)
+    a1.invert_yaxis()
+    a1.set_xlabel("stroke")
+    a1.set_ylabel("tip depth (mm)")
+    a1.set_title("hammering: depth vs stroke per tip")
+    a1.legend(fontsize=8)
+    cones = [(float(n[4:]), m) for n, _, m in rows if n.startswith("cone")]
+    cones.sort()
+    if cones:
+        a2.plot([c[0] for c in cones], [1e3 * c[1] for c in cones], "o-", label="cones")
+    for n, _, m in rows:
+        if not n.startswith("cone"):
+            a2.axhline(1e3 * m, ls="--", color="k", label=n)
+    a2.set_xlabel("cone angle (deg)")
+    a2.set_ylabel("mean progress per stroke (mm)")
+    a2.set_title("multi-cycle tip comparison")
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    out.save(fig, "hammer_tips.png")
+
+
 def run_hammer(out, f, d):
+    if get_group(f, "tips") is not None:
+        attempt(out, "hammer_tips.png", fig_hammer_tips, f)
+        return
     attempt(out, "staircase.png", fig_staircase, f)
     attempt(out, "stroke_motion.png", fig_stroke_motion, f)
     attempt(out, "energy_ledger.png", fig_energy_ledger, f)
