@@ -275,13 +275,13 @@ int cmd_hammer(const Common& o) {
       if (r.name == "cone25") c25 = &r;
     }
     if (og && c25) {
-      json o = {{"ogive_progress_m", og->mean_progress}, {"cone25_progress_m", c25->mean_progress},
+      json oc = {{"ogive_progress_m", og->mean_progress}, {"cone25_progress_m", c25->mean_progress},
                 {"ratio", og->mean_progress / c25->mean_progress}};
       // the cone whose progress is closest to the ogive's
       double best = 1e300;
       for (const auto& c : cones)
-        if (std::abs(c.second - og->mean_progress) < best) { best = std::abs(c.second - og->mean_progress); o["closest_cone_deg"] = c.first; }
-      s["ogive_vs_cone25"] = o;
+        if (std::abs(c.second - og->mean_progress) < best) { best = std::abs(c.second - og->mean_progress); oc["closest_cone_deg"] = c.first; }
+      s["ogive_vs_cone25"] = oc;
     }
     s["ranking_disagreements"] = disagree;
   }
