@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -99,30 +100,52 @@ json penetration_fit(const ImpactResult& r) {
   return {{"from_s", t0}, {"to_s", t1}, {"deceleration_mps2", -slope}, {"r_squared", vv > 0 ? cov * cov / (vt * vv) : 1.0}};
 }
 
-int cmd_impact(const Common& o) {
-  const auto t0 = std::chrono::steady_clock::now();
-  Scenario sc = Scenario::load_file(o.scenario, o.sets);
+// What every run command does first: load and validate the scenario, create DIR, build or load the bed.
+struct Prepared {
+  Scenario sc;
+  molesim::granular::BedState bed;
+  BedInfo bed_info;
+  std::chrono::steady_clock::time_point t0;
+};
+
+Prepared prepare(const Common& o) {
+  Prepared p{Scenario::load_file(o.scenario, o.sets), {}, {}, std::chrono::steady_clock::now()};
   prepare_out(o.out);
-  BedInfo bi;
-  auto bed = make_bed(sc, &bi, !o.quiet);
-  const auto body = penetrator_body(sc);
-  ImpactResult r = run_impact(sc, bed, body, false, progress_fn(o.quiet));
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  p.bed = make_bed(p.sc, &p.bed_info, !o.quiet);
+  return p;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// results.h5 (scenario and command attributes + the command's groups), summary.json, scenario.toml;
+// each written under a temporary name and renamed.
+void write_outputs(const Common& o, const Scenario& sc, const std::string& command,
+                   const std::function<void(H5::Group&)>& groups, const json& summary) {
   {
     h5::AtomicH5 f(o.out + "/results.h5");
     H5::Group root = f.root();
     h5::attr(root, "scenario", sc.to_toml());
-    h5::attr(root, "command", "impact");
-    write_impact(root, r);
+    h5::attr(root, "command", command);
+    groups(root);
     f.commit();
   }
-  json s = base_summary(sc, "impact", bi);
+  h5::write_text_atomic(o.out + "/summary.json", summary.dump(2) + "\n");
+  h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
+}
+
+int cmd_impact(const Common& o) {
+  Prepared p = prepare(o);
+  const Scenario& sc = p.sc;
+  ImpactResult r = run_impact(sc, p.bed, penetrator_body(sc), false, progress_fn(o.quiet));
+  const double wall = seconds_since(p.t0);
+  json s = base_summary(sc, "impact", p.bed_info);
   s["penetration_phase"] = penetration_fit(r);
   s.update({{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
             {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"particles", r.particles}, {"steps", r.steps},
             {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});
-  h5::write_text_atomic(o.out + "/summary.json", s.dump(2) + "\n");
-  h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
+  write_outputs(o, sc, "impact", [&](H5::Group& root) { write_impact(root, r); }, s);
   if (!o.quiet)
     std::printf("%s: final depth %.2f mm, max %.2f mm, at rest at t = %.4f s (%ld steps, %.1f s wall)\n", r.name.c_str(),
                 1e3 * r.final_depth, 1e3 * r.max_depth, r.stop_time, r.steps, wall);
@@ -131,18 +154,15 @@ int cmd_impact(const Common& o) {
 }
 
 int cmd_tips(const Common& o) {
-  const auto t0 = std::chrono::steady_clock::now();
-  Scenario sc = Scenario::load_file(o.scenario, o.sets);
-  prepare_out(o.out);
-  BedInfo bi;
-  auto bed = make_bed(sc, &bi, !o.quiet);
-  TipsResult tr = run_tips(sc, bed, progress_fn(o.quiet));
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  {
-    h5::AtomicH5 f(o.out + "/results.h5");
-    H5::Group root = f.root();
-    h5::attr(root, "scenario", sc.to_toml());
-    h5::attr(root, "command", "tips");
+  Prepared p = prepare(o);
+  const Scenario& sc = p.sc;
+  TipsResult tr = run_tips(sc, p.bed, progress_fn(o.quiet));
+  const double wall = seconds_since(p.t0);
+  json s = base_summary(sc, "tips", p.bed_info);
+  s.update(tr.summary);
+  s["particles"] = p.bed.n;
+  s["wall_s"] = wall;
+  write_outputs(o, sc, "tips", [&](H5::Group& root) {
     H5::Group tg = h5::group(root, "tips");
     for (const auto& r : tr.tips) {
       H5::Group g = h5::group(tg, r.name);
@@ -155,14 +175,7 @@ int cmd_tips(const Common& o) {
         write_impact(g, r);
       }
     }
-    f.commit();
-  }
-  json s = base_summary(sc, "tips", bi);
-  s.update(tr.summary);
-  s["particles"] = bed.n;
-  s["wall_s"] = wall;
-  h5::write_text_atomic(o.out + "/summary.json", s.dump(2) + "\n");
-  h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
+  }, s);
   if (!o.quiet) {
     std::printf("%-8s %9s %14s %13s\n", "tip", "angle", "final depth", "tip length");
     for (const auto& j : tr.summary["tips"]) {
@@ -206,11 +219,8 @@ json hammer_json(const HammerResult& r) {
 }
 
 int cmd_hammer(const Common& o) {
-  const auto t0 = std::chrono::steady_clock::now();
-  Scenario sc = Scenario::load_file(o.scenario, o.sets);
-  prepare_out(o.out);
-  BedInfo bi;
-  auto bed = make_bed(sc, &bi, !o.quiet);
+  Prepared p = prepare(o);
+  const Scenario& sc = p.sc;
   std::vector<HammerResult> runs;
   std::vector<mole::TipSpec> tips;
   if (sc.b("hammer.compare_tips")) {
@@ -226,25 +236,9 @@ int cmd_hammer(const Common& o) {
   Progress prog;
   if (!o.quiet && ::isatty(2))
     prog = [](double st, double n, long steps) { std::fprintf(stderr, "\r  stroke %.0f / %.0f  (%ld steps)   ", st, n, steps); if (st >= n) std::fputc('\n', stderr); };
-  for (const auto& t : tips) runs.push_back(run_hammer(sc, bed, t, prog));
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  {
-    h5::AtomicH5 f(o.out + "/results.h5");
-    H5::Group root = f.root();
-    h5::attr(root, "scenario", sc.to_toml());
-    h5::attr(root, "command", "hammer");
-    if (runs.size() == 1) {
-      write_hammer(root, runs[0]);
-    } else {
-      H5::Group tg = h5::group(root, "tips");
-      for (const auto& r : runs) {
-        H5::Group g = h5::group(tg, r.name);
-        write_hammer(g, r);
-      }
-    }
-    f.commit();
-  }
-  json s = base_summary(sc, "hammer", bi);
+  for (const auto& t : tips) runs.push_back(run_hammer(sc, p.bed, t, prog));
+  const double wall = seconds_since(p.t0);
+  json s = base_summary(sc, "hammer", p.bed_info);
   if (runs.size() == 1) {
     s.update(hammer_json(runs[0]));
     s["strokes"] = stroke_json(runs[0]);
@@ -286,8 +280,17 @@ int cmd_hammer(const Common& o) {
     s["ranking_disagreements"] = disagree;
   }
   s["wall_s"] = wall;
-  h5::write_text_atomic(o.out + "/summary.json", s.dump(2) + "\n");
-  h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
+  write_outputs(o, sc, "hammer", [&](H5::Group& root) {
+    if (runs.size() == 1) {
+      write_hammer(root, runs[0]);
+      return;
+    }
+    H5::Group tg = h5::group(root, "tips");
+    for (const auto& r : runs) {
+      H5::Group g = h5::group(tg, r.name);
+      write_hammer(g, r);
+    }
+  }, s);
   if (!o.quiet) {
     for (const auto& r : runs)
       std::printf("%-8s %4zu strokes: depth %.2f -> %.2f mm, mean progress %.3f mm/stroke\n", r.name.c_str(),

@@ -69,14 +69,7 @@ double max_overlap_near(const granular::Simulation& sim, std::size_t b, double r
 }  // namespace
 
 mole::TipSpec mole_tip(const Scenario& sc) {
-  mole::TipSpec t;
-  t.kind = sc.s("mole.tip") == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;
-  t.angle_deg = sc.f("mole.tip_angle_deg");
-  t.base_width = sc.f("mole.diameter");
-  t.ogive_radius = sc.f("penetrator.ogive_radius");
-  t.ogive_base_angle_deg = sc.f("penetrator.ogive_base_angle_deg");
-  t.segments = static_cast<int>(sc.i("penetrator.ogive_segments"));
-  return t;
+  return tip_spec(sc, sc.s("mole.tip"), sc.f("mole.tip_angle_deg"), sc.f("mole.diameter"));
 }
 
 HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip, const Progress& progress) {

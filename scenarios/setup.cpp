@@ -57,15 +57,19 @@ int threads(const Scenario& sc) {
   return t > 0 ? static_cast<int>(t) : omp_get_max_threads();
 }
 
-mole::TipSpec tip_spec(const Scenario& sc) {
+mole::TipSpec tip_spec(const Scenario& sc, const std::string& shape, double angle_deg, double base_width) {
   mole::TipSpec t;
-  t.kind = sc.s("penetrator.shape") == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;
-  t.angle_deg = sc.f("penetrator.angle_deg");
-  t.base_width = sc.f("penetrator.base_width");
+  t.kind = shape == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;
+  t.angle_deg = angle_deg;
+  t.base_width = base_width;
   t.ogive_radius = sc.f("penetrator.ogive_radius");
   t.ogive_base_angle_deg = sc.f("penetrator.ogive_base_angle_deg");
   t.segments = static_cast<int>(sc.i("penetrator.ogive_segments"));
   return t;
+}
+
+mole::TipSpec tip_spec(const Scenario& sc) {
+  return tip_spec(sc, sc.s("penetrator.shape"), sc.f("penetrator.angle_deg"), sc.f("penetrator.base_width"));
 }
 
 granular::Body penetrator_body(const Scenario& sc) {

@@ -16,7 +16,9 @@ granular::BedModel bed_model(const Scenario& sc);
 granular::DepositionParams deposition_params(const Scenario& sc);
 granular::Integrator integrator(const Scenario& sc);
 int threads(const Scenario& sc);
-mole::TipSpec tip_spec(const Scenario& sc);
+mole::TipSpec tip_spec(const Scenario& sc);  // of [penetrator]
+// A tip of the given shape/angle/width with the [penetrator] ogive parameters.
+mole::TipSpec tip_spec(const Scenario& sc, const std::string& shape, double angle_deg, double base_width);
 // The penetrator of the [penetrator] section.
 granular::Body penetrator_body(const Scenario& sc);
 // Height (body frame) of the penetrator's lowest point below its origin (> 0), and the reference
