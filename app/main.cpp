@@ -3,6 +3,7 @@
 // stderr and exit code 2.
 #include <CLI/CLI.hpp>
 #include <H5Cpp.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -12,6 +13,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "scenarios/bench.hpp"
 #include "scenarios/h5.hpp"
 #include "scenarios/hammer.hpp"
 #include "scenarios/impact.hpp"
@@ -301,6 +303,33 @@ int cmd_hammer(const Common& o) {
   return 0;
 }
 
+// molesim bench: the measured workload of issue 5 - the paper's bed (bidisperse discs, Eq. 3/4, periodic
+// sides, absorbing bottom) with a disc projectile impact (r = 22.3 mm, 32.2 g, 3.6 m/s, as the peer
+// measurements in ../shared/reference/peers.md), velocity Verlet at 2e-5 s.  Only the stepping loop is timed.
+struct BenchOpts {
+  long particles = 15000, steps = 5000;
+  int threads = 0;
+  std::string integrator = "verlet";
+  std::string out;
+  bool quiet = false;
+};
+
+int cmd_bench(const BenchOpts& b) {
+  prepare_out(b.out);
+  const BenchResult r = run_bench(b.particles, b.steps, b.threads, b.integrator, !b.quiet);
+  struct rusage ru {};
+  ::getrusage(RUSAGE_SELF, &ru);
+  json s = {{"command", "bench"}, {"particles", r.particles}, {"steps", r.steps}, {"threads", r.threads},
+            {"integrator", b.integrator}, {"dt_s", r.dt}, {"particle_steps_per_s", r.particle_steps_per_s},
+            {"force_evaluations_per_s", r.force_evaluations_per_s}, {"neighbour_rebuilds", r.rebuilds},
+            {"peak_rss_bytes", static_cast<long>(ru.ru_maxrss) * 1024L}, {"wall_s", r.wall_s},
+            {"bed_from_cache", r.bed_from_cache}};
+  h5::write_text_atomic(b.out + "/summary.json", s.dump(2) + "\n");
+  if (!b.quiet)
+    std::printf("%zu discs x %ld steps (%s, %d threads): %.3g particle-steps/s, %.1f s\n", r.particles, r.steps,
+                b.integrator.c_str(), r.threads, r.particle_steps_per_s, r.wall_s);
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -318,6 +347,14 @@ int main(int argc, char** argv) {
   add_common(app.add_subcommand("impact", "one impact of the scenario's penetrator"), impact_o);
   add_common(app.add_subcommand("tips", "the tip study: cones and the ogive from one shared bed"), tips_o);
   add_common(app.add_subcommand("hammer", "the three-mass mole hammering itself into the bed, N strokes"), hammer_o);
+  BenchOpts bench_o;
+  auto* bench = app.add_subcommand("bench", "throughput of the DEM core on the paper's bed with a disc impact");
+  bench->add_option("--particles", bench_o.particles, "discs")->check(CLI::Range(100L, 2000000L));
+  bench->add_option("--steps", bench_o.steps, "steps to time")->check(CLI::Range(1L, 100000000L));
+  bench->add_option("--threads", bench_o.threads, "OpenMP threads (0 = all)")->check(CLI::Range(0, 256));
+  bench->add_option("--integrator", bench_o.integrator, "verlet or rk4")->check(CLI::IsMember({"verlet", "rk4"}));
+  bench->add_option("--out", bench_o.out, "output directory")->required();
+  bench->add_flag("--quiet,-q", bench_o.quiet);
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
   auto* check = app.add_subcommand("check", "validate a scenario file and print the resolved scenario");
   std::string check_file;
@@ -333,6 +370,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("impact")) return cmd_impact(impact_o);
     if (app.got_subcommand("tips")) return cmd_tips(tips_o);
     if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
+    if (bench->parsed()) return cmd_bench(bench_o);
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
     if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }
   } catch (const InputError& e) {

@@ -205,3 +205,17 @@ TEST_CASE("molesim binary: missing scenario file -> exit 2, one line naming the 
     CHECK(has(r.err, "no_such_scenario.toml"));
   }
 }
+
+TEST_CASE("molesim bench: a tiny run writes the benchmark summary and bad options exit 2", "[granular][cli][bench]") {
+  TempDir d;
+  const std::string out = (d.p / "bench").string();
+  const Run r = run_molesim(d, "bench --particles 400 --steps 20 --threads 1 --quiet --out '" + out + "'");
+  INFO("stderr = " << r.err);
+  REQUIRE(r.code == 0);
+  const std::string s = slurp(out + "/summary.json");
+  for (const char* key : {"\"particle_steps_per_s\"", "\"force_evaluations_per_s\"", "\"particles\"", "\"steps\": 20",
+                          "\"threads\": 1", "\"integrator\": \"verlet\"", "\"peak_rss_bytes\"", "\"wall_s\""})
+    CHECK(has(s, key));
+  const Run bad = run_molesim(d, "bench --particles 5 --out '" + out + "'");
+  CHECK(bad.code == 2);
+}
