@@ -50,11 +50,11 @@ void MoleCoupler::sync(const mole::MoleState& ms) {
   bq[granular::BW] = 0.0;
 }
 
-double MoleCoupler::step(mole::MoleState& ms) {
+double MoleCoupler::step(mole::MoleState& ms, double f_extra) {
   sync(ms);                                   // 1. casing kinematics into the bed
   bed_.step();                                // 2. bed step, step-averaged grain force
   f_last_ = -bed_.body_mean_force(casing_).y; //    upward force on the casing acts along -z
-  mole_.advance(ms, bed_.dt(), f_last_);      // 3. mole over the same dt (CVODE, impacts)
+  mole_.advance(ms, bed_.dt(), f_last_ + f_extra);  // 3. mole over the same dt (CVODE, impacts)
   sync(ms);                                   // 4. casing motion back to the bed
   return f_last_;
 }

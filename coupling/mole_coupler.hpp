@@ -51,7 +51,9 @@ class MoleCoupler {
   // casing position defines z_c = 0.
   MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole);
   // One coupled step of the bed's dt.  Returns the bed force on the casing along +z (N, slice).
-  double step(mole::MoleState& ms);
+  // f_extra (N, slice, +z) is a further external force on the casing held over the step with the
+  // bed force (the tether_drag effect); the mole books its work with the bed's in W_ext.
+  double step(mole::MoleState& ms, double f_extra = 0.0);
   // Put the casing at the mole's position/velocity (after start_stroke or external edits).
   void sync(const mole::MoleState& ms);
   double last_force() const { return f_last_; }

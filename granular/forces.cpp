@@ -7,6 +7,9 @@
 
 #include "granular/body_contact.hpp"
 #include "granular/contact_law.hpp"
+#include "granular/effect_cohesion.hpp"
+#include "granular/effect_hertz.hpp"
+#include "granular/effect_rolling.hpp"
 
 namespace molesim::granular {
 
@@ -27,6 +30,10 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const double width = model.width;
   const ContactLaw c = model.grain;
   const bool rot = model.effects.rotation.enabled;
+  // effect hooks (granular/effect_*.hpp); loop-invariant switches, the plain law when all are off
+  const Effects& fxs = model.effects;
+  const bool hz = fxs.hertz.enabled, coh = fxs.cohesion.enabled, roll = rot && fxs.rolling.enabled;
+  const double fcoh = coh ? fxs.cohesion.force : 0.0;
   const std::uint32_t* start = nl.start.data();
   const std::uint32_t* nj = nl.j.data();
   const std::int8_t* nsh = nl.shift.data();
@@ -50,7 +57,19 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         const double dy = y[j] - yi;
         const double rs = ri + r[j];
         const double d2 = dx * dx + dy * dy;
-        if (d2 >= rs * rs) continue;
+        if (d2 >= rs * rs) {
+          if (coh) {  // cohesion across a small gap: attraction only, no friction
+            const double d = std::sqrt(d2);
+            if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, r[j])) > 0.0) {
+              const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
+              fxi += fax;
+              fyi += fay;
+              fx[j] -= fax;
+              fy[j] -= fay;
+            }
+          }
+          continue;
+        }
         const double d = std::sqrt(d2);
         const double inv_d = 1.0 / d;
         const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
@@ -60,10 +79,12 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
         if (rot) vt += om[i] * ri + om[j] * r[j];
         const double mr = 1.0 / (im[i] + im[j]);
-        const double fn = normal_force(c, c.k, mr, delta, vn);
-        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
-        const double fix = -fn * nx - ft * ny;
-        const double fiy = -fn * ny + ft * nx;
+        const double fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, r[j]))
+                             : normal_force(c, c.k, mr, delta, vn);
+        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t (cap: repulsive part)
+        const double fnet = fn - fcoh;                                  // cohesion: constant attraction
+        const double fix = -fnet * nx - ft * ny;
+        const double fiy = -fnet * ny + ft * nx;
         fxi += fix;
         fyi += fiy;
         fx[j] -= fix;
@@ -71,6 +92,11 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         if (rot) {
           tqi += ri * ft;    // (r_i n) x (ft t) = r_i ft
           tq[j] += r[j] * ft;  // (-r_j n) x (-ft t) = r_j ft
+          if (roll) {
+            const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * r[j] / rs, fn, om[i] - om[j]);
+            tqi += mroll;
+            tq[j] -= mroll;
+          }
         }
       }
       fx[i] += fxi;
@@ -105,6 +131,8 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
   const ContactLaw& c = model.grain;
   const BottomWall& wall = model.bottom;
   const bool rot = model.effects.rotation.enabled;
+  const bool hz = model.effects.hertz.enabled, roll = rot && model.effects.rolling.enabled;
+  const double kw = c.k * wall.k_factor;  // standard wall stiffness (reflecting_bottom effect)
   for (const std::uint32_t i : nl.near_bottom) {
     const double delta = s.r[i] - (y[i] - wall.y);
     if (delta <= 0.0) continue;
@@ -112,7 +140,8 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
     const double vn = -vy[i];
     double fn;
     if (wall.kind == BottomKind::Standard) {
-      fn = normal_force(c, c.k, m, delta, vn);  // Eq. 3 against an immovable plane (m_r = m)
+      // Eq. 3 against an immovable plane (m_r = m)
+      fn = hz ? normal_force_hertz(c, model.effects.hertz, kw, m, delta, vn, s.r[i]) : normal_force(c, kw, m, delta, vn);
     } else {
       // Eq. 10: (k_w delta + m eta_n v_n) theta(v_n), plus the frozen static reaction and backstop.
       fn = s.wall_preload[i];
@@ -127,6 +156,7 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
     w.fy[i] += fn;
     w.fx[i] += ft;
     if (rot) w.tq[i] += s.r[i] * ft;  // (-r e_y) x (ft e_x) = r ft
+    if (roll) w.tq[i] += rolling_torque(model.effects.rolling.mu_r, c.eta_t, m, s.r[i], fn, om[i]);
   }
 }
 
@@ -253,19 +283,26 @@ double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, co
   const std::size_t n = s.n;
   const double* x = q;
   const double* y = q + n;
+  const HertzEffect& hz = model.effects.hertz;  // cohesion's potential is not included (docs/physics.md)
   double e = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
       const std::uint32_t j = nl.j[k];
       const double dx = x[j] + nl.shift[k] * model.width - x[i], dy = y[j] - y[i];
       const double delta = s.r[i] + s.r[j] - std::sqrt(dx * dx + dy * dy);
-      if (delta > 0.0) e += 0.5 * model.grain.k * delta * delta;
+      if (delta <= 0.0) continue;
+      if (hz.enabled)
+        e += hertz_energy(model.grain.k, delta, hz.ref_overlap * std::min(s.r[i], s.r[j]), hz.exponent);
+      else
+        e += 0.5 * model.grain.k * delta * delta;
     }
   }
   for (const std::uint32_t i : nl.near_bottom) {
     const double delta = s.r[i] - (y[i] - model.bottom.y);
     if (delta <= 0.0) continue;
-    if (model.bottom.kind == BottomKind::Standard) e += 0.5 * model.grain.k * delta * delta;
+    const double kw = model.grain.k * model.bottom.k_factor;
+    if (model.bottom.kind == BottomKind::Standard)
+      e += hz.enabled ? hertz_energy(kw, delta, hz.ref_overlap * s.r[i], hz.exponent) : 0.5 * kw * delta * delta;
   }
   for (std::size_t b = 0; b < bodies.size() && b < w.body_candidates.size(); ++b) {
     const double* bq = q + 6 * n + kBodyBlock * b;

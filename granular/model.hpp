@@ -27,6 +27,7 @@ enum class BottomKind { Standard, Absorbing };
 struct BottomWall {
   BottomKind kind = BottomKind::Absorbing;
   double y = 0.0;          // m, wall plane
+  double k_factor = 1.0;   // standard wall: stiffness k_factor * grain k (reflecting_bottom effect)
   // Absorbing wall, Eq. 10: F = (k_w*delta + m*eta_n*v_n)*theta(v_n), k_w = 1 N/m (paper): the wall
   // pushes only while the disc moves into it.  On its own Eq. 10 cannot carry a bed at rest
   // (theta(0) = 0, so a resting disc feels no force and sinks at v = weight/(m*eta_n)).  We therefore
@@ -57,6 +58,10 @@ struct Body {
   BodyMotion motion = BodyMotion::Vertical;
   double k_factor = 100.0;     // tip-grain stiffness = k_factor * grain k (paper: "two orders higher")
   bool gravity = true;         // gravity acts on the body
+  // Tether drag effect (Vertical/Free bodies): F = -drag_force tanh(|v|/drag_vreg) v/|v|, evaluated
+  // with the body velocity of every force evaluation (granular/effect_tether.hpp).
+  double drag_force = 0.0;     // N (0: off)
+  double drag_vreg = 1e-3;     // m/s
   double bounding_radius() const;
 };
 

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "granular/effect_hertz.hpp"
+#include "granular/effect_tether.hpp"
+
 namespace molesim::granular {
 
 namespace odeint = boost::numeric::odeint;
@@ -19,6 +22,7 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
                        double dt, int threads)
     : model_(std::move(model)), bodies_(std::move(bodies)), s_(state), integ_(integ), dt_(dt),
       rk4_(std::make_unique<Rk4>()) {
+  if (model_.effects.rolling.enabled) model_.effects.rotation.enabled = true;  // rolling needs spins
   if (s_.n_bodies != bodies_.size()) throw std::invalid_argument("state and model disagree on the number of bodies");
   for (auto& b : bodies_) {
     if (b.vertices.empty() && b.circle_radius <= 0.0) throw std::invalid_argument("body '" + b.name + "' has no shape");
@@ -57,13 +61,16 @@ void Simulation::rebuild() {
   }
   double rmax = 0.0;
   for (double r : s_.r) rmax = std::max(rmax, r);
-  const double cell = 2.0 * rmax + model_.skin;
+  // effects acting beyond contact (cohesion) widen the list; reach = 0 otherwise
+  const double reach = model_.effects.reach(rmax);
+  const double cell = 2.0 * rmax + model_.skin + reach;
   build_grid(nl_.grid, s_, model_.width, cell);
   if (model_.sort_every > 0 && nl_.builds % static_cast<std::size_t>(model_.sort_every) == 0) {
     permute_discs(s_, cell_order(nl_.grid));
     build_grid(nl_.grid, s_, model_.width, cell);
   }
-  build_pairs(nl_, s_, model_.width, model_.skin, model_.bottom.y);
+  build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y);
+  refresh_surface_load();
   for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
   need_rebuild_ = false;
   primed_ = false;
@@ -111,12 +118,18 @@ void Simulation::evaluate(const double* q, double* dq) {
     dq[4 * n + i] = rot ? q[5 * n + i] : 0.0;
     dq[5 * n + i] = rot ? tq[i] * iI[i] : 0.0;
   }
+  for (const auto& [i, f] : surface_load_) dq[3 * n + i] -= f * im[i];  // overburden (empty when off)
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const Body& body = bodies_[b];
     const double* bq = q + 6 * n + kBodyBlock * b;
     double* bd = dq + 6 * n + kBodyBlock * b;
     const BodyLoad& L = work_.body[b];
-    const Vec2 ext = s_.body_force_ext[b];
+    Vec2 ext = s_.body_force_ext[b];
+    if (body.drag_force > 0.0 && body.motion != BodyMotion::Prescribed) {  // tether drag effect
+      const Vec2 d = tether_drag(body.drag_force, body.drag_vreg, body.motion == BodyMotion::Vertical ? 0.0 : bq[BVX], bq[BVY]);
+      ext.x += d.x;
+      ext.y += d.y;
+    }
     const double gb = body.gravity ? g : 0.0;
     std::fill(bd, bd + kBodyBlock, 0.0);
     bd[BX] = bq[BVX];
@@ -237,10 +250,41 @@ void Simulation::advance(double duration) {
 
 void Simulation::freeze_wall_preload() {
   const double* y = s_.y();
+  const double kw = model_.grain.k * model_.bottom.k_factor;
+  const HertzEffect& hz = model_.effects.hertz;
   for (std::size_t i = 0; i < s_.n; ++i) {
     const double delta = s_.r[i] - (y[i] - model_.bottom.y);
-    s_.wall_preload[i] = delta > 0.0 ? model_.grain.k * delta : 0.0;
+    // the spring of the standard wall the bed was relaxed on (Hooke, or Hertz with that effect)
+    s_.wall_preload[i] = delta <= 0.0 ? 0.0 : hz.enabled ? hertz_spring(kw, delta, hz.ref_overlap * s_.r[i], hz.exponent) : kw * delta;
   }
+}
+
+// Overburden effect: the box is cut into columns one largest-disc diameter wide; the highest disc
+// (by its top, y + r) of each occupied column carries an equal share of load * width, so the total
+// surcharge is exactly load * width.  Called at every neighbour-list rebuild (after any re-ordering):
+// a disc has then moved at most skin/2 since its column's top was found.
+void Simulation::refresh_surface_load() {
+  surface_load_.clear();
+  if (!model_.effects.overburden.enabled || s_.n == 0) return;
+  double rmax = 0.0;
+  for (double r : s_.r) rmax = std::max(rmax, r);
+  const int nc = std::max(1, static_cast<int>(std::floor(model_.width / (2.0 * rmax))));
+  const double cw = model_.width / nc;
+  std::vector<long> top(static_cast<std::size_t>(nc), -1);
+  std::vector<double> ytop(static_cast<std::size_t>(nc), -1e300);
+  const double* x = s_.x();
+  const double* y = s_.y();
+  for (std::size_t i = 0; i < s_.n; ++i) {
+    double xi = std::fmod(x[i], model_.width);
+    if (xi < 0.0) xi += model_.width;
+    const auto c = static_cast<std::size_t>(std::min(nc - 1, static_cast<int>(xi / cw)));
+    if (y[i] + s_.r[i] > ytop[c]) { ytop[c] = y[i] + s_.r[i]; top[c] = static_cast<long>(i); }
+  }
+  long occupied = 0;
+  for (long t : top) occupied += t >= 0;
+  const double share = model_.effects.overburden.load * model_.width / static_cast<double>(occupied);
+  for (long t : top)
+    if (t >= 0) surface_load_.emplace_back(static_cast<std::uint32_t>(t), share);
 }
 
 double Simulation::kinetic_energy() const {

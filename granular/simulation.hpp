@@ -3,6 +3,7 @@
 // A step is a fixed pipeline:  [neighbour check/rebuild] -> integrator stages, each calling
 // compute_forces (forces.hpp) -> derivative assembly (gravity, accelerations, body motion).
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "granular/forces.hpp"
@@ -47,10 +48,13 @@ class Simulation {
   double kinetic_energy() const;
   double potential_energy() const;
   double elastic_energy();
+  // Overburden effect: (disc index, downward force N) of the current surface discs.
+  const std::vector<std::pair<std::uint32_t, double>>& surface_load() const { return surface_load_; }
 
  private:
   void maybe_rebuild(double margin);
   void rebuild();
+  void refresh_surface_load();
   void evaluate(const double* q, double* dq);
   void step_rk4();
   void step_verlet();
@@ -64,6 +68,7 @@ class Simulation {
   ForceWork work_;
   std::vector<double> acc_;  // Verlet: derivative of the last evaluation
   std::vector<Vec2> last_mean_force_;
+  std::vector<std::pair<std::uint32_t, double>> surface_load_;  // overburden effect
   bool need_rebuild_ = true;
   bool primed_ = false;
   long steps_ = 0;

@@ -1,5 +1,7 @@
 #include "granular/timestep.hpp"
 
+#include "granular/effect_hertz.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -48,7 +50,15 @@ TimeStepLimits time_step_limits(const BedModel& model, const std::vector<Species
   struct Cand { std::string name; double k, mr; };
   std::vector<Cand> cands;
   cands.push_back({"grain-grain", model.grain.k, 0.5 * m_min});
-  cands.push_back({"grain-wall", model.grain.k, m_min});
+  cands.push_back({"grain-wall", model.grain.k * (model.bottom.kind == BottomKind::Standard ? model.bottom.k_factor : 1.0), m_min});
+  if (model.effects.hertz.enabled) {
+    // Hertz stiffens with the overlap: its tangent stiffness at an overlap of 10% of the radius
+    // (beyond anything a grain contact reaches here) stands for the grain contacts' stiffest state.
+    const HertzEffect& h = model.effects.hertz;
+    const double kt = hertz_stiffness(model.grain.k, 0.1, h.ref_overlap, h.exponent);
+    cands.push_back({"grain-grain (Hertz at 10% overlap)", kt, 0.5 * m_min});
+    cands.push_back({"grain-wall (Hertz at 10% overlap)", kt * model.bottom.k_factor, m_min});
+  }
   if (model.bottom.kind == BottomKind::Absorbing)  // beyond the backstop, Eq. 10's k_w and the backstop's k act together
     cands.push_back({"grain-absorbing wall", model.bottom.k_absorb + model.grain.k, m_min});
   for (const auto& b : bodies) {

@@ -13,29 +13,6 @@ namespace molesim::scenarios {
 
 namespace {
 
-mole::MoleParams mole_params(const Scenario& sc) {
-  mole::MoleParams p = mole::hp3_like_preset();
-  p.m_hammer = sc.f("mole.m_hammer");
-  p.m_casing = sc.f("mole.m_casing");
-  p.m_suppressor = sc.f("mole.m_suppressor");
-  p.k_drive = sc.f("mole.k_drive");
-  p.drive_preload = sc.f("mole.drive_preload");
-  p.stroke = sc.f("mole.stroke");
-  p.k_brake = sc.f("mole.k_brake");
-  p.c_brake = sc.f("mole.c_brake");
-  p.return_gap = sc.f("mole.return_gap");
-  p.e_hammer = sc.f("mole.e_hammer");
-  p.e_return = sc.f("mole.e_return");
-  p.tether_force = sc.f("mole.tether_force");
-  p.gravity = sc.f("bed.gravity");
-  try {
-    p.validate();
-  } catch (const std::invalid_argument& e) {
-    throw InputError(std::string("mole: ") + e.what());
-  }
-  return p;
-}
-
 // Largest overlap / radius of grains touching the casing or each other within `reach` of it.
 double max_overlap_near(const granular::Simulation& sim, std::size_t b, double reach) {
   const granular::BedState& s = sim.state();
@@ -87,10 +64,13 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   res.slice_fraction = map.fraction();
   const mole::MoleParams p3 = mole_params(sc);
   const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
-  coupling::CasingGeometry geo{tip, sc.f("mole.length"), sc.f("mole.hull_mu"), sc.f("mole.tip_mu"), sc.f("penetrator.k_factor")};
+  coupling::CasingGeometry geo{tip, sc.f("mole.length"), grain_body_mu(sc, "mole.hull_mu"), grain_body_mu(sc, "mole.tip_mu"),
+                              sc.f("penetrator.k_factor")};
   if (geo.length <= mole::tip_length(tip)) throw InputError("mole.length = " + std::to_string(geo.length) + ": must exceed the tip length");
   granular::Body casing = coupling::make_casing_body(geo, ps.m_casing);
 
+  // Effects that change the bed's equilibrium: settle the bed under them first (setup.hpp).
+  settle_under_effects(sc, bed);
   // Insertion: carve the casing's shape (plus clearance) out of the relaxed bed at the initial depth,
   // then let the grains settle against the fixed casing.
   bed.clear_bodies();
@@ -148,6 +128,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const double v_rest = sc.f("hammer.rest_speed"), w_rest = sc.f("hammer.rest_window");
   double depth_prev = res.initial_depth;
   long step_count = 0;
+  // tether_drag effect: F_d = -F f tanh(v_c / v_reg) on the casing (+z down; f the slice factor, as
+  // for mole.tether_force), from the casing velocity at the start of each coupled step and held over
+  // it with the bed force (the coupling's zero-order hold; stable as dt F / (m_c v_reg) = 0.05 << 2).
+  const bool drag_on = sc.b("effects.tether_drag.enabled");
+  const double drag_f = drag_on ? sc.f("effects.tether_drag.force") * map.fraction() : 0.0;
+  const double drag_v = sc.f("effects.tether_drag.v_reg");
   for (long st = 1; st <= nstrokes; ++st) {
     ms.t = 0.0;
     mole.start_stroke(ms);
@@ -156,11 +142,16 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     const double bed_w0 = coupler.bed_work();
     StrokeRecord rec;
     rec.index = static_cast<int>(st);
+    double drag_work = 0.0;  // J (slice), work of the tether drag, booked by the mole in W_ext
     double quiet = 0.0;
     double t_st = 0.0;
     long k = 0;
     while (t_st < t_max) {
-      const double f = coupler.step(ms);
+      double f_drag = 0.0;
+      if (drag_on) f_drag = -drag_f * std::tanh(ms.v_c / drag_v);
+      const double z_prev = ms.z_c;
+      const double f = coupler.step(ms, f_drag);
+      drag_work += f_drag * (ms.z_c - z_prev);
       t_st += dt;
       ++k;
       ++step_count;
@@ -205,7 +196,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.damper = led.damper;
     rec.impacts = led.impact;
     rec.work_gravity = led.gravity;
-    rec.work_bed = -led.external;
+    rec.work_bed = -(led.external - drag_work);
     rec.work_bed_bedside = -(coupler.bed_work() - bed_w0);
     rec.closure = led.released > 0.0 ? std::abs(led.closure) / led.released : 0.0;
     rec.closure_J = led.closure;

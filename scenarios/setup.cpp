@@ -11,6 +11,7 @@
 #include "coupling/penetrator.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/forces.hpp"
+#include "granular/simulation.hpp"
 #include <numbers>
 #include "scenarios/h5.hpp"
 
@@ -18,7 +19,12 @@ namespace molesim::scenarios {
 
 namespace fs = std::filesystem;
 
-granular::BedModel bed_model(const Scenario& sc) {
+double mean_disc_mass(const Scenario& sc) {
+  const double f = sc.f("bed.large_fraction");
+  return (1.0 - f) * sc.f("bed.small_mass") + f * sc.f("bed.large_mass");
+}
+
+granular::BedModel bed_model(const Scenario& sc, bool with_effects) {
   granular::BedModel m;
   m.width = sc.f("bed.width");
   m.gravity = sc.f("bed.gravity");
@@ -33,6 +39,33 @@ granular::BedModel bed_model(const Scenario& sc) {
   m.effects.rotation.enabled = sc.b("effects.rotation.enabled");
   m.effects.rotation.inertia_factor = sc.f("effects.rotation.inertia_factor");
   m.skin = sc.f("bed.skin");
+  if (!with_effects) return m;
+  // The candidate effects (granular/effects.hpp).  Not part of the cached bed (bed_cache_key): the
+  // runners settle the cached bed under those that change its equilibrium (settle_under_effects).
+  if (sc.b("effects.rolling_resistance.enabled")) {
+    m.effects.rolling.enabled = true;
+    m.effects.rolling.mu_r = sc.f("effects.rolling_resistance.mu_r");
+    m.effects.rotation.enabled = true;  // rolling resistance acts on spins
+  }
+  if (sc.b("effects.hertz.enabled")) {
+    m.effects.hertz.enabled = true;
+    m.effects.hertz.exponent = sc.f("effects.hertz.exponent");
+    m.effects.hertz.ref_overlap = sc.f("effects.hertz.ref_overlap");
+  }
+  if (sc.b("effects.cohesion.enabled")) {
+    m.effects.cohesion.enabled = true;
+    // Bond number Bo = F_c / (mean disc weight); mean over the species by number fraction
+    m.effects.cohesion.force = sc.f("effects.cohesion.bond_number") * mean_disc_mass(sc) * m.gravity;
+    m.effects.cohesion.range = sc.f("effects.cohesion.range");
+  }
+  if (sc.b("effects.overburden.enabled")) {
+    m.effects.overburden.enabled = true;
+    m.effects.overburden.load = sc.f("effects.overburden.load");
+  }
+  if (sc.b("effects.reflecting_bottom.enabled")) {
+    m.bottom.kind = granular::BottomKind::Standard;
+    m.bottom.k_factor = sc.f("effects.reflecting_bottom.k_factor");
+  }
   return m;
 }
 
@@ -72,13 +105,79 @@ mole::TipSpec tip_spec(const Scenario& sc) {
   return tip_spec(sc, sc.s("penetrator.shape"), sc.f("penetrator.angle_deg"), sc.f("penetrator.base_width"));
 }
 
+double grain_body_mu(const Scenario& sc, const std::string& key) {
+  return sc.b("effects.hull_friction.enabled") ? sc.f("effects.hull_friction.mu") : sc.f(key);
+}
+
+bool settle_needed(const Scenario& sc) {
+  return sc.b("effects.rolling_resistance.enabled") || sc.b("effects.hertz.enabled") || sc.b("effects.cohesion.enabled") ||
+         sc.b("effects.overburden.enabled") ||
+         (sc.b("effects.reflecting_bottom.enabled") && sc.f("effects.reflecting_bottom.k_factor") != 1.0);
+}
+
+bool settle_under_effects(const Scenario& sc, granular::BedState& bed, granular::RelaxReport* report) {
+  if (!settle_needed(sc)) return false;
+  bed.clear_bodies();
+  granular::RelaxParams rp;
+  rp.tolerance = sc.f("bed.relax_tolerance");
+  rp.window = sc.f("bed.relax_window");
+  rp.max_time = sc.f("bed.relax_max_time");
+  rp.threads = threads(sc);
+  const granular::BedModel m = bed_model(sc);
+  const auto lim = granular::time_step_limits(m, granular::species_of(bed), {});
+  rp.dt = std::min(0.5 * std::min(lim.dt_max_verlet, lim.t_contact_eq9), 3e-5);
+  granular::RelaxReport rep;
+  try {
+    rep = granular::relax(m, bed, rp);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("settling the bed under the effects: ") + e.what());
+  }
+  if (report) *report = rep;
+  return true;
+}
+
+mole::MoleParams mole_params(const Scenario& sc) {
+  mole::MoleParams p = mole::hp3_like_preset();
+  p.m_hammer = sc.f("mole.m_hammer");
+  p.m_casing = sc.f("mole.m_casing");
+  p.m_suppressor = sc.f("mole.m_suppressor");
+  p.k_drive = sc.f("mole.k_drive");
+  p.drive_preload = sc.f("mole.drive_preload");
+  p.stroke = sc.f("mole.stroke");
+  p.k_brake = sc.f("mole.k_brake");
+  p.c_brake = sc.f("mole.c_brake");
+  p.return_gap = sc.f("mole.return_gap");
+  p.e_hammer = sc.f("mole.e_hammer");
+  // hammer_restitution effect: extra internal loss at the hammer-anvil impact, e = (1 - loss) e_hammer
+  if (sc.b("effects.hammer_restitution.enabled")) p.e_hammer *= 1.0 - sc.f("effects.hammer_restitution.loss");
+  p.e_return = sc.f("mole.e_return");
+  p.tether_force = sc.f("mole.tether_force");
+  p.gravity = sc.f("bed.gravity");
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("mole: ") + e.what());
+  }
+  return p;
+}
+
 granular::Body penetrator_body(const Scenario& sc) {
+  granular::Body b = penetrator_shape(sc);
+  if (sc.b("effects.tether_drag.enabled")) {
+    b.drag_force = sc.f("effects.tether_drag.force");
+    b.drag_vreg = sc.f("effects.tether_drag.v_reg");
+  }
+  return b;
+}
+
+granular::Body penetrator_shape(const Scenario& sc) {
+  const double mu = grain_body_mu(sc, "penetrator.mu");
   const auto motion = sc.s("penetrator.motion") == "free" ? granular::BodyMotion::Free : granular::BodyMotion::Vertical;
   const bool by_density = sc.s("penetrator.mass_mode") == "density";
   if (sc.s("penetrator.shape") == "disc") {
     const double R = sc.f("penetrator.radius");
     const double mass = by_density ? sc.f("penetrator.areal_density") * std::numbers::pi * R * R : sc.f("penetrator.mass");
-    return coupling::make_disc_body(R, mass, sc.f("penetrator.mu"), sc.f("penetrator.k_factor"), motion);
+    return coupling::make_disc_body(R, mass, mu, sc.f("penetrator.k_factor"), motion);
   }
   const mole::TipSpec t = tip_spec(sc);
   try {
@@ -87,7 +186,7 @@ granular::Body penetrator_body(const Scenario& sc) {
     throw InputError(std::string("penetrator: ") + e.what());
   }
   granular::Body b = coupling::make_tip_body(t, sc.f("penetrator.base_height"), sc.f("penetrator.mass"),
-                                             sc.f("penetrator.mu"), sc.f("penetrator.k_factor"), motion);
+                                             mu, sc.f("penetrator.k_factor"), motion);
   if (by_density) {
     const double m0 = b.mass;
     b.mass = sc.f("penetrator.areal_density") * granular::polygon_area(b.vertices);
@@ -199,7 +298,7 @@ granular::BedState make_bed(const Scenario& sc, BedInfo* info, bool verbose) {
   rp.window = sc.f("bed.relax_window");
   rp.max_time = sc.f("bed.relax_max_time");
   rp.threads = threads(sc);
-  granular::BedModel m = bed_model(sc);
+  granular::BedModel m = bed_model(sc, false);  // the cached bed knows no candidate effect but rotation
   // relaxation step: the grains' own stability limit (no penetrator yet), capped at the run's dt scale
   const auto lim = granular::time_step_limits(m, deposition_params(sc).species, {});
   rp.dt = std::min(0.5 * std::min(lim.dt_max_verlet, lim.t_contact_eq9), 3e-5);

@@ -1,0 +1,33 @@
+#pragma once
+// Hertz effect: the spring of Eq. 3 as F_s = k d_ref (delta/d_ref)^n (n = 1.5: Hertz's law for
+// elastic spheres; n = 1 is Hooke's k delta).  The damping term of Eq. 3 is unchanged.
+#include <cmath>
+
+#include "granular/contact_law.hpp"
+#include "granular/effects.hpp"
+
+namespace molesim::granular {
+
+inline double hertz_spring(double k, double delta, double d_ref, double n) {
+  const double x = delta / d_ref;
+  return k * d_ref * (n == 1.5 ? x * std::sqrt(x) : std::pow(x, n));
+}
+
+// Eq. 3 with the Hertz spring: F_n = k d_ref (delta/d_ref)^n + m_r eta_n v_n theta(v_n).
+inline double normal_force_hertz(const ContactLaw& c, const HertzEffect& h, double k, double m_r, double delta,
+                                 double v_n, double r_min) {
+  const double damp = (c.phase == DampingPhase::Always || v_n > 0.0) ? m_r * c.eta_n * v_n : 0.0;
+  return hertz_spring(k, delta, h.ref_overlap * r_min, h.exponent) + damp;
+}
+
+// Elastic energy of the Hertz spring: k d_ref^(1-n) delta^(n+1) / (n+1).
+inline double hertz_energy(double k, double delta, double d_ref, double n) {
+  return hertz_spring(k, delta, d_ref, n) * delta / (n + 1.0);
+}
+
+// Tangent stiffness n k (delta/d_ref)^(n-1) (for the time-step check).
+inline double hertz_stiffness(double k, double delta, double d_ref, double n) {
+  return n * k * std::pow(delta / d_ref, n - 1.0);
+}
+
+}  // namespace molesim::granular
