@@ -48,3 +48,310 @@ TEST_CASE("rotation effect off (the paper's default): no spin, the disc slides t
   CHECK(s.w()[0] == 0.0);
   CHECK(std::abs(s.vx()[0]) < 1e-9);
 }
+
+// ---------------------------------------------------------------------------------------------------
+// The candidate effects of the sim-to-real library, each on its own.
+#include <numbers>
+
+#include "granular/deposition.hpp"
+#include "granular/effect_hertz.hpp"
+#include "scenarios/setup.hpp"
+
+namespace {
+using molesim::scenarios::Scenario;
+
+// Surface gap of discs 0 and 1 (by original id) in a two-disc state.
+double pair_gap(const BedState& s) {
+  const std::size_t a = idx(s, 0), b = idx(s, 1);
+  return std::hypot(s.x()[b] - s.x()[a], s.y()[b] - s.y()[a]) - s.r[a] - s.r[b];
+}
+
+// Head-on collision of two small discs at relative speed v in free space; returns the contact time.
+double hertz_contact_time(const BedModel& m, double v, double dt, double* v_after) {
+  const double r = kSmall.radius;
+  BedState s = make_state({{kSmall, 0.05 - r - 2e-6, 1.0, 0.5 * v, 0.0}, {kSmall, 0.05 + r + 2e-6, 1.0, -0.5 * v, 0.0}});
+  Simulation sim(m, {}, s, Integrator::RK4, dt);
+  double t_in = -1.0, t_out = -1.0;
+  for (long k = 0; k < 2000000 && t_out < 0.0; ++k) {
+    sim.step();
+    const double g = pair_gap(s);
+    if (t_in < 0.0 && g < 0.0) t_in = s.t;
+    if (t_in >= 0.0 && g >= 0.0) t_out = s.t;
+  }
+  *v_after = s.vx()[idx(s, 1)] - s.vx()[idx(s, 0)];
+  return t_out - t_in;
+}
+}  // namespace
+
+TEST_CASE("hertz effect: contact time matches the analytic Hertz time and scales as v^-1/5", "[granular][effects]") {
+  BedModel m = free_space_model();
+  m.grain.eta_n = 0.0;  // elastic: the analytic contact time of F = K delta^n
+  m.effects.hertz.enabled = true;
+  const double n = m.effects.hertz.exponent;  // 1.5
+  const double d_ref = m.effects.hertz.ref_overlap * kSmall.radius;
+  const double K = m.grain.k * std::pow(d_ref, 1.0 - n), mr = 0.5 * kSmall.mass;
+  // t_c = 2 (d_max / v) sqrt(pi) Gamma(1 + 1/(n+1)) / Gamma(1/2 + 1/(n+1)),  d_max = ((n+1) m_r v^2 / (2K))^(1/(n+1))
+  auto analytic = [&](double v) {
+    const double dmax = std::pow((n + 1.0) * mr * v * v / (2.0 * K), 1.0 / (n + 1.0));
+    return 2.0 * dmax / v * std::sqrt(std::numbers::pi) * std::tgamma(1.0 + 1.0 / (n + 1.0)) / std::tgamma(0.5 + 1.0 / (n + 1.0));
+  };
+  double va = 0.0, vb = 0.0;
+  const double dt = 2e-7;
+  const double ta = hertz_contact_time(m, 1.0, dt, &va), tb = hertz_contact_time(m, 0.1, dt, &vb);
+  std::printf("[hertz] t_c(1 m/s) = %.4g s (analytic %.4g), t_c(0.1 m/s) = %.4g s (analytic %.4g), ratio %.4f (10^0.2 = %.4f)\n",
+              ta, analytic(1.0), tb, analytic(0.1), tb / ta, std::pow(10.0, 0.2));
+  // the contact is resolved by >1000 steps; the gap sign is sampled once per step: 2 dt / t_c < 0.3%
+  CHECK(ta == Approx(analytic(1.0)).epsilon(5e-3));
+  CHECK(tb == Approx(analytic(0.1)).epsilon(5e-3));
+  CHECK(tb / ta == Approx(std::pow(10.0, 0.2)).epsilon(5e-3));  // Hooke would give 1
+  CHECK(va == Approx(1.0).epsilon(1e-4));                       // undamped: elastic rebound
+  // off: Hooke's t_c = pi sqrt(m_r / k) at both speeds
+  m.effects.hertz.enabled = false;
+  const double tha = hertz_contact_time(m, 1.0, dt, &va), thb = hertz_contact_time(m, 0.1, dt, &vb);
+  CHECK(tha == Approx(std::numbers::pi * std::sqrt(mr / m.grain.k)).epsilon(5e-3));
+  CHECK(thb == Approx(tha).epsilon(5e-3));
+}
+
+namespace {
+// A small disc B hanging under a FIXED disc A (A is not integrated: a ceiling), held by cohesion F_c
+// against its weight m_B g; semi-implicit Euler on B with the library's compute_forces.  Returns the
+// final gap (m, < 0: overlap).
+double hanging_gap(double weight_over_bond, double* final_overlap_expected) {
+  BedModel m = free_space_model();
+  m.gravity = 0.0;  // B's weight is applied by hand, A needs none
+  m.effects.cohesion.enabled = true;
+  const double fc = 1e-3, g = 9.81;
+  m.effects.cohesion.force = fc;
+  const Species sb{kSmall.radius, weight_over_bond * fc / g};
+  const double r = kSmall.radius;
+  BedState s = make_state({{kSmall, 0.05, 1.0, 0.0, 0.0}, {sb, 0.05, 1.0 - 2.0 * r, 0.0, 0.0}});  // touching
+  NeighborList nl;
+  ForceWork w;
+  w.threads = 1;
+  const double dt = 1e-7;
+  for (long k = 0; k < 200000; ++k) {  // 20 ms
+    if (k % 100 == 0) {  // rebuild often (B may fall away by more than the skin)
+      build_grid(nl.grid, s, m.width, 2.0 * r + m.skin + m.effects.reach(r));
+      build_pairs(nl, s, m.width, m.skin + m.effects.reach(r), m.bottom.y);
+    }
+    compute_forces(m, {}, s, s.q.data(), nl, w);
+    s.vy()[1] += dt * (w.fy[1] / sb.mass - g);
+    s.y()[1] += dt * s.vy()[1];
+  }
+  *final_overlap_expected = (fc - sb.mass * g) / m.grain.k;
+  return pair_gap(s);
+}
+}  // namespace
+
+TEST_CASE("cohesion effect: a disc hangs under another while its weight is below the bond force", "[granular][effects]") {
+  double expect = 0.0;
+  const double g_hold = hanging_gap(0.8, &expect);
+  std::printf("[cohesion] W = 0.8 F_c: gap %.4g m (static overlap (F_c - W)/k = %.4g m)\n", g_hold, expect);
+  // held at the static overlap delta = (F_c - W)/k (damped on loading; 20 ms = 60 contact periods)
+  CHECK(-g_hold == Approx(expect).epsilon(1e-2));
+  const double g_fall = hanging_gap(1.2, &expect);
+  std::printf("[cohesion] W = 1.2 F_c: gap %.4g m after 20 ms (free fall at 0.2 g: %.4g m)\n", g_fall, 0.5 * 0.2 / 1.2 * 9.81 * 0.02 * 0.02);
+  // detaches: with net force (W - F_c) until the gap reaches range*r, then free fall: gap ~ 0.5 a t^2 ~ 0.3 mm
+  CHECK(g_fall > 0.5 * 0.5 * 0.2 / 1.2 * 9.81 * 0.02 * 0.02);
+}
+
+TEST_CASE("cohesion effect: a bonded pair breaks exactly above the bond energy", "[granular][effects]") {
+  // Two discs at rest at the bonded overlap F_c/k are pulled apart at relative speed v.  Unloading
+  // is undamped (theta(v_n) of Eq. 3), so the pair escapes iff m_r v^2 / 2 > F_c^2/(2k) + F_c g_c, and
+  // then separates at v_inf^2 = v^2 - v_esc^2.  Integrated by the Simulation (neighbour list reach).
+  BedModel m = free_space_model();
+  m.effects.cohesion.enabled = true;
+  m.effects.cohesion.force = 1e-3;
+  const double fc = m.effects.cohesion.force, r = kSmall.radius, gc = m.effects.cohesion.range * r, mr = 0.5 * kSmall.mass;
+  const double v_esc = std::sqrt((fc * fc / m.grain.k + 2.0 * fc * gc) / mr);
+  auto run = [&](double v) {
+    const double d0 = 0.5 * (2.0 * r - fc / m.grain.k);
+    BedState s = make_state({{kSmall, 0.05 - d0, 1.0, -0.5 * v, 0.0}, {kSmall, 0.05 + d0, 1.0, 0.5 * v, 0.0}});
+    Simulation sim(m, {}, s, Integrator::RK4, 1e-6);
+    sim.advance(0.01);
+    return std::pair<double, double>{pair_gap(s), s.vx()[idx(s, 1)] - s.vx()[idx(s, 0)]};
+  };
+  const auto [gap_lo, v_lo] = run(0.9 * v_esc);
+  const auto [gap_hi, v_hi] = run(1.1 * v_esc);
+  std::printf("[cohesion] v_esc = %.4g m/s: at 0.9 v_esc gap %.3g m, at 1.1 v_esc gap %.3g m, v_inf %.4g (analytic %.4g)\n",
+              v_esc, gap_lo, gap_hi, v_hi, v_esc * std::sqrt(1.21 - 1.0));
+  CHECK(gap_lo < gc);  // still bonded
+  CHECK(gap_hi > 10.0 * gc);
+  CHECK(v_hi == Approx(v_esc * std::sqrt(0.21)).epsilon(0.02));
+  (void)v_lo;
+}
+
+TEST_CASE("rolling resistance effect: a disc rolling on the wall decelerates at 2/3 mu_r g", "[granular][effects]") {
+  BedModel m;
+  m.width = 0.02;
+  m.bottom.kind = BottomKind::Standard;
+  m.effects.rolling.enabled = true;  // switches rotation on
+  m.effects.rolling.mu_r = 0.1;
+  const double v0 = 0.1, r = kSmall.radius;
+  const double delta = kSmall.mass * m.gravity / m.grain.k;
+  BedState s = make_state({{kSmall, 0.01, r - delta, v0, 0.0}});
+  s.w()[0] = -v0 / r;  // rolling without slip
+  Simulation sim(m, {}, s, Integrator::RK4, 2e-6);
+  sim.advance(0.1);
+  // rolling: m a = F_t, I dw/dt = r F_t + mu_r r F_n, v = -w r  ->  a = -mu_r g / (1 + I/(m r^2)) = -2/3 mu_r g
+  const double a = (s.vx()[0] - v0) / 0.1, a_th = -2.0 / 3.0 * m.effects.rolling.mu_r * m.gravity;
+  std::printf("[rolling resistance] a = %.5f m/s^2 (analytic %.5f)\n", a, a_th);
+  CHECK(a == Approx(a_th).epsilon(2e-3));  // torque arms r vs r - delta: delta/r = 4e-4
+  // and it comes to rest (rotation without the effect would roll on forever)
+  sim.advance(0.1);
+  CHECK(std::abs(s.vx()[0]) < 1e-4);
+}
+
+TEST_CASE("rolling resistance effect: equal and opposite couples mu_r r_eff F_n between two spinning discs", "[granular][effects]") {
+  BedModel m = free_space_model();
+  m.effects.rotation.enabled = true;
+  m.effects.rolling.enabled = true;
+  const double r = kSmall.radius, delta = 1e-6;
+  // w_i = -w_j: no slip at the contact (Eq. 4 gives no force), relative rolling w_rel = 2 w
+  BedState s = make_state({{kSmall, 0.05, 1.0, 0.0, 0.0}, {kSmall, 0.05 + 2.0 * r - delta, 1.0, 0.0, 0.0}});
+  s.w()[0] = 10.0;
+  s.w()[1] = -10.0;
+  NeighborList nl;
+  ForceWork w;
+  build_grid(nl.grid, s, m.width, 2.0 * r + m.skin);
+  build_pairs(nl, s, m.width, m.skin, m.bottom.y);
+  compute_forces(m, {}, s, s.q.data(), nl, w);
+  const double expect = m.effects.rolling.mu_r * 0.5 * r * m.grain.k * delta;  // r_eff = r/2
+  CHECK(w.tq[0] == Approx(-expect).epsilon(1e-9));
+  CHECK(w.tq[1] == Approx(expect).epsilon(1e-9));
+  CHECK(std::abs(w.fy[0]) < 1e-15);
+}
+
+TEST_CASE("overburden effect: the bottom reaction rises by load x width", "[granular][effects]") {
+  DepositionParams dp;
+  dp.width = 0.02;
+  dp.species = {kSmall, kLarge};
+  dp.fractions = {0.5, 0.5};
+  dp.particles = 300;
+  BedState s = deposit(dp);
+  BedModel m;
+  m.width = dp.width;
+  m.bottom.kind = BottomKind::Standard;
+  RelaxParams rp;
+  rp.tolerance = 1e-6;
+  rp.window = 0.02;
+  auto reaction = [&](const BedState& st) {  // standard wall: sum of k delta
+    double f = 0.0;
+    for (std::size_t i = 0; i < st.n; ++i) f += m.grain.k * std::max(0.0, st.r[i] - st.y()[i]);
+    return f;
+  };
+  relax(m, s, rp);
+  double weight = 0.0;
+  for (double mi : s.m) weight += mi * m.gravity;
+  const double f0 = reaction(s);
+  m.effects.overburden.enabled = true;
+  m.effects.overburden.load = 3.0;
+  const RelaxReport rep = relax(m, s, rp);
+  const double f1 = reaction(s);
+  std::printf("[overburden] weight %.5f N, reaction %.5f N -> %.5f N (+%.5f, load x width %.5f), relaxed %d in %.3f s\n",
+              weight, f0, f1, f1 - f0, 3.0 * dp.width, rep.converged, rep.time);
+  CHECK(f0 == Approx(weight).epsilon(0.01));
+  CHECK(f1 - f0 == Approx(3.0 * dp.width).epsilon(0.02));  // residual motion at the relax criterion
+  // the load sits on the top layer: every loaded disc is within two diameters of the free surface
+  Simulation sim(m, {}, s, Integrator::Verlet, 3e-5);
+  sim.step();
+  double total = 0.0;
+  for (const auto& [i, f] : sim.surface_load()) {
+    total += f;
+    CHECK(s.y()[i] + s.r[i] > s.surface_y - 4.0 * kLarge.radius);
+  }
+  CHECK(total == Approx(3.0 * dp.width).epsilon(1e-12));
+}
+
+TEST_CASE("tether drag effect: a penetrator in free space decelerates at F/m and stops without chatter", "[granular][effects]") {
+  BedModel m = free_space_model();
+  Scenario sc = Scenario::defaults();
+  sc.set("penetrator.shape=\"disc\"");
+  sc.set("penetrator.mass=0.1");
+  sc.set("effects.tether_drag.enabled=true");
+  Body b = molesim::scenarios::penetrator_body(sc);
+  REQUIRE(b.drag_force == 0.5);
+  b.gravity = false;
+  BedState s = make_state({{kSmall, 0.01, 0.0005, 0.0, 0.0}});  // one disc far away, at rest on the wall
+  const std::size_t k = s.add_body();
+  s.body(k)[BX] = 0.05;
+  s.body(k)[BY] = 1.0;
+  s.body(k)[BVY] = -1.0;
+  Simulation sim(m, {b}, s, Integrator::RK4, 1e-5);
+  sim.advance(0.1);
+  const double a = b.drag_force / b.mass;  // 5 m/s^2 while |v| >> v_reg (tanh = 1)
+  CHECK(s.body(k)[BVY] == Approx(-1.0 + a * 0.1).epsilon(1e-6));
+  double vmax_after = 0.0;
+  for (int i = 0; i < 200; ++i) {  // stops at t = 0.2 s; then must stay at rest
+    sim.advance(1e-3);
+    if (s.t > 0.21) vmax_after = std::max(vmax_after, std::abs(s.body(k)[BVY]));
+    CHECK(s.body(k)[BVY] <= 1e-12);  // never reverses
+  }
+  CHECK(vmax_after < 1e-6);
+}
+
+TEST_CASE("reflecting bottom effect: the rebound equals the standard wall's, not the absorbing one's", "[granular][effects]") {
+  // A disc dropped on the bottom: bed.bottom = absorbing + the effect must give the standard wall's
+  // rebound exactly; the absorbing wall (Eq. 10) returns almost nothing.  k_factor = 4 halves the
+  // contact time of the undamped wall (t_c = pi sqrt(m / (4k))).
+  auto rebound = [](const std::vector<std::string>& sets, double* t_contact) {
+    Scenario sc = Scenario::defaults();
+    for (const auto& a : sets) sc.set(a);
+    BedModel m = molesim::scenarios::bed_model(sc);
+    BedState s = make_state({{kSmall, 0.01, kSmall.radius + 1e-5, 0.0, -0.5}});
+    Simulation sim(m, {}, s, Integrator::RK4, 2e-6);
+    if (m.bottom.kind == BottomKind::Absorbing) sim.freeze_wall_preload();
+    double t_in = -1.0, t_out = -1.0;
+    for (int i = 0; i < 5000 && t_out < 0.0; ++i) {
+      sim.step();
+      const bool touch = s.y()[0] < s.r[0];
+      if (touch && t_in < 0.0) t_in = s.t;
+      if (!touch && t_in >= 0.0) t_out = s.t;
+    }
+    if (t_contact) *t_contact = t_out - t_in;
+    return s.vy()[0];
+  };
+  const double v_std = rebound({"bed.bottom=\"standard\""}, nullptr);
+  const double v_eff = rebound({"bed.bottom=\"absorbing\"", "effects.reflecting_bottom.enabled=true"}, nullptr);
+  const double v_abs = rebound({"bed.bottom=\"absorbing\""}, nullptr);
+  std::printf("[reflecting bottom] rebound: standard %.5f, absorbing + effect %.5f, absorbing %.5f m/s\n", v_std, v_eff, v_abs);
+  CHECK(v_std > 0.05);
+  CHECK(v_eff == v_std);
+  CHECK(v_abs < 0.1 * v_std);
+  double t1 = 0.0, t4 = 0.0;
+  rebound({"material.eta_n=0", "effects.reflecting_bottom.enabled=true"}, &t1);
+  rebound({"material.eta_n=0", "effects.reflecting_bottom.enabled=true", "effects.reflecting_bottom.k_factor=4"}, &t4);
+  CHECK(t1 == Approx(std::numbers::pi * std::sqrt(kSmall.mass / 1.5e3)).epsilon(0.01));
+  CHECK(t4 == Approx(0.5 * t1).epsilon(0.01));
+}
+
+TEST_CASE("hull friction effect: a body sliding over a grain feels mu_hull F_n", "[granular][effects]") {
+  // A prescribed disc penetrator slides along +x over a disc resting on the wall, pressing it with a
+  // small overlap: the grain-body tangential force is in Eq. 4's Coulomb branch, so F_t / F_n = mu.
+  auto ratio = [](const std::vector<std::string>& sets) {
+    Scenario sc = Scenario::defaults();
+    sc.set("penetrator.shape=\"disc\"");
+    for (const auto& a : sets) sc.set(a);
+    BedModel m = molesim::scenarios::bed_model(sc);
+    m.bottom.kind = BottomKind::Standard;
+    Body b = molesim::scenarios::penetrator_body(sc);
+    b.motion = BodyMotion::Prescribed;
+    const double R = b.circle_radius, r = kSmall.radius;
+    BedState s = make_state({{kSmall, 0.05, r, 0.0, 0.0}});
+    const std::size_t k = s.add_body();
+    s.body(k)[BX] = 0.05 - 0.3 * R;  // contact off-centre: normal tilted
+    s.body(k)[BY] = r + std::sqrt(std::pow(R + r - 1e-7, 2) - std::pow(0.3 * R, 2));
+    s.body(k)[BVX] = 0.5;
+    Simulation sim(m, {b}, s, Integrator::RK4, 1e-6);
+    sim.step();
+    const auto& L = sim.forces().body[0];
+    const double dx = 0.05 - s.body(k)[BX], dy = s.y()[0] - s.body(k)[BY], d = std::hypot(dx, dy);
+    const double nx = dx / d, ny = dy / d;
+    const double fn = -(L.fx * nx + L.fy * ny), ft = std::abs(-L.fx * ny + L.fy * nx);
+    return ft / fn;
+  };
+  const double r_off = ratio({}), r_on = ratio({"effects.hull_friction.enabled=true", "effects.hull_friction.mu=0.2"});
+  std::printf("[hull friction] F_t/F_n: off %.5f (penetrator.mu 0.674), on %.5f (0.2)\n", r_off, r_on);
+  CHECK(r_off == Approx(0.674).epsilon(1e-3));
+  CHECK(r_on == Approx(0.2).epsilon(1e-3));
+}
