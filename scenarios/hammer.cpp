@@ -197,6 +197,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.impacts = led.impact;
     rec.work_gravity = led.gravity;
     rec.work_bed = -(led.external - drag_work);
+    rec.work_tether_drag = drag_work;
     rec.work_bed_bedside = -(coupler.bed_work() - bed_w0);
     rec.closure = led.released > 0.0 ? std::abs(led.closure) / led.released : 0.0;
     rec.closure_J = led.closure;

@@ -26,6 +26,7 @@ struct StrokeRecord {
   double closure = 0.0;                       // |E_rel - sum| / E_rel
   double closure_J = 0.0;                     // E_rel - sum (J, slice)
   double max_overlap_fraction = 0.0;          // largest grain overlap / radius near the casing at the end
+  double work_tether_drag = 0.0;              // J (slice), work of the tether_drag effect on the casing (<= 0)
 };
 
 struct HammerResult {
