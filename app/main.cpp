@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "scenarios/bench.hpp"
+#include "scenarios/effects_catalog.hpp"
 #include "scenarios/h5.hpp"
 #include "scenarios/hammer.hpp"
 #include "scenarios/impact.hpp"
@@ -330,6 +331,23 @@ int cmd_bench(const BenchOpts& b) {
                 b.integrator.c_str(), r.threads, r.particle_steps_per_s, r.wall_s);
   return 0;
 }
+// `molesim effects`: the candidate-effects catalogue (scenarios/effects_catalog.hpp), as JSON or a table.
+int cmd_effects(bool as_json) {
+  if (as_json) {
+    std::cout << effects_json() << "\n";
+    return 0;
+  }
+  for (const auto& e : effects_catalog()) {
+    std::printf("%s%s\n  %s\n", e.name.c_str(), e.acts_on_impact ? "" : "  (mole only)", e.description.c_str());
+    for (const auto& key : e.params) {
+      const KeySpec* k = find_key(key);
+      const double def = k->type == KType::Int ? double(std::get<long>(k->def)) : std::get<double>(k->def);
+      std::printf("    %-44s default %-8g range [%g, %g] %s\n", key.c_str(), def, k->min, k->max, k->unit.c_str());
+    }
+  }
+  std::printf("switch one on: --set effects.<name>.enabled=true --set effects.<name>.<parameter>=<value>\n");
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -356,6 +374,9 @@ int main(int argc, char** argv) {
   bench->add_option("--out", bench_o.out, "output directory")->required();
   bench->add_flag("--quiet,-q", bench_o.quiet);
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
+  auto* effects = app.add_subcommand("effects", "list the candidate physics effects and their parameters");
+  bool effects_json_flag = false;
+  effects->add_flag("--json", effects_json_flag, "[{name, description, parameters: [{name, unit, min, max, default}]}]");
   auto* check = app.add_subcommand("check", "validate a scenario file and print the resolved scenario");
   std::string check_file;
   std::vector<std::string> check_sets;
@@ -372,6 +393,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
     if (bench->parsed()) return cmd_bench(bench_o);
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
+    if (effects->parsed()) return cmd_effects(effects_json_flag);
     if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }
   } catch (const InputError& e) {
     std::cerr << "molesim: error: " << e.what() << "\n";

@@ -4,7 +4,8 @@
 // a cable dragged behind the penetrator (Coulomb friction of the tether in its borehole or on the
 // surface).  tanh keeps the force continuous through v = 0 so that an explicit step cannot make a
 // resting body chatter: its slope F / v_reg is a damping rate F / (m v_reg), stable while
-// dt F / (m v_reg) < 2 (7e-3 for the 100 g penetrator at the defaults).
+// dt F / (m v_reg) < 2 (checked by the Simulation; 0.15 for the 100 g penetrator at the defaults and
+// dt = 30 us, 1.3 for the 11.2 g steel ball).
 #include <cmath>
 
 #include "granular/model.hpp"

@@ -29,6 +29,14 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
     if (!b.vertices.empty() && b.edge_mu.size() != b.vertices.size()) b.edge_mu.assign(b.vertices.size(), model_.grain.mu);
   }
   check_time_step(integ_, dt_, time_step_limits(model_, species_of(s_), bodies_));
+  for (const auto& b : bodies_) {  // tether drag: its near-rest slope is a damping rate F / (m v_reg)
+    if (!(b.drag_force > 0.0) || b.motion == BodyMotion::Prescribed) continue;
+    const double z = dt_ * b.drag_force / (b.mass * b.drag_vreg);
+    if (!(b.drag_vreg > 0.0) || z >= 2.0)
+      throw std::invalid_argument("tether drag on body '" + b.name + "': dt F / (m v_reg) = " + std::to_string(z) +
+                                  " is not below 2 (unstable near rest); allowed: v_reg > " +
+                                  std::to_string(dt_ * b.drag_force / (2.0 * b.mass)) + " m/s");
+  }
   work_.threads = std::max(1, threads);
   last_mean_force_.assign(bodies_.size(), Vec2{});
 }

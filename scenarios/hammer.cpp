@@ -134,6 +134,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const bool drag_on = sc.b("effects.tether_drag.enabled");
   const double drag_f = drag_on ? sc.f("effects.tether_drag.force") * map.fraction() : 0.0;
   const double drag_v = sc.f("effects.tether_drag.v_reg");
+  if (drag_on && sim.dt() * drag_f / (ps.m_casing * drag_v) >= 2.0)
+    throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
+                     std::to_string(sim.dt() * drag_f / (2.0 * ps.m_casing)) + " m/s");
   for (long st = 1; st <= nstrokes; ++st) {
     ms.t = 0.0;
     mole.start_stroke(ms);

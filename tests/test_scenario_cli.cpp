@@ -12,6 +12,9 @@
 #include <sstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
+#include "scenarios/effects_catalog.hpp"
 #include "scenarios/scenario.hpp"
 
 using molesim::scenarios::InputError;
@@ -218,4 +221,63 @@ TEST_CASE("molesim bench: a tiny run writes the benchmark summary and bad option
     CHECK(has(s, key));
   const Run bad = run_molesim(d, "bench --particles 5 --out '" + out + "'");
   CHECK(bad.code == 2);
+}
+
+TEST_CASE("molesim effects: the catalogue as JSON (nine effects with parameters) and as a table", "[granular][cli][effects]") {
+  TempDir d;
+  const Run r = run_molesim(d, "effects --json");
+  INFO("stderr = " << r.err);
+  REQUIRE(r.code == 0);
+  const nlohmann::json j = nlohmann::json::parse(r.out);  // throws (fails) on invalid JSON
+  REQUIRE(j.is_array());
+  CHECK(j.size() == 9);
+  for (const char* name : {"rotation", "rolling_resistance", "hertz", "cohesion", "hull_friction", "overburden",
+                           "tether_drag", "reflecting_bottom", "hammer_restitution"}) {
+    INFO(name);
+    bool found = false;
+    for (const auto& e : j) {
+      if (e["name"] != name) continue;
+      found = true;
+      CHECK(!e["description"].get<std::string>().empty());
+      REQUIRE(e["parameters"].is_array());
+      CHECK(!e["parameters"].empty());
+      for (const auto& p : e["parameters"]) {
+        for (const char* f : {"name", "unit", "min", "max", "default"}) CHECK(p.contains(f));
+        CHECK(p["min"].get<double>() <= p["default"].get<double>());
+        CHECK(p["default"].get<double>() <= p["max"].get<double>());
+        // every parameter is a real scenario key
+        CHECK(molesim::scenarios::find_key("effects." + std::string(name) + "." + p["name"].get<std::string>()) != nullptr);
+      }
+    }
+    CHECK(found);
+  }
+  const Run t = run_molesim(d, "effects");
+  CHECK(t.code == 0);
+  CHECK(has(t.out, "effects.cohesion.bond_number"));
+  CHECK(has(t.out, "hammer_restitution  (mole only)"));
+}
+
+TEST_CASE("molesim impact, tips, hammer: --set switches an effect on and sets its parameter", "[granular][cli][effects]") {
+  TempDir d;
+  const std::string f = (d.p / "tiny.toml").string();
+  std::ofstream(f) << "[run]\nduration = 0.01\nplot = false\nthreads = 1\n[bed]\nparticles = 1500\nwidth = 0.06\ncache = false\n"
+                      "relax_max_time = 0.2\n[penetrator]\nshape = \"disc\"\nradius = 0.006\n[tips]\nangles_deg = [60]\nogive = false\n"
+                      "[mole]\nlength = 0.06\ninitial_depth = 0.03\nsettle_time = 0.005\n[hammer]\nstrokes = 1\nstroke_max_time = 0.005\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"impact", "--set effects.cohesion.enabled=true --set effects.cohesion.bond_number=20"},
+      {"tips", "--set effects.hull_friction.enabled=true --set effects.hull_friction.mu=0.5"},
+      {"hammer", "--set effects.hammer_restitution.enabled=true --set effects.hammer_restitution.loss=0.25"}};
+  for (const auto& [cmd, sets] : cases) {
+    const std::string out = (d.p / cmd).string();
+    const Run r = run_molesim(d, cmd + " '" + f + "' " + sets + " --quiet --no-plot --out '" + out + "'");
+    INFO(cmd << ": stderr = " << r.err);
+    CHECK(r.code == 0);
+    const std::string toml = slurp(out + "/scenario.toml");  // the resolved scenario the run used
+    CHECK(has(toml, "enabled = true"));
+    CHECK((has(toml, "bond_number = 20") || has(toml, "mu = 0.5") || has(toml, "loss = 0.25")));
+  }
+  // a bad parameter value is rejected with the key and range (exit 2)
+  const Run bad = run_molesim(d, "impact '" + f + "' --set effects.hertz.exponent=7 --quiet --no-plot --out '" + (d.p / "bad").string() + "'");
+  CHECK(bad.code == 2);
+  CHECK(has(bad.err, "effects.hertz.exponent"));
 }
