@@ -146,7 +146,7 @@ int cmd_impact(const Common& o) {
   json s = base_summary(sc, "impact", p.bed_info);
   s["penetration_phase"] = penetration_fit(r);
   s.update({{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
-            {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"particles", r.particles}, {"steps", r.steps},
+            {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps},
             {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});
   write_outputs(o, sc, "impact", [&](H5::Group& root) { write_impact(root, r); }, s);
   if (!o.quiet)
@@ -216,7 +216,7 @@ json hammer_json(const HammerResult& r) {
   json j = {{"name", r.name}, {"initial_depth_m", r.initial_depth}, {"final_depth_m", r.final_depth},
             {"mean_progress_per_stroke_m", r.mean_progress}, {"max_energy_closure", worst_closure},
             {"max_overlap_fraction", worst_overlap}, {"min_progress_m", min_prog},
-            {"slice_fraction", r.slice_fraction}, {"particles", r.particles}, {"steps", r.steps}, {"run_wall_s", r.wall_s}};
+            {"slice_fraction", r.slice_fraction}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps}, {"run_wall_s", r.wall_s}};
   j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
   return j;
 }

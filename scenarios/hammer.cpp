@@ -70,7 +70,11 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   granular::Body casing = coupling::make_casing_body(geo, ps.m_casing);
 
   // Effects that change the bed's equilibrium: settle the bed under them first (setup.hpp).
-  settle_under_effects(sc, bed);
+  {
+    granular::RelaxReport rep;
+    res.settled = settle_under_effects(sc, bed, &rep);
+    res.settle_time = rep.time;
+  }
   // Insertion: carve the casing's shape (plus clearance) out of the relaxed bed at the initial depth,
   // then let the grains settle against the fixed casing.
   bed.clear_bodies();

@@ -34,6 +34,8 @@ struct HammerResult {
   double angle_deg = 0.0;  // NaN for the ogive
   double initial_depth = 0.0, final_depth = 0.0, mean_progress = 0.0;
   double slice_fraction = 0.0;
+  bool settled = false;      // the bed was relaxed again under equilibrium-changing effects
+  double settle_time = 0.0;  // s simulated of that relaxation
   std::size_t particles = 0;
   long steps = 0;
   double wall_s = 0.0;

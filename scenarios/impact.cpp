@@ -63,7 +63,11 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     if (sc.s("penetrator.shape") != "disc" && body.name.rfind("cone", 0) == 0) res.angle_deg = std::stod(body.name.substr(4));
   }
   bed.clear_bodies();
-  settle_under_effects(sc, bed);  // effects that change the bed's equilibrium (setup.hpp); no-op otherwise
+  {  // effects that change the bed's equilibrium (setup.hpp); no-op otherwise
+    granular::RelaxReport rep;
+    res.settled = settle_under_effects(sc, bed, &rep);
+    res.settle_time = rep.time;
+  }
   const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"),
                                    sc.f("penetrator.speed"), &res.surface_y);
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)

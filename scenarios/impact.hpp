@@ -32,6 +32,8 @@ struct ImpactResult {
   double final_depth = 0.0, max_depth = 0.0, stop_time = 0.0;
   bool stopped = false;
   bool passed_through = false;  // the penetrator left through the bottom of the bed
+  bool settled = false;         // the bed was relaxed again under equilibrium-changing effects
+  double settle_time = 0.0;     // s simulated of that relaxation
   long steps = 0;
   double wall_s = 0.0;
   std::size_t particles = 0;
