@@ -39,6 +39,7 @@ add_subdirectory(granular)
 add_subdirectory(mole)
 add_subdirectory(coupling)
 add_subdirectory(scenarios)
+add_subdirectory(diagnosis)
 add_subdirectory(app)
 
 include(CTest)

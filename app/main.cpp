@@ -13,6 +13,10 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "diagnosis/data.hpp"
+#include "diagnosis/diagnose.hpp"
+#include "diagnosis/report.hpp"
+#include "diagnosis/selfcheck.hpp"
 #include "scenarios/bench.hpp"
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/h5.hpp"
@@ -348,6 +352,138 @@ int cmd_effects(bool as_json) {
   std::printf("switch one on: --set effects.<name>.enabled=true --set effects.<name>.<parameter>=<value>\n");
   return 0;
 }
+
+// ---- the sim-to-real diagnosis ---------------------------------------------------------------------
+
+std::vector<std::string> split_list(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) { if (!cur.empty()) out.push_back(cur); cur.clear(); }
+    else if (c != ' ' || sep != ',') cur += c;
+  }
+  if (!cur.empty()) out.push_back(cur);
+  return out;
+}
+
+Scenario load_model(const std::string& path, const std::vector<std::string>& sets) {
+  if (path.empty()) return Scenario::from_string(molesim::diagnosis::selfcheck_model_toml(), sets, "<built-in self-check model>");
+  return Scenario::load_file(path, sets);
+}
+
+struct DataOpts {
+  std::string model, out;
+  std::vector<std::string> conditions, sets;
+  double noise = 1e-4, sample_every = 5e-4;
+  unsigned seed = 1;
+  bool no_sigma = false;
+  int workers = 0;
+};
+
+// molesim export-data: simulation results in the measured-data layout (docs/diagnosis.md), with
+// optional Gaussian noise on depth - how synthetic "real" data are made.
+int cmd_export_data(const DataOpts& o) {
+  const Scenario model = load_model(o.model, o.sets);
+  std::vector<std::vector<std::string>> conds;
+  for (const auto& c : o.conditions) conds.push_back(split_list(c, ' '));
+  if (conds.empty()) conds = molesim::diagnosis::selfcheck_conditions();
+  for (const auto& c : conds) {  // validate before running anything
+    Scenario probe = model;
+    for (const auto& a : c) probe.set(a);
+  }
+  if (o.out.empty() || fs::path(o.out).extension() != ".h5") throw InputError("--out '" + o.out + "': a .h5 file is expected");
+  auto d = molesim::diagnosis::synthesize(model, conds, {}, o.noise, o.seed, !o.no_sigma, o.workers, o.sample_every);
+  if (!fs::path(o.out).parent_path().empty()) prepare_out(fs::path(o.out).parent_path().string());
+  molesim::diagnosis::write_h5(o.out, d);
+  std::printf("%zu runs written to %s (noise %.3g m)\n", d.runs.size(), o.out.c_str(), o.noise);
+  return 0;
+}
+
+struct DiagOpts {
+  std::string model, data, out, effects, calibrate = "material.k,material.mu";
+  std::vector<std::string> sets;
+  bool selfcheck = false, quiet = false, no_plot = false;
+  int cases = 10, workers = 0, iterations = 5;
+  unsigned seed = 1;
+  double noise = 1e-4;
+};
+
+int cmd_diagnose(const DiagOpts& o) {
+  namespace dg = molesim::diagnosis;
+  const Scenario model = load_model(o.model, o.sets);
+  dg::DiagnoseOptions dopt;
+  dopt.effects = split_list(o.effects, ',');
+  for (const auto& e : dopt.effects)
+    if (!find_effect(e)) {
+      std::string all;
+      for (const auto& x : effects_catalog()) all += (all.empty() ? "" : ", ") + x.name;
+      throw InputError("--effects '" + e + "': unknown effect; allowed " + all);
+    }
+  for (const auto& k : split_list(o.calibrate, ','))
+    if (!find_key(k) || find_key(k)->type != KType::Float) throw InputError("--calibrate '" + k + "': not a float scenario key (e.g. material.k)");
+  dopt.calibrate = split_list(o.calibrate, ',');
+  dopt.workers = o.workers;
+  dopt.calib_iterations = o.iterations;
+  const bool tty = !o.quiet && ::isatty(2);
+  const auto t0 = std::chrono::steady_clock::now();
+  if (tty)
+    dopt.progress = [t0](const std::string& stage, long done, long total) {
+      std::fprintf(stderr, "\r  %-28s run %ld / %ld   (%.0f s)      ", stage.c_str(), done, total, seconds_since(t0));
+      if (done == total) std::fputc('\n', stderr);
+    };
+  if (o.selfcheck) {
+    if (!o.data.empty()) throw InputError("--selfcheck makes its own data: drop --data '" + o.data + "'");
+    prepare_out(o.out);
+    dg::SelfcheckOptions so;
+    so.cases = o.cases;
+    so.seed = o.seed;
+    so.workers = o.workers;
+    so.noise = o.noise;
+    so.effects = dopt.effects;
+    so.diagnose = dopt;
+    if (!o.quiet) so.progress = [t0](int k, int n, const std::string& what) { std::fprintf(stderr, "case %d / %d: %s  (%.0f s)\n", k + 1, n, what.c_str(), seconds_since(t0)); };
+    const json s = dg::selfcheck(model, dg::selfcheck_conditions(), so);
+    h5::write_text_atomic(o.out + "/selfcheck.json", s.dump(2) + "\n");
+    h5::write_text_atomic(o.out + "/selfcheck.md", dg::selfcheck_markdown(s));
+    if (!o.quiet)
+      std::printf("self-check, %d cases: top-1 %s, null false alarms %s, median held-out shrink %s, unexplained detected %s (%.0f s)\n", o.cases,
+                  s["top1_accuracy"].dump().c_str(), s["null_false_alarm_rate"].dump().c_str(), s["median_heldout_shrink"].dump().c_str(),
+                  s["unexplained_detection_rate"].dump().c_str(), seconds_since(t0));
+    return 0;
+  }
+  if (o.data.empty()) throw InputError("diagnose: --data DATA.h5|manifest.toml is required (or --selfcheck)");
+  const dg::Dataset data = dg::read_data(o.data);
+  prepare_out(o.out);
+  const dg::DiagnoseResult r = dg::diagnose(model, data, dopt);
+  json j = r.json;
+  j["data"] = o.data;
+  j["model"] = o.model.empty() ? "<built-in>" : o.model;
+  j["wall_s"] = seconds_since(t0);
+  {
+    h5::AtomicH5 f(o.out + "/diagnosis.h5");
+    H5::Group root = f.root();
+    h5::attr(root, "command", "diagnose");
+    h5::attr(root, "scenario", model.to_toml());
+    for (const auto& s : r.series) {
+      H5::Group g = root.createGroup(s.name);
+      h5::write(g, "t", s.t);
+      h5::write(g, "data", s.data);
+      h5::write(g, "baseline", s.baseline);
+      h5::write(g, "best", s.best);
+    }
+    f.commit();
+  }
+  h5::write_text_atomic(o.out + "/diagnosis.json", j.dump(2) + "\n");
+  h5::write_text_atomic(o.out + "/report.md", dg::report_markdown(j, o.data, j["model"]));
+  h5::write_text_atomic(o.out + "/scenario.toml", model.to_toml());
+  if (!o.quiet) {
+    std::printf("verdict: %s", j["verdict"].get<std::string>().c_str());
+    if (!j["ranking"].empty()) std::printf("   best: %s (held-out shrink %.2f)", j["ranking"][0]["effect"].get<std::string>().c_str(), j["ranking"][0]["shrink"].get<double>());
+    std::printf("   (%d model runs, %.0f s) -> %s/report.md\n", j["model_runs"].get<int>(), seconds_since(t0), o.out.c_str());
+  }
+  if (!o.no_plot) plot(o.out, "diagnosis", o.quiet);
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -373,6 +509,33 @@ int main(int argc, char** argv) {
   bench->add_option("--integrator", bench_o.integrator, "verlet or rk4")->check(CLI::IsMember({"verlet", "rk4"}));
   bench->add_option("--out", bench_o.out, "output directory")->required();
   bench->add_flag("--quiet,-q", bench_o.quiet);
+  DataOpts data_o;
+  auto* exportd = app.add_subcommand("export-data", "simulation results in the measured-data layout (synthetic 'real' data)");
+  exportd->add_option("--model", data_o.model, "model scenario (default: the built-in self-check model)");
+  exportd->add_option("--condition", data_o.conditions, "one condition: \"key=value key=value\" (repeatable; default: three impact speeds)");
+  exportd->add_option("--set", data_o.sets, "override applied to every run (e.g. a hidden effect)");
+  exportd->add_option("--noise", data_o.noise, "Gaussian noise on depth (m)")->check(CLI::Range(0.0, 1.0));
+  exportd->add_option("--sample-every", data_o.sample_every, "sampling interval (s)")->check(CLI::Range(1e-6, 1.0));
+  exportd->add_option("--seed", data_o.seed, "noise seed");
+  exportd->add_flag("--no-sigma", data_o.no_sigma, "do not store noise_sigma (the diagnosis then estimates it)");
+  exportd->add_option("--workers", data_o.workers, "concurrent runs (0 = all cores)")->check(CLI::Range(0, 256));
+  exportd->add_option("--out", data_o.out, "output .h5 file")->required();
+  DiagOpts diag_o;
+  auto* diag = app.add_subcommand("diagnose", "the sim-to-real gap: where, which unmodelled effect, how far it shrinks on held-out data");
+  diag->add_option("--model", diag_o.model, "model scenario (default: the built-in self-check model)");
+  diag->add_option("--data", diag_o.data, "measured data: .h5 (layout in docs/diagnosis.md) or a CSV manifest .toml");
+  diag->add_option("--set", diag_o.sets, "override a model scenario key");
+  diag->add_option("--effects", diag_o.effects, "candidate effects, comma separated (default: the whole library)");
+  diag->add_option("--calibrate", diag_o.calibrate, "calibration parameters, comma separated");
+  diag->add_option("--iterations", diag_o.iterations, "calibration iterations (Levenberg-Marquardt)")->check(CLI::Range(1, 100));
+  diag->add_option("--workers", diag_o.workers, "concurrent model runs (0 = all cores)")->check(CLI::Range(0, 256));
+  diag->add_option("--out", diag_o.out, "output directory")->required();
+  diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
+  diag->add_option("--cases", diag_o.cases, "self-check cases")->check(CLI::Range(1, 10000));
+  diag->add_option("--seed", diag_o.seed, "self-check seed");
+  diag->add_option("--noise", diag_o.noise, "self-check noise on depth (m)")->check(CLI::Range(0.0, 1.0));
+  diag->add_flag("--quiet,-q", diag_o.quiet, "no progress on stderr");
+  diag->add_flag("--no-plot", diag_o.no_plot, "do not write PNG plots");
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
   auto* effects = app.add_subcommand("effects", "list the candidate physics effects and their parameters");
   bool effects_json_flag = false;
@@ -392,6 +555,8 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("tips")) return cmd_tips(tips_o);
     if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
     if (bench->parsed()) return cmd_bench(bench_o);
+    if (exportd->parsed()) return cmd_export_data(data_o);
+    if (diag->parsed()) return cmd_diagnose(diag_o);
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
     if (effects->parsed()) return cmd_effects(effects_json_flag);
     if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }

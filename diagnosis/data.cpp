@@ -1,0 +1,287 @@
+#include "diagnosis/data.hpp"
+
+#include <H5Cpp.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "scenarios/h5.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace molesim::diagnosis {
+
+using scenarios::InputError;
+namespace h5 = scenarios::h5;
+
+void validate(const MeasuredRun& r, const std::string& where) {
+  if (r.command != "impact" && r.command != "hammer")
+    throw InputError(where + ": command = '" + r.command + "': allowed impact, hammer");
+  if (r.t.size() < 3) throw InputError(where + ": t has " + std::to_string(r.t.size()) + " samples, need at least 3");
+  if (r.depth.size() != r.t.size())
+    throw InputError(where + ": depth has " + std::to_string(r.depth.size()) + " samples, t has " + std::to_string(r.t.size()));
+  auto same = [&](const std::vector<double>& v, const char* name) {
+    if (!v.empty() && v.size() != r.t.size())
+      throw InputError(where + ": " + name + " has " + std::to_string(v.size()) + " samples, t has " + std::to_string(r.t.size()));
+  };
+  same(r.velocity, "velocity");
+  same(r.acceleration, "acceleration");
+  for (std::size_t k = 0; k < r.t.size(); ++k) {
+    if (!std::isfinite(r.t[k]) || !std::isfinite(r.depth[k]))
+      throw InputError(where + ": sample " + std::to_string(k) + " is not finite");
+    if (k > 0 && !(r.t[k] > r.t[k - 1]))
+      throw InputError(where + ": time is not increasing at sample " + std::to_string(k) + " (t = " + std::to_string(r.t[k]) + " s after " + std::to_string(r.t[k - 1]) + " s)");
+  }
+  for (const auto& s : r.set) {
+    if (s.find('=') == std::string::npos) throw InputError(where + ": set entry '" + s + "': expected key=value");
+  }
+  if (r.command == "hammer" && r.stroke_depth.empty() && r.depth.empty())
+    throw InputError(where + ": a hammer run needs depth or stroke_depth");
+  if (std::isfinite(r.noise_sigma) && r.noise_sigma > 1.0)
+    throw InputError(where + ": noise_sigma = " + std::to_string(r.noise_sigma) + " m: allowed [0, 1] m");
+}
+
+// ---- HDF5 ----------------------------------------------------------------------------------------
+
+namespace {
+std::vector<std::string> read_string_array(const H5::Group& g, const std::string& name) {
+  H5::Attribute a = g.openAttribute(name);
+  H5::DataType type = a.getDataType();
+  std::vector<std::string> out;
+  const hssize_t n = a.getSpace().getSimpleExtentNpoints();
+  if (type.getClass() != H5T_STRING) throw InputError("attribute '" + name + "' is not a string array");
+  if (n == 0) return out;
+  H5::StrType st = a.getStrType();
+  if (st.isVariableStr()) {
+    std::vector<char*> buf(static_cast<std::size_t>(n), nullptr);
+    a.read(st, buf.data());
+    for (auto* p : buf) out.emplace_back(p ? p : "");
+    H5::DataSet::vlenReclaim(buf.data(), st, a.getSpace());
+  } else {
+    const std::size_t len = st.getSize();
+    std::vector<char> buf(len * static_cast<std::size_t>(n));
+    a.read(st, buf.data());
+    for (hssize_t k = 0; k < n; ++k) {
+      std::string s(buf.data() + k * len, len);
+      out.push_back(s.substr(0, s.find('\0')));
+    }
+  }
+  return out;
+}
+
+void write_string_array(H5::Group& g, const std::string& name, const std::vector<std::string>& v) {
+  H5::StrType st(H5::PredType::C_S1, H5T_VARIABLE);
+  hsize_t dims[1] = {v.size()};
+  H5::DataSpace sp(1, dims);
+  H5::Attribute a = g.createAttribute(name, st, sp);
+  std::vector<const char*> p;
+  for (const auto& s : v) p.push_back(s.c_str());
+  if (!v.empty()) a.write(st, p.data());
+}
+}  // namespace
+
+Dataset read_h5(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw InputError("--data '" + path + "': no such file");
+  Dataset d;
+  d.origin = path;
+  H5::H5File f;
+  try {
+    f.openFile(path, H5F_ACC_RDONLY);
+  } catch (const H5::Exception&) {
+    throw InputError("--data '" + path + "': not a readable HDF5 file");
+  }
+  H5::Group root = f.openGroup("/");
+  for (hsize_t k = 0; k < root.getNumObjs(); ++k) {
+    const std::string name = root.getObjnameByIdx(k);
+    if (root.getObjTypeByIdx(k) != H5G_GROUP) continue;
+    const std::string where = path + ":/" + name;
+    H5::Group g = root.openGroup(name);
+    MeasuredRun r;
+    r.name = name;
+    try {
+      if (!g.attrExists("command")) throw InputError(where + ": attribute 'command' missing (impact or hammer)");
+      r.command = h5::attr_str(g, "command");
+      if (g.attrExists("set")) r.set = read_string_array(g, "set");
+      if (g.attrExists("noise_sigma")) r.noise_sigma = h5::attr_double(g, "noise_sigma");
+      for (const char* req : {"t", "depth"})
+        if (!h5::has(g, req)) throw InputError(where + ": dataset '" + std::string(req) + "' missing (t and depth are required)");
+      r.t = h5::read(g, "t");
+      r.depth = h5::read(g, "depth");
+      if (h5::has(g, "velocity")) r.velocity = h5::read(g, "velocity");
+      if (h5::has(g, "acceleration")) r.acceleration = h5::read(g, "acceleration");
+      if (h5::has(g, "stroke_depth")) r.stroke_depth = h5::read(g, "stroke_depth");
+    } catch (const H5::Exception& e) {
+      throw InputError(where + ": unreadable (" + e.getDetailMsg() + ")");
+    }
+    validate(r, where);
+    d.runs.push_back(std::move(r));
+  }
+  if (d.runs.empty()) throw InputError("--data '" + path + "': no run groups (one group per condition, see docs/diagnosis.md)");
+  return d;
+}
+
+void write_h5(const std::string& path, const Dataset& d) {
+  h5::AtomicH5 f(path);
+  H5::Group root = f.root();
+  h5::attr(root, "format", "molesim measured data v1 (docs/diagnosis.md)");
+  for (const auto& r : d.runs) {
+    H5::Group g = root.createGroup(r.name);
+    h5::attr(g, "command", r.command);
+    write_string_array(g, "set", r.set);
+    if (r.noise_sigma >= 0.0) h5::attr(g, "noise_sigma", r.noise_sigma);
+    h5::write(g, "t", r.t);
+    h5::write(g, "depth", r.depth);
+    if (!r.velocity.empty()) h5::write(g, "velocity", r.velocity);
+    if (!r.acceleration.empty()) h5::write(g, "acceleration", r.acceleration);
+    if (!r.stroke_depth.empty()) h5::write(g, "stroke_depth", r.stroke_depth);
+  }
+  f.commit();
+}
+
+// ---- CSV + TOML manifest -------------------------------------------------------------------------
+
+namespace {
+// "depth [mm]" -> ("depth", factor to SI)
+struct Column {
+  std::string quantity;
+  double factor = 1.0;
+};
+
+Column parse_header(const std::string& raw, const std::string& where) {
+  std::string h = raw;
+  while (!h.empty() && (h.back() == ' ' || h.back() == '\r')) h.pop_back();
+  while (!h.empty() && h.front() == ' ') h.erase(h.begin());
+  const auto lb = h.find('['), rb = h.find(']');
+  if (lb == std::string::npos || rb == std::string::npos || rb < lb)
+    throw InputError(where + ": column '" + h + "' has no unit; write e.g. 't [s]', 'depth [mm]'");
+  std::string q = h.substr(0, lb), u = h.substr(lb + 1, rb - lb - 1);
+  while (!q.empty() && q.back() == ' ') q.pop_back();
+  static const std::map<std::string, std::map<std::string, double>> units = {
+      {"t", {{"s", 1.0}, {"ms", 1e-3}, {"us", 1e-6}}},
+      {"depth", {{"m", 1.0}, {"mm", 1e-3}, {"cm", 1e-2}}},
+      {"stroke_depth", {{"m", 1.0}, {"mm", 1e-3}, {"cm", 1e-2}}},
+      {"velocity", {{"m/s", 1.0}, {"mm/s", 1e-3}, {"cm/s", 1e-2}}},
+      {"acceleration", {{"m/s^2", 1.0}, {"m/s2", 1.0}, {"g", 9.80665}}},
+  };
+  auto qi = units.find(q);
+  if (qi == units.end()) throw InputError(where + ": unknown column '" + q + "': allowed t, depth, velocity, acceleration, stroke_depth");
+  auto ui = qi->second.find(u);
+  if (ui == qi->second.end()) {
+    std::string allowed;
+    for (const auto& [k, v] : qi->second) allowed += (allowed.empty() ? "" : ", ") + k;
+    throw InputError(where + ": column '" + q + "' in unit '" + u + "': allowed " + allowed);
+  }
+  return {q, ui->second};
+}
+
+void read_csv(const std::string& path, MeasuredRun& r) {
+  std::ifstream in(path);
+  if (!in) throw InputError("'" + path + "': cannot open the CSV file");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError("'" + path + "': empty CSV file (a header with units is needed)");
+  std::vector<Column> cols;
+  {
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cols.push_back(parse_header(cell, path + ":1"));
+  }
+  std::map<std::string, std::vector<double>> data;
+  std::vector<std::string> seen;
+  for (const auto& c : cols) {
+    if (data.count(c.quantity)) throw InputError(path + ":1: column '" + c.quantity + "' appears twice");
+    data[c.quantity];
+  }
+  if (!data.count("t") || !data.count("depth")) throw InputError(path + ":1: columns 't' and 'depth' are required");
+  long lineno = 1;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty() || line == "\r" || line[0] == '#') continue;
+    std::stringstream ss(line);
+    std::string cell;
+    std::size_t c = 0;
+    while (std::getline(ss, cell, ',')) {
+      if (c >= cols.size()) throw InputError(path + ":" + std::to_string(lineno) + ": more cells than the " + std::to_string(cols.size()) + " columns of the header");
+      std::size_t used = 0;
+      double v = 0.0;
+      try {
+        v = std::stod(cell, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      while (used < cell.size() && (cell[used] == ' ' || cell[used] == '\r')) ++used;
+      if (used == 0 || used != cell.size() || !std::isfinite(v))
+        throw InputError(path + ":" + std::to_string(lineno) + ": cell '" + cell + "' of column '" + cols[c].quantity + "' is not a finite number");
+      data[cols[c].quantity].push_back(v * cols[c].factor);
+      ++c;
+    }
+    if (c != cols.size()) throw InputError(path + ":" + std::to_string(lineno) + ": " + std::to_string(c) + " cells, the header has " + std::to_string(cols.size()));
+  }
+  r.t = data["t"];
+  r.depth = data["depth"];
+  if (data.count("velocity")) r.velocity = data["velocity"];
+  if (data.count("acceleration")) r.acceleration = data["acceleration"];
+  if (data.count("stroke_depth")) {
+    // stroke_depth has one value per stroke, not per sample: only the leading non-padded cells count
+    r.stroke_depth = data["stroke_depth"];
+  }
+}
+}  // namespace
+
+Dataset read_csv_manifest(const std::string& manifest_path) {
+  if (!std::filesystem::exists(manifest_path)) throw InputError("--data '" + manifest_path + "': no such file");
+  toml::table tbl;
+  try {
+    tbl = toml::parse_file(manifest_path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << manifest_path << ":" << e.source().begin.line << ": " << e.description();
+    throw InputError(os.str());
+  }
+  Dataset d;
+  d.origin = manifest_path;
+  const auto dir = std::filesystem::path(manifest_path).parent_path();
+  auto* runs = tbl["run"].as_array();
+  if (!runs || runs->empty()) throw InputError(manifest_path + ": no [[run]] entries (each: name, file, command, set)");
+  for (std::size_t k = 0; k < runs->size(); ++k) {
+    const std::string where = manifest_path + ": run " + std::to_string(k + 1);
+    auto* t = runs->get(k)->as_table();
+    if (!t) throw InputError(where + ": expected a table");
+    for (const auto& [key, v] : *t) {
+      const std::string ks(key.str());
+      if (ks != "name" && ks != "file" && ks != "command" && ks != "set" && ks != "noise_sigma")
+        throw InputError(where + ": unknown key '" + ks + "': allowed name, file, command, set, noise_sigma");
+    }
+    MeasuredRun r;
+    auto name = (*t)["name"].value<std::string>();
+    auto file = (*t)["file"].value<std::string>();
+    if (!name) throw InputError(where + ": 'name' (string) missing");
+    if (!file) throw InputError(where + ": 'file' (string, a CSV path relative to the manifest) missing");
+    r.name = *name;
+    r.command = (*t)["command"].value_or(std::string("impact"));
+    if (auto* s = (*t)["set"].as_array()) {
+      for (const auto& e : *s) {
+        auto str = e.value<std::string>();
+        if (!str) throw InputError(where + ": 'set' must be an array of \"key=value\" strings");
+        r.set.push_back(*str);
+      }
+    }
+    if (auto ns = (*t)["noise_sigma"].value<double>()) r.noise_sigma = *ns;
+    const auto csv = (dir / *file).string();
+    read_csv(csv, r);
+    validate(r, where + " (" + csv + ")");
+    d.runs.push_back(std::move(r));
+  }
+  return d;
+}
+
+Dataset read_data(const std::string& path) {
+  const auto ext = std::filesystem::path(path).extension().string();
+  if (ext == ".h5" || ext == ".hdf5") return read_h5(path);
+  if (ext == ".toml") return read_csv_manifest(path);
+  throw InputError("--data '" + path + "': unknown extension '" + ext + "': allowed .h5, .hdf5 (HDF5 layout) or .toml (CSV manifest)");
+}
+
+}  // namespace molesim::diagnosis

@@ -1,0 +1,47 @@
+#pragma once
+// The sim-to-real gap diagnosis (docs/diagnosis.md has the method with its equations):
+//  1. calibrate the baseline's parameters (Levenberg-Marquardt in log-parameters, finite-difference
+//     Jacobian) on the measured conditions;
+//  2. localise the gap: normalised residuals per observable x phase x depth band, judged against the
+//     noise level (measurement noise + the model's own bed-to-bed scatter);
+//  3. attribute: screen each candidate effect by its fingerprint (the change it makes to the
+//     observables) regressed against the residual, orthogonal to the calibration directions, scored
+//     by the held-out (leave-one-condition-out) gap; refit the best ones over their main strength
+//     with real runs; verify the best on held-out conditions with real runs; try the best pair;
+//  4. verdict: effect | none | unexplained.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "diagnosis/data.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace molesim::diagnosis {
+
+struct DiagnoseOptions {
+  std::vector<std::string> effects;                                 // empty: every effect that acts on the data's command
+  std::vector<std::string> calibrate = {"material.k", "material.mu"};
+  int workers = 0;                                                  // concurrent runs (0: all cores)
+  int calib_iterations = 5;
+  int refit_top = 3;                                                // candidates refitted with real runs
+  std::size_t max_samples = 240;                                    // per condition and observable
+  double significance = 3.0;                                        // z threshold of a gap cell
+  double min_shrink = 0.3;                                          // held-out shrink that makes a verdict "effect"
+  std::function<void(const std::string& stage, long done, long total)> progress;
+};
+
+struct Series {           // one condition's curves on the data's time grid, for the report plots
+  std::string name;
+  std::vector<double> t, data, baseline, best;  // depth (m)
+};
+
+struct DiagnoseResult {
+  nlohmann::json json;      // diagnosis.json
+  std::vector<Series> series;
+  std::string report_md;    // report.md (figures are added by tools/plot.py)
+};
+
+DiagnoseResult diagnose(const scenarios::Scenario& model, const Dataset& data, const DiagnoseOptions& opt);
+
+}  // namespace molesim::diagnosis

@@ -1,0 +1,207 @@
+#include "diagnosis/selfcheck.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "diagnosis/model_runs.hpp"
+#include "scenarios/effects_catalog.hpp"
+
+namespace molesim::diagnosis {
+
+using nlohmann::json;
+using scenarios::Scenario;
+
+std::string selfcheck_model_toml() {
+  return R"(# built-in model of the diagnosis self-check: a small bed and a disc projectile
+[run]
+integrator = "verlet"
+dt = 2e-5
+duration = 0.12
+stop_window = 0.02
+sample_every = 5e-4
+snapshots = 0
+plot = false
+[bed]
+particles = 2000
+width = 0.06
+seed = 11
+[penetrator]
+shape = "disc"
+radius = 0.006
+mass = 0.02
+speed = 3.0
+gap = 1e-3
+k_factor = 30.0   # a softer projectile contact than the paper's 100 keeps dt = 2e-5 stable for k up to ~6.6e3
+)";
+}
+
+std::vector<std::vector<std::string>> selfcheck_conditions() {
+  return {{"penetrator.speed=2.0"}, {"penetrator.speed=3.0"}, {"penetrator.speed=4.0"}};
+}
+
+Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::string>>& conditions,
+                   const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
+                   int workers, double sample_every) {
+  ModelRunner runner(model, workers > 0 ? workers : omp_get_max_threads());
+  std::vector<RunSpec> specs;
+  for (const auto& c : conditions) {
+    RunSpec s;
+    s.sets = c;
+    s.sets.insert(s.sets.end(), truth.begin(), truth.end());
+    specs.push_back(s);
+  }
+  const auto tr = runner.run(specs);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Dataset d;
+  for (std::size_t c = 0; c < conditions.size(); ++c) {
+    MeasuredRun r;
+    std::ostringstream name;
+    name << "run" << c;
+    for (const auto& s : conditions[c]) {
+      const std::string key = s.substr(0, s.find('='));
+      name << "_" << key.substr(key.rfind('.') + 1) << "_" << s.substr(s.find('=') + 1);
+    }
+    r.name = name.str();
+    std::replace(r.name.begin(), r.name.end(), '=', '_');
+    std::replace(r.name.begin(), r.name.end(), '/', '_');
+    r.command = "impact";
+    r.set = conditions[c];
+    const double T = tr[c].t.back();
+    for (double t = 0.0; t <= T + 1e-12; t += sample_every) {
+      r.t.push_back(t);
+      r.depth.push_back(sample_at(tr[c].t, tr[c].depth, t) + noise * gauss(rng));
+    }
+    if (store_sigma) r.noise_sigma = noise;
+    d.runs.push_back(r);
+  }
+  return d;
+}
+
+namespace {
+// A clearly detectable strength for a hidden effect: its default, pushed away from its null value
+// by a random factor in [1, 1.5] (switch effects: their default).
+std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937_64& rng, double* strength) {
+  const auto* k = scenarios::find_key(e.params.front());
+  const double def = std::get<double>(k->def);
+  std::uniform_real_distribution<double> u(1.0, 1.5);
+  double s = def;
+  if (e.name != "rotation" && e.name != "reflecting_bottom") {
+    const double null = e.name == "hertz" ? 1.0 : e.name == "hull_friction" ? 0.674 : 0.0;
+    s = std::clamp(null + u(rng) * (def - null), k->min, k->max);
+  }
+  *strength = s;
+  std::ostringstream os;
+  os.precision(8);
+  os << s;
+  std::string v = os.str();
+  if (v.find_first_of(".eE") == std::string::npos) v += ".0";
+  return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + v};
+}
+}  // namespace
+
+json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>>& conditions, const SelfcheckOptions& opt) {
+  std::mt19937_64 rng(opt.seed);
+  std::vector<const scenarios::EffectInfo*> pool;
+  for (const auto& e : scenarios::effects_catalog()) {
+    if (!e.acts_on_impact) continue;
+    const auto& names = opt.truths.empty() ? opt.effects : opt.truths;
+    if (!names.empty() && std::find(names.begin(), names.end(), e.name) == names.end()) continue;
+    pool.push_back(&e);
+  }
+  if (pool.empty()) throw scenarios::InputError("--effects: no effect of the list acts on single impacts");
+  json cases = json::array();
+  int n_eff = 0, n_eff_ok = 0, n_null = 0, n_null_alarm = 0, n_ool = 0, n_ool_ok = 0;
+  std::vector<double> shrinks;
+  const auto wall0 = std::chrono::steady_clock::now();
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  for (int k = 0; k < opt.cases; ++k) {
+    // case mix: cases 1, 5, 9, ... null; 3, 9, 15, ... (if not null) out of the library; the rest a
+    // hidden effect (so that two cases already hold one effect and one null case)
+    std::string kind = (k % 4 == 1) ? "null" : (k % 6 == 3) ? "out_of_library" : "effect";
+    std::vector<std::string> truth;
+    json tj;
+    if (kind == "effect") {
+      const auto* e = pool[static_cast<std::size_t>(rng() % pool.size())];
+      double s = 0;
+      truth = truth_sets(*e, rng, &s);
+      tj = {{"effect", e->name}, {"strength", s}, {"key", e->params.front()}};
+    } else if (kind == "out_of_library") {
+      // not in the library: damping on unloading too (theta of Eq. 3 switched off), or lower gravity
+      if (k % 12 == 3) { truth = {"material.damping=always"}; tj = {{"effect", "material.damping=always"}}; }
+      else { truth = {"bed.gravity=6.0"}; tj = {{"effect", "bed.gravity=6.0"}}; }
+    } else {
+      tj = {{"effect", nullptr}};
+    }
+    // the model is never identical to reality: other calibration values, and another bed seed or
+    // time step
+    const double kfac = 0.8 + 0.45 * u01(rng);
+    std::ostringstream ks;
+    ks.precision(8);
+    ks << "material.k=" << model.f("material.k") * kfac;
+    truth.push_back(ks.str());
+    std::string twin;
+    if (k % 2 == 0) {
+      twin = "bed.seed=" + std::to_string(model.i("bed.seed") + 100 + k);
+    } else {
+      std::ostringstream ds;
+      ds.precision(8);
+      ds << "run.dt=" << model.f("run.dt") * 0.8;
+      twin = ds.str();
+    }
+    truth.push_back(twin);
+    tj["material_k_factor"] = kfac;
+    tj["twin_difference"] = twin;
+    if (opt.progress) opt.progress(k, opt.cases, kind + (tj["effect"].is_string() ? " " + tj["effect"].get<std::string>() : ""));
+    const bool store_sigma = k % 3 != 2;
+    const auto t0 = std::chrono::steady_clock::now();
+    Dataset data = synthesize(model, conditions, truth, opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, opt.workers);
+    DiagnoseOptions dopt = opt.diagnose;
+    dopt.effects = opt.effects;
+    dopt.workers = opt.workers;
+    const DiagnoseResult r = diagnose(model, data, dopt);
+    const json& dj = r.json;
+    const std::string verdict = dj["verdict"];
+    const std::string top = dj["ranking"].empty() ? "" : dj["ranking"][0]["effect"].get<std::string>();
+    bool ok = false;
+    double shrink = 0.0;
+    if (kind == "effect") {
+      ++n_eff;
+      ok = verdict == "effect" && top == tj["effect"].get<std::string>();
+      n_eff_ok += ok;
+      for (const auto& e : dj["ranking"])
+        if (e["effect"] == tj["effect"]) { shrink = e["shrink"]; break; }
+      shrinks.push_back(shrink);
+    } else if (kind == "null") {
+      ++n_null;
+      ok = verdict == "none";
+      n_null_alarm += !ok;
+    } else {
+      ++n_ool;
+      ok = verdict == "unexplained";
+      n_ool_ok += ok;
+    }
+    json cj = {{"case", k}, {"kind", kind}, {"truth", tj}, {"verdict", verdict}, {"top", top}, {"correct", ok},
+               {"noise_sigma_given", store_sigma}, {"heldout_shrink_of_truth", shrink},
+               {"heldout_gap_baseline", dj["heldout_gap_baseline"]}, {"gap", dj["gap"]},
+               {"ranking", dj["ranking"]}, {"model_runs", dj["model_runs"]},
+               {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+    cases.push_back(cj);
+  }
+  std::sort(shrinks.begin(), shrinks.end());
+  const double med = shrinks.empty() ? 0.0 : (shrinks.size() % 2 ? shrinks[shrinks.size() / 2] : 0.5 * (shrinks[shrinks.size() / 2 - 1] + shrinks[shrinks.size() / 2]));
+  auto rate = [](int a, int b) { return b > 0 ? json(static_cast<double>(a) / b) : json(nullptr); };
+  return {{"cases", cases}, {"n_effect_cases", n_eff}, {"n_null_cases", n_null}, {"n_out_of_library_cases", n_ool},
+          {"top1_accuracy", rate(n_eff_ok, n_eff)}, {"null_false_alarm_rate", rate(n_null_alarm, n_null)},
+          {"median_heldout_shrink", shrinks.empty() ? json(nullptr) : json(med)},
+          {"unexplained_detection_rate", rate(n_ool_ok, n_ool)}, {"noise_sigma_m", opt.noise}, {"seed", opt.seed},
+          {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count()},
+          {"targets", {{"top1_accuracy", ">= 0.85"}, {"null_false_alarm_rate", "<= 0.05"}, {"median_heldout_shrink", ">= 0.6"}}}};
+}
+
+}  // namespace molesim::diagnosis

@@ -1,0 +1,43 @@
+#pragma once
+// Proof of the diagnosis on data whose effect is withheld: synthetic "real" data from the model with
+// a hidden effect (or none, or one outside the library), a different bed seed or time step and
+// different calibration values than the model, plus measurement noise; the diagnosis runs blind and
+// is scored.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "diagnosis/data.hpp"
+#include "diagnosis/diagnose.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace molesim::diagnosis {
+
+// The built-in model of the self-check and of `molesim diagnose` examples: a small bed (2,000 discs,
+// 6 cm wide) and a disc projectile, three impact speeds as the conditions.
+std::string selfcheck_model_toml();
+std::vector<std::vector<std::string>> selfcheck_conditions();
+
+// Make measured data from the model: every condition run with `truth` overrides, sampled every
+// `sample_every` seconds, Gaussian noise of `noise` m added to depth (seeded), noise_sigma stored
+// when store_sigma.
+Dataset synthesize(const scenarios::Scenario& model, const std::vector<std::vector<std::string>>& conditions,
+                   const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
+                   int workers, double sample_every = 5e-4);
+
+struct SelfcheckOptions {
+  int cases = 10;
+  unsigned seed = 1;
+  int workers = 0;
+  double noise = 1e-4;                 // m
+  std::vector<std::string> effects;    // library given to the diagnosis (empty: all)
+  std::vector<std::string> truths;     // effects the cases draw from (empty: the library)
+  DiagnoseOptions diagnose;
+  std::function<void(int k, int n, const std::string& what)> progress;
+};
+
+nlohmann::json selfcheck(const scenarios::Scenario& model, const std::vector<std::vector<std::string>>& conditions,
+                         const SelfcheckOptions& opt);
+
+}  // namespace molesim::diagnosis

@@ -1,0 +1,179 @@
+// The sim-to-real diagnosis: the measured-data layout (HDF5 and CSV + manifest, with its errors), the
+// noise estimate it relies on, and a short blind self-check (a hidden effect must be named, a null
+// case must not raise an alarm).
+#include <catch2/catch.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "diagnosis/data.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace fs = std::filesystem;
+using molesim::diagnosis::Dataset;
+using molesim::diagnosis::MeasuredRun;
+using molesim::scenarios::InputError;
+
+namespace {
+struct TempDir {
+  fs::path p;
+  explicit TempDir(const std::string& tag) {
+    p = fs::temp_directory_path() / ("molesim_diag_" + tag + "_" + std::to_string(::getpid()));
+    fs::create_directories(p);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(p, ec);
+  }
+};
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+}  // namespace
+
+TEST_CASE("Measured data: HDF5 layout round trip keeps every dataset and attribute", "[diagnosis]") {
+  TempDir d("h5");
+  Dataset ds;
+  MeasuredRun r;
+  r.name = "v3";
+  r.set = {"penetrator.speed=3.0", "penetrator.mass=0.02"};
+  r.noise_sigma = 2e-4;
+  for (int k = 0; k < 50; ++k) {
+    r.t.push_back(1e-3 * k);
+    r.depth.push_back(0.01 * std::sqrt(k));
+    r.velocity.push_back(0.5 * k);
+  }
+  ds.runs.push_back(r);
+  const std::string f = (d.p / "data.h5").string();
+  molesim::diagnosis::write_h5(f, ds);
+  const Dataset back = molesim::diagnosis::read_h5(f);
+  REQUIRE(back.runs.size() == 1);
+  CHECK(back.runs[0].name == "v3");
+  CHECK(back.runs[0].command == "impact");
+  CHECK(back.runs[0].set == r.set);
+  CHECK(back.runs[0].noise_sigma == 2e-4);
+  CHECK(back.runs[0].depth == r.depth);
+  CHECK(back.runs[0].velocity == r.velocity);
+  CHECK(back.runs[0].acceleration.empty());
+  CHECK_FALSE(fs::exists(f + ".tmp-" + std::to_string(::getpid())));
+}
+
+TEST_CASE("Measured data: CSV with units converts to SI and bad files name the file and line", "[diagnosis]") {
+  TempDir d("csv");
+  std::ofstream(d.p / "a.csv") << "t [ms],depth [mm],velocity [mm/s]\n0,-1.0,3000\n1,2.0,2900\n2,4.5,2800\n3,6.0,2500\n";
+  std::ofstream(d.p / "m.toml") << "[[run]]\nname = \"a\"\nfile = \"a.csv\"\ncommand = \"impact\"\nset = [\"penetrator.speed=3.0\"]\nnoise_sigma = 1e-4\n";
+  const Dataset ds = molesim::diagnosis::read_data((d.p / "m.toml").string());
+  REQUIRE(ds.runs.size() == 1);
+  CHECK(ds.runs[0].t[3] == Approx(3e-3));
+  CHECK(ds.runs[0].depth[2] == Approx(4.5e-3));
+  CHECK(ds.runs[0].velocity[0] == Approx(3.0));
+  CHECK(ds.runs[0].set.front() == "penetrator.speed=3.0");
+
+  auto manifest = [&](const std::string& csv) {
+    std::ofstream(d.p / "b.csv") << csv;
+    std::ofstream(d.p / "b.toml") << "[[run]]\nname = \"b\"\nfile = \"b.csv\"\n";
+    return error_of([&] { molesim::diagnosis::read_data((d.p / "b.toml").string()); });
+  };
+  std::string m = manifest("t [s],velocity [m/s]\n0,1\n1,2\n2,3\n");
+  INFO(m);
+  CHECK(has(m, "'t' and 'depth' are required"));
+  m = manifest("t [s],depth [inch]\n0,1\n1,2\n2,3\n");
+  CHECK(has(m, "unit 'inch'"));
+  CHECK(has(m, "allowed cm, m, mm"));
+  m = manifest("t [s],depth [m]\n0,0.1\n2,0.2\n1,0.3\n3,0.4\n");
+  CHECK(has(m, "time is not increasing at sample 2"));
+  m = manifest("t [s],depth [m]\n0,0.1\n1,abc\n2,0.3\n");
+  CHECK(has(m, "b.csv:3"));
+  CHECK(has(m, "'abc'"));
+  m = manifest("t,depth [m]\n0,0.1\n1,0.2\n2,0.3\n");
+  CHECK(has(m, "has no unit"));
+  m = error_of([&] { molesim::diagnosis::read_data((d.p / "nope.h5").string()); });
+  CHECK(has(m, "no such file"));
+  m = error_of([&] { molesim::diagnosis::read_data((d.p / "a.csv").string()); });
+  CHECK(has(m, "unknown extension"));
+}
+
+TEST_CASE("Measured data: the HDF5 reader rejects a run without depth and a wrong command", "[diagnosis]") {
+  TempDir d("h5bad");
+  Dataset ds;
+  MeasuredRun r;
+  r.name = "x";
+  r.t = {0, 1, 2};
+  r.depth = {0, 1e-3, 2e-3};
+  r.command = "hammer";
+  ds.runs.push_back(r);
+  const std::string f = (d.p / "bad.h5").string();
+  molesim::diagnosis::write_h5(f, ds);
+  CHECK(molesim::diagnosis::read_h5(f).runs[0].command == "hammer");
+  ds.runs[0].command = "drill";
+  molesim::diagnosis::write_h5(f, ds);
+  const std::string m = error_of([&] { molesim::diagnosis::read_h5(f); });
+  INFO(m);
+  CHECK(has(m, "command = 'drill'"));
+  CHECK(has(m, "allowed impact, hammer"));
+}
+
+namespace {
+int run(const std::string& args, const fs::path& dir, std::string* err = nullptr) {
+  const std::string e = (dir / "stderr.txt").string();
+  const std::string cmd = std::string("'") + MOLESIM_BINARY + "' " + args + " >/dev/null 2>'" + e + "'";
+  const int rc = std::system(cmd.c_str());
+  if (err) {
+    std::ifstream in(e);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *err = ss.str();
+  }
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+}  // namespace
+
+TEST_CASE("diagnose: bad input is one line and exit code 2", "[diagnosis][cli]") {
+  TempDir d("cli");
+  std::string err;
+  CHECK(run("diagnose --data '" + (d.p / "missing.h5").string() + "' --out '" + (d.p / "o").string() + "'", d.p, &err) == 2);
+  CHECK(has(err, "no such file"));
+  CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+  CHECK(run("diagnose --selfcheck --effects cohesion,magic --out '" + (d.p / "o").string() + "'", d.p, &err) == 2);
+  INFO(err);
+  CHECK(has(err, "'magic'"));
+  CHECK(run("export-data --condition 'penetrator.sped=2' --out '" + (d.p / "x.h5").string() + "'", d.p, &err) == 2);
+  CHECK(has(err, "penetrator.speed"));
+}
+
+// A short blind self-check on a tiny bed: case 0 hides an effect (tether drag on the projectile,
+// clearly above the bed-to-bed scatter), case 1 hides nothing.  The diagnosis must name the effect
+// and shrink the held-out gap, and must not raise an alarm on the null case.
+TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays quiet", "[diagnosis][selfcheck]") {
+  TempDir d("self");
+  const std::string tiny =
+      " --set bed.particles=700 --set bed.width=0.035 --set penetrator.radius=0.004 --set penetrator.mass=0.01"
+      " --set run.duration=0.07";
+  std::string err;
+  const int rc = run("diagnose --selfcheck --cases 2 --effects tether_drag,overburden,rotation --quiet --out '" + d.p.string() + "'" + tiny, d.p, &err);
+  INFO(err);
+  REQUIRE(rc == 0);
+  std::ifstream in(d.p / "selfcheck.json");
+  const auto j = nlohmann::json::parse(in);
+  INFO(j.dump(1).substr(0, 4000));
+  REQUIRE(j["cases"].size() == 2);
+  CHECK(j["cases"][0]["kind"] == "effect");
+  CHECK(j["cases"][0]["correct"] == true);
+  CHECK(j["cases"][0]["heldout_shrink_of_truth"].get<double>() > 0.3);
+  CHECK(j["cases"][1]["kind"] == "null");
+  CHECK(j["cases"][1]["verdict"] == "none");
+  CHECK(fs::exists(d.p / "selfcheck.md"));
+}
