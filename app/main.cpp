@@ -71,12 +71,12 @@ void prepare_out(const std::string& dir) {
 
 void plot(const std::string& dir, const std::string& kind, bool quiet) {
   const std::string py = "/usr/bin/python3";
-  const std::string script = std::string(MOLESIM_SOURCE_DIR) + "/tools/plot.py";
+  const std::string script = std::string(MOLESIM_SOURCE_DIR) + (kind == "diagnosis" ? "/tools/plot_diagnosis.py" : "/tools/plot.py");
   if (!fs::exists(py) || !fs::exists(script)) {
     if (!quiet) std::cerr << "molesim: plots skipped (" << py << " or " << script << " missing)\n";
     return;
   }
-  const std::string cmd = py + " '" + script + "' " + kind + " '" + dir + "'" + (quiet ? " >/dev/null 2>&1" : "");
+  const std::string cmd = py + " '" + script + "' " + (kind == "diagnosis" ? "" : kind) + " '" + dir + "'" + (quiet ? " >/dev/null 2>&1" : "");
   if (std::system(cmd.c_str()) != 0) std::cerr << "molesim: plotting failed (results are complete)\n";
 }
 

@@ -99,11 +99,15 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
       if (kc == r.t.size()) kc = 0;
       double v0 = 0.0;
       for (std::size_t k = kc; k < std::min(r.t.size(), kc + 5); ++k) v0 = std::max(v0, v[k]);
-      const std::size_t kmax = static_cast<std::size_t>(std::max_element(r.depth.begin(), r.depth.end()) - r.depth.begin());
+      // arrest ends at the first stop (v <= 0 after the penetration phase), else at the deepest point;
+      // what follows is rebound (v < 0) or the slow collapse/creep of the bed
+      std::size_t kmax = static_cast<std::size_t>(std::max_element(r.depth.begin(), r.depth.end()) - r.depth.begin());
       std::size_t k8 = kc, k2 = kc;
       while (k8 < kmax && v[k8] >= 0.8 * v0) ++k8;
       k2 = k8;
       while (k2 < kmax && v[k2] >= 0.2 * v0) ++k2;
+      for (std::size_t k = k2; k < kmax; ++k)
+        if (v[k] <= 0.0) { kmax = k; break; }
       pt = {r.t[kc], r.t[k8], r.t[k2], r.t[kmax]};
       for (std::size_t k = 0; k < r.t.size(); k += stride) {
         Row row;
@@ -221,6 +225,21 @@ VectorXd lsq(const MatrixXd& X, const VectorXd& r) {
   return A.ldlt().solve(X.transpose() * r);
 }
 
+// A recalibration step around the joint fit (columns of J: log-parameters): least squares with a
+// Gaussian prior of 0.2 (20 %) on each step and the step capped at +-0.3, so that a fold whose
+// conditions barely constrain a parameter cannot extrapolate it to values the model refuses.
+// Columns beyond the first `nprior` (a fingerprint's amplitude) are free.
+VectorXd recal(const MatrixXd& J, const VectorXd& r, long nprior = -1) {
+  if (J.cols() == 0) return VectorXd();
+  if (nprior < 0) nprior = J.cols();
+  MatrixXd A = J.transpose() * J;
+  const double ridge = 1e-8 * std::max(1e-300, A.trace() / static_cast<double>(A.cols()));
+  for (long j = 0; j < A.cols(); ++j) A(j, j) += j < nprior ? 1.0 / (0.2 * 0.2) : ridge;
+  VectorXd b = A.ldlt().solve(J.transpose() * r);
+  for (long j = 0; j < nprior; ++j) b(j) = std::clamp(b(j), -0.3, 0.3);
+  return b;
+}
+
 struct Folds {
   std::vector<std::vector<long>> train, test;  // row indices per fold (fold = held-out condition)
 };
@@ -248,11 +267,11 @@ VectorXd rows_of(const VectorXd& x, const std::vector<long>& idx) {
 }
 
 // Held-out residuals of r (weighted) after fitting the columns X on the other conditions.
-VectorXd heldout(const Folds& f, const MatrixXd& X, const VectorXd& r) {
+VectorXd heldout(const Folds& f, const MatrixXd& X, const VectorXd& r, long ncal) {
   VectorXd e = r;
   for (std::size_t c = 0; c < f.test.size(); ++c) {
     if (X.cols() == 0 || f.train[c].empty()) continue;
-    const VectorXd b = lsq(rows_of(X, f.train[c]), rows_of(r, f.train[c]));
+    const VectorXd b = recal(rows_of(X, f.train[c]), rows_of(r, f.train[c]), ncal);
     for (long i : f.test[c]) e(i) = r(i) - X.row(i).dot(b);
   }
   return e;
@@ -526,7 +545,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   std::sort(region.begin(), region.end());
 
   // held-out baseline: calibration refitted (linearly, around the joint fit) without the held-out condition
-  const VectorXd e_base = heldout(folds, Jw, r0);
+  const VectorXd e_base = heldout(folds, Jw, r0, static_cast<long>(np));
   const double base_gap = rms(e_base, every), base_gap_region = rms(e_base, region);
 
   // ---- 3. attribution ---------------------------------------------------------------------------
@@ -590,7 +609,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       sc.beta = ff > 0 ? fr / ff : 0.0;
       MatrixXd X(N, Jw.cols() + 1);
       X << Jw, sc.fp;
-      const VectorXd e = heldout(folds, X, r0);
+      const VectorXd e = heldout(folds, X, r0, static_cast<long>(np));
       sc.gap_after = rms(e, every);
       sc.gap_after_region = rms(e, region);
       sc.shrink = base_gap > 0 ? 1.0 - sc.gap_after / base_gap : 0.0;
@@ -669,7 +688,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         const VectorXd r = w.asDiagonal() * (value - pred_at(s));
         const MatrixXd X = rows_of(Jw, fit);
         const VectorXd rt = rows_of(r, fit);
-        const VectorXd res = np ? VectorXd(rt - X * lsq(X, rt)) : rt;
+        const VectorXd res = np ? VectorXd(rt - X * recal(X, rt)) : rt;
         return res.squaredNorm();
       };
       auto best_s = [&](const std::vector<long>& fit, double* curv) {
@@ -711,7 +730,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         rf.s_fold.push_back(s);
         const VectorXd r = w.asDiagonal() * (value - pred_at(s));
         const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
-        const VectorXd b = np ? lsq(rows_of(Jw, trn), rows_of(r, trn)) : VectorXd();
+        const VectorXd b = np ? recal(rows_of(Jw, trn), rows_of(r, trn)) : VectorXd();
         rf.b_fold.push_back(b);
         for (long i : folds.test[static_cast<std::size_t>(c)]) eh(i) = r(i) - (np ? Jw.row(i).dot(b) : 0.0);
       }
@@ -735,7 +754,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       std::vector<RunSpec> vs;
       for (int c = 0; c < C; ++c) {
         const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
-        const VectorXd b0 = np ? lsq(rows_of(Jw, trn), rows_of(r0, trn)) : VectorXd();
+        const VectorXd b0 = np ? recal(rows_of(Jw, trn), rows_of(r0, trn)) : VectorXd();
         vs.push_back(specs_for(theta_sets(np ? VectorXd(best_theta + b0) : best_theta), {c}).front());
       }
       for (int c = 0; c < C; ++c) {
@@ -743,7 +762,8 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         vs.push_back(specs_for(concat(theta_sets(np ? VectorXd(best_theta + b) : best_theta),
                                       effect_sets(e, best.s_fold[static_cast<std::size_t>(c)])), {c}).front());
       }
-      const auto trv = batch("held-out check", vs);
+      const auto trv = batch("held-out check", vs, true);
+      if (refused(trv, 0, trv.size()).empty()) {
       VectorXd eb = r0, ea = r0;
       for (int c = 0; c < C; ++c) {
         std::vector<Trace> tb(static_cast<std::size_t>(C)), ta(static_cast<std::size_t>(C));
@@ -764,6 +784,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       best.shrink_region = verified_base_region > 0 ? 1.0 - best.gap_after_region / verified_base_region : 0.0;
       best.base = verified_base;
       best.base_region = verified_base_region;
+      }
     }
 
     for (const auto& rf : refits) {
@@ -798,7 +819,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       const auto trp = batch("pair", specs_for(concat(concat(calib_sets, effect_sets(a, refits[0].s_all)), effect_sets(b, refits[1].s_all))), true);
       if (refused(trp, 0, static_cast<std::size_t>(C)).empty()) {
       const VectorXd yp = predict(P, trp);
-      const VectorXd e = heldout(folds, Jw, w.asDiagonal() * (value - yp));
+      const VectorXd e = heldout(folds, Jw, w.asDiagonal() * (value - yp), static_cast<long>(np));
       const double g = rms(e, every);
       pair_json = {{"effects", {a.info->name, b.info->name}},
                    {"params", {{a.key, refits[0].s_all}, {b.key, refits[1].s_all}}},

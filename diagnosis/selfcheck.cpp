@@ -21,7 +21,7 @@ std::string selfcheck_model_toml() {
 [run]
 integrator = "verlet"
 dt = 2e-5
-duration = 0.12
+duration = 0.05   # entry, penetration, arrest and the start of the creep that follows
 stop_window = 0.02
 sample_every = 5e-4
 snapshots = 0

@@ -161,7 +161,7 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   TempDir d("self");
   const std::string tiny =
       " --set bed.particles=700 --set bed.width=0.035 --set penetrator.radius=0.004 --set penetrator.mass=0.01"
-      " --set run.duration=0.07";
+      "";
   std::string err;
   const int rc = run("diagnose --selfcheck --cases 2 --effects tether_drag,overburden,rotation --quiet --out '" + d.p.string() + "'" + tiny, d.p, &err);
   INFO(err);
