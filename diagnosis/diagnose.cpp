@@ -428,28 +428,37 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   VectorXd sig_model = VectorXd::Zero(N);
   {
     const long seed0 = runner.resolve(specs_for({}, {0}).front()).i("bed.seed");
+    const int nbeds = 4;
     std::vector<RunSpec> ss;
-    for (int q = 0; q < 3; ++q) {
+    for (int q = 0; q < nbeds; ++q) {
       auto v = specs_for(concat(theta_sets(theta), {"bed.seed=" + std::to_string(seed0 + q)}));
       ss.insert(ss.end(), v.begin(), v.end());
     }
     const auto trs = batch("bed-to-bed scatter", ss);
     std::vector<VectorXd> ys;
-    for (int q = 0; q < 3; ++q) ys.push_back(predict(P, std::vector<Trace>(trs.begin() + C * q, trs.begin() + C * (q + 1))));
-    std::map<std::tuple<int, int, int>, std::pair<double, int>> pool;
+    for (int q = 0; q < nbeds; ++q) ys.push_back(predict(P, std::vector<Trace>(trs.begin() + C * q, trs.begin() + C * (q + 1))));
+    // pooled over the conditions of one observable x phase: (nbeds - 1) C degrees of freedom, and
+    // the variance raised to its one-sided 90 % upper confidence bound nu / chi^2_0.10(nu) (Wilson-
+    // Hilferty), because too small a scatter would call chaos a gap
+    std::map<std::pair<int, int>, std::pair<double, int>> pool;
+    std::map<std::pair<int, int>, std::set<int>> conds_in;
     for (long i = 0; i < N; ++i) {
-      const double m = (ys[0](i) + ys[1](i) + ys[2](i)) / 3.0;
+      double m = 0;
+      for (int q = 0; q < nbeds; ++q) m += ys[static_cast<std::size_t>(q)](i) / nbeds;
       double v = 0;
-      for (int q = 0; q < 3; ++q) v += (ys[q](i) - m) * (ys[q](i) - m);
+      for (int q = 0; q < nbeds; ++q) v += (ys[static_cast<std::size_t>(q)](i) - m) * (ys[static_cast<std::size_t>(q)](i) - m);
       const Row& r = P.rows[static_cast<std::size_t>(i)];
-      auto& e = pool[{r.cond, r.obs, r.phase}];
-      e.first += v / 2.0;
+      auto& e = pool[{r.obs, r.phase}];
+      e.first += v / (nbeds - 1);
       e.second += 1;
+      conds_in[{r.obs, r.phase}].insert(r.cond);
     }
     for (long i = 0; i < N; ++i) {
       const Row& r = P.rows[static_cast<std::size_t>(i)];
-      const auto& e = pool[{r.cond, r.obs, r.phase}];
-      sig_model(i) = std::sqrt(e.first / std::max(1, e.second));
+      const auto& e = pool[{r.obs, r.phase}];
+      const double nu = static_cast<double>((nbeds - 1) * conds_in[{r.obs, r.phase}].size());
+      const double a = 2.0 / (9.0 * nu), chi2_10 = nu * std::pow(1.0 - a - 1.2816 * std::sqrt(a), 3.0);
+      sig_model(i) = std::sqrt(e.first / std::max(1, e.second) * nu / std::max(chi2_10, 1e-3));
     }
   }
   const VectorXd sig_tot = (sigma.array().square() + 2.0 * sig_model.array().square()).sqrt();
@@ -796,6 +805,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
                          {"heldout_gap_before", rf.base}, {"heldout_gap_after", rf.gap_after},
                          {"shrink", rf.shrink}, {"heldout_gap_before_region", rf.base_region},
                          {"heldout_gap_after_region", rf.gap_after_region}, {"shrink_region", rf.shrink_region},
+                         {"fingerprint_rms", screens[rf.k].fp_norm},
                          {"method", "refit"}, {"verified_with_runs", rf.verified}});
     }
     std::set<std::size_t> refitted;
@@ -808,6 +818,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
                          {"params", {{e.key.substr(e.key.rfind('.') + 1), std::isnan(e.null_value) ? e.def : e.null_value + sc.beta * (e.def - e.null_value)}}},
                          {"heldout_gap_before", base_gap}, {"heldout_gap_after", sc.gap_after}, {"shrink", sc.shrink},
                          {"heldout_gap_before_region", base_gap_region}, {"heldout_gap_after_region", sc.gap_after_region},
+                         {"fingerprint_rms", sc.fp_norm},
                          {"method", !sc.refused.empty() ? "refused by the model: " + sc.refused
                                     : sc.fp_norm < 1e-9 ? "no fingerprint in these data" : "screen (linear fingerprint)"}});
     }
@@ -862,6 +873,18 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   }
   j["conditions"] = conds;
   j["heldout_gap_baseline"] = base_gap;
+  {
+    std::map<std::string, std::pair<double, int>> sc;
+    for (long i = 0; i < N; ++i) {
+      const Row& r = P.rows[static_cast<std::size_t>(i)];
+      auto& e = sc[std::string(kObsName[r.obs]) + " / " + phase_name(P, r.obs, r.phase)];
+      e.first += sig_model(i);
+      e.second += 1;
+    }
+    json sj;
+    for (const auto& [k, v] : sc) sj[k] = v.first / v.second;
+    j["bed_to_bed_scatter"] = sj;
+  }
   j["gap_units"] = "gaps are RMS residuals in units of the combined noise (measurement noise and the model's bed-to-bed scatter); 1 = at the noise level";
   j["command"] = P.command;
   j["model_runs"] = runner.runs_done();

@@ -21,7 +21,7 @@ std::string selfcheck_model_toml() {
 [run]
 integrator = "verlet"
 dt = 2e-5
-duration = 0.05   # entry, penetration, arrest and the start of the creep that follows
+duration = 0.035   # entry, penetration, arrest (first stop ~20-25 ms) and the start of the creep
 stop_window = 0.02
 sample_every = 5e-4
 snapshots = 0
@@ -84,17 +84,25 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
 }
 
 namespace {
-// A clearly detectable strength for a hidden effect: its default, pushed away from its null value
-// by a random factor in [1, 1.5] (switch effects: their default).
+// Clearly detectable strengths of a hidden effect in the self-check model (a 12 mm, 20 g disc at 2-4
+// m/s into 2,000 discs): ranges where the effect moves the trajectory by several times the bed-to-bed
+// scatter (docs/diagnosis.md).  reflecting_bottom is not drawn: the projectile stops ~4 cm above the
+// bottom of this bed and the reflected wave is below the scatter.  Switch effects have no range.
+struct TruthRange {
+  const char* name;
+  double lo, hi;
+};
+const TruthRange kTruth[] = {
+    {"rolling_resistance", 0.1, 0.2}, {"hertz", 1.5, 2.0},          {"cohesion", 20.0, 40.0},
+    {"hull_friction", 1.2, 2.0},      {"overburden", 4.0, 6.0},      {"tether_drag", 0.6, 1.0},
+    {"rotation", 0.5, 0.5},
+};
+
 std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937_64& rng, double* strength) {
-  const auto* k = scenarios::find_key(e.params.front());
-  const double def = std::get<double>(k->def);
-  std::uniform_real_distribution<double> u(1.0, 1.5);
-  double s = def;
-  if (e.name != "rotation" && e.name != "reflecting_bottom") {
-    const double null = e.name == "hertz" ? 1.0 : e.name == "hull_friction" ? 0.674 : 0.0;
-    s = std::clamp(null + u(rng) * (def - null), k->min, k->max);
-  }
+  double lo = 0, hi = 0;
+  for (const auto& t : kTruth)
+    if (e.name == t.name) { lo = t.lo; hi = t.hi; }
+  const double s = std::uniform_real_distribution<double>(lo, hi)(rng);
   *strength = s;
   std::ostringstream os;
   os.precision(8);
@@ -103,13 +111,19 @@ std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937
   if (v.find_first_of(".eE") == std::string::npos) v += ".0";
   return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + v};
 }
+
+bool drawable(const std::string& name) {
+  for (const auto& t : kTruth)
+    if (name == t.name) return true;
+  return false;
+}
 }  // namespace
 
 json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>>& conditions, const SelfcheckOptions& opt) {
   std::mt19937_64 rng(opt.seed);
   std::vector<const scenarios::EffectInfo*> pool;
   for (const auto& e : scenarios::effects_catalog()) {
-    if (!e.acts_on_impact) continue;
+    if (!e.acts_on_impact || !drawable(e.name)) continue;
     const auto& names = opt.truths.empty() ? opt.effects : opt.truths;
     if (!names.empty() && std::find(names.begin(), names.end(), e.name) == names.end()) continue;
     pool.push_back(&e);
