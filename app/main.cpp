@@ -49,14 +49,87 @@ void add_common(CLI::App* c, Common& o) {
   c->add_flag("--no-plot", o.no_plot, "do not write PNG plots");
 }
 
-Progress progress_fn(bool quiet) {
+// Progress on stderr, only when stderr is a terminal and not --quiet: one line rewritten in place
+// (at most 4 times a second) with how far the run is, steps per second and the ETA.  Runs come in
+// phases (the tips of a study, the tips of a compare_tips hammering run): a phase starts when `done`
+// drops.  The ETA is the rate of progress of the current phase (since its first report) applied to
+// what is left of it, plus the mean wall time of the finished phases times the phases still to come.
+// For impacts it is an upper bound: a penetrator at rest ends its impact before run.duration.
+struct ProgressLine {
+  std::string unit;  // "s" (simulated time), "stroke", "step"
+  std::vector<std::string> phases;
+  bool upper_bound = false;
+  using clock = std::chrono::steady_clock;
+  std::size_t phase = 0;
+  double last_done = -1.0;
+  clock::time_point ref_wall, phase_start, last_print;
+  double ref_done = 0.0;
+  long ref_steps = 0;
+  double finished_wall = 0.0;
+  bool open = false;  // a line is on screen without its newline
+
+  static double secs(clock::duration d) { return std::chrono::duration<double>(d).count(); }
+  static std::string hms(double s) {
+    char b[32];
+    const long t = std::lround(s);
+    if (t >= 3600) std::snprintf(b, sizeof b, "%ldh%02ldm", t / 3600, (t / 60) % 60);
+    else if (t >= 60) std::snprintf(b, sizeof b, "%ldm%02lds", t / 60, t % 60);
+    else std::snprintf(b, sizeof b, "%lds", t);
+    return b;
+  }
+  void report(double done, double total, long steps) {
+    const auto now = clock::now();
+    if (last_done < 0.0 || done < last_done) {  // the first report of a phase
+      if (last_done >= 0.0) { finished_wall += secs(now - phase_start); ++phase; }
+      phase_start = ref_wall = now;
+      ref_done = done;
+      ref_steps = steps;
+      last_done = done;
+      return;
+    }
+    last_done = done;
+    const bool end = done >= total;
+    if (!end && secs(now - last_print) < 0.25) return;
+    last_print = now;
+    const double w = std::max(secs(now - ref_wall), 1e-9);
+    const double rate = (done - ref_done) / w, sps = static_cast<double>(steps - ref_steps) / w;
+    double eta = rate > 0.0 ? (total - done) / rate : -1.0;
+    const std::size_t left = phases.size() > phase + 1 ? phases.size() - phase - 1 : 0;
+    if (eta >= 0.0 && left > 0) {
+      const double per_phase = phase > 0 ? finished_wall / static_cast<double>(phase) : secs(now - phase_start) + eta;
+      eta += per_phase * static_cast<double>(left);
+    }
+    std::string head;
+    if (phases.size() > 1) head = "[" + phases[std::min(phase, phases.size() - 1)] + " " + std::to_string(phase + 1) + "/" + std::to_string(phases.size()) + "] ";
+    char line[256];
+    if (unit == "s")
+      std::snprintf(line, sizeof line, "t = %.4f / %.3f s", done, total);
+    else
+      std::snprintf(line, sizeof line, "%s %.0f / %.0f", unit.c_str(), done, total);
+    const std::string eta_s = eta < 0.0 ? "?" : (upper_bound ? "<= " : "") + hms(eta);
+    std::fprintf(stderr, "\r  %s%s   %.0f steps/s   ETA %s\033[K", head.c_str(), line, sps, eta_s.c_str());
+    open = true;
+    if (end && left == 0) finish();
+  }
+  void finish() {
+    if (open) std::fputc('\n', stderr);
+    open = false;
+  }
+};
+
+struct ProgressHandle {
+  Progress fn;  // empty when quiet
+  std::shared_ptr<ProgressLine> line;
+  void finish() const { if (line) line->finish(); }
+};
+
+ProgressHandle progress_fn(bool quiet, const std::string& unit, std::vector<std::string> phases = {}) {
   if (quiet || !::isatty(2)) return {};
-  auto start = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
-  return [start](double t, double t_end, long steps) {
-    const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - *start).count();
-    std::fprintf(stderr, "\r  t = %.4f / %.3f s  (%ld steps, %.0f steps/s)   ", t, t_end, steps, steps / std::max(w, 1e-9));
-    if (t >= t_end) std::fputc('\n', stderr);
-  };
+  auto line = std::make_shared<ProgressLine>();
+  line->unit = unit;
+  line->phases = std::move(phases);
+  line->upper_bound = unit == "s";
+  return {[line](double done, double total, long steps) { line->report(done, total, steps); }, line};
 }
 
 void prepare_out(const std::string& dir) {
@@ -124,31 +197,49 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // results.h5 (scenario and command attributes + the command's groups), summary.json, scenario.toml;
 // each written under a temporary name and renamed.
+// A run stopped by a blow-up (`incomplete` non-empty) writes the same files, marked: root attribute
+// and summary key `incomplete` = the blow-up message.
 void write_outputs(const Common& o, const Scenario& sc, const std::string& command,
-                   const std::function<void(H5::Group&)>& groups, const json& summary) {
+                   const std::function<void(H5::Group&)>& groups, json summary, const std::string& incomplete = "") {
+  if (!incomplete.empty()) summary["incomplete"] = incomplete;
   {
     h5::AtomicH5 f(o.out + "/results.h5");
     H5::Group root = f.root();
     h5::attr(root, "scenario", sc.to_toml());
     h5::attr(root, "command", command);
     groups(root);
+    if (!incomplete.empty() && !root.attrExists("incomplete")) h5::attr(root, "incomplete", incomplete);
     f.commit();
   }
   h5::write_text_atomic(o.out + "/summary.json", summary.dump(2) + "\n");
   h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
 }
 
+// Exit code of a run stopped by a blow-up (docs/hdf5.md, README): its results are written, marked.
+constexpr int kExitBlowUp = 3;
+
+int blow_up_exit(const Common& o, const std::string& incomplete) {
+  std::cerr << "molesim: " << incomplete << " (results up to it kept in " << o.out << ", marked incomplete)\n";
+  return kExitBlowUp;
+}
+
 int cmd_impact(const Common& o) {
   Prepared p = prepare(o);
   const Scenario& sc = p.sc;
-  ImpactResult r = run_impact(sc, p.bed, penetrator_body(sc), false, progress_fn(o.quiet));
+  const ProgressHandle prog = progress_fn(o.quiet, "s");
+  ImpactResult r = run_impact(sc, p.bed, penetrator_body(sc), false, prog.fn);
+  prog.finish();
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "impact", p.bed_info);
   s["penetration_phase"] = penetration_fit(r);
   s.update({{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
             {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps},
             {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});
-  write_outputs(o, sc, "impact", [&](H5::Group& root) { write_impact(root, r); }, s);
+  write_outputs(o, sc, "impact", [&](H5::Group& root) { write_impact(root, r); }, s, r.incomplete);
+  if (!r.incomplete.empty()) {
+    if (sc.b("run.plot") && !o.no_plot) plot(o.out, "impact", true);
+    return blow_up_exit(o, r.incomplete);
+  }
   if (!o.quiet)
     std::printf("%s: final depth %.2f mm, max %.2f mm, at rest at t = %.4f s (%ld steps, %.1f s wall)\n", r.name.c_str(),
                 1e3 * r.final_depth, 1e3 * r.max_depth, r.stop_time, r.steps, wall);
@@ -159,7 +250,12 @@ int cmd_impact(const Common& o) {
 int cmd_tips(const Common& o) {
   Prepared p = prepare(o);
   const Scenario& sc = p.sc;
-  TipsResult tr = run_tips(sc, p.bed, progress_fn(o.quiet));
+  std::vector<std::string> phases;
+  for (const auto& [kind, angle] : tip_list(sc)) phases.push_back(kind == "cone" ? "cone" + std::to_string(std::lround(angle)) : kind);
+  if (sc.b("tips.wall_contrast")) phases.insert(phases.end(), {"standard wall", "absorbing wall"});
+  const ProgressHandle prog = progress_fn(o.quiet, "s", phases);
+  TipsResult tr = run_tips(sc, p.bed, prog.fn);
+  prog.finish();
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "tips", p.bed_info);
   s.update(tr.summary);
@@ -178,7 +274,11 @@ int cmd_tips(const Common& o) {
         write_impact(g, r);
       }
     }
-  }, s);
+  }, s, tr.incomplete);
+  if (!tr.incomplete.empty()) {
+    if (sc.b("run.plot") && !o.no_plot) plot(o.out, "tips", true);
+    return blow_up_exit(o, tr.incomplete);
+  }
   if (!o.quiet) {
     std::printf("%-8s %9s %14s %13s\n", "tip", "angle", "final depth", "tip length");
     for (const auto& j : tr.summary["tips"]) {
@@ -236,10 +336,17 @@ int cmd_hammer(const Common& o) {
   } else {
     tips.push_back(mole_tip(sc));
   }
-  Progress prog;
-  if (!o.quiet && ::isatty(2))
-    prog = [](double st, double n, long steps) { std::fprintf(stderr, "\r  stroke %.0f / %.0f  (%ld steps)   ", st, n, steps); if (st >= n) std::fputc('\n', stderr); };
-  for (const auto& t : tips) runs.push_back(run_hammer(sc, p.bed, t, prog));
+  std::vector<std::string> phases;
+  if (tips.size() > 1)
+    for (const auto& t : tips) phases.push_back(t.name());
+  const ProgressHandle prog = progress_fn(o.quiet, "stroke", phases);
+  std::string incomplete;
+  for (const auto& t : tips) {
+    runs.push_back(run_hammer(sc, p.bed, t, prog.fn));
+    incomplete = runs.back().incomplete;
+    if (!incomplete.empty()) break;  // stop at once; the runs before it are kept
+  }
+  prog.finish();
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "hammer", p.bed_info);
   if (runs.size() == 1) {
@@ -293,7 +400,11 @@ int cmd_hammer(const Common& o) {
       H5::Group g = h5::group(tg, r.name);
       write_hammer(g, r);
     }
-  }, s);
+  }, s, incomplete);
+  if (!incomplete.empty()) {
+    if (sc.b("run.plot") && !o.no_plot) plot(o.out, "hammer", true);
+    return blow_up_exit(o, incomplete);
+  }
   if (!o.quiet) {
     for (const auto& r : runs)
       std::printf("%-8s %4zu strokes: depth %.2f -> %.2f mm, mean progress %.3f mm/stroke\n", r.name.c_str(),
@@ -317,7 +428,9 @@ struct BenchOpts {
 
 int cmd_bench(const BenchOpts& b) {
   prepare_out(b.out);
-  const BenchResult r = run_bench(b.particles, b.steps, b.threads, b.integrator, !b.quiet);
+  const ProgressHandle prog = progress_fn(b.quiet, "step");
+  const BenchResult r = run_bench(b.particles, b.steps, b.threads, b.integrator, !b.quiet, prog.fn);
+  prog.finish();
   struct rusage ru {};
   ::getrusage(RUSAGE_SELF, &ru);
   json s = {{"command", "bench"}, {"particles", r.particles}, {"steps", r.steps}, {"threads", r.threads},

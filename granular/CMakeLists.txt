@@ -4,6 +4,7 @@ add_library(molesim_granular
   body_contact.cpp
   forces.cpp
   timestep.cpp
+  health.cpp
   simulation.cpp
   deposition.cpp
 )

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "granular/forces.hpp"
+#include "granular/health.hpp"
 #include "granular/model.hpp"
 #include "granular/neighbor.hpp"
 #include "granular/state.hpp"
@@ -23,6 +24,7 @@ class Simulation {
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
+  // One step, then every health_every() steps the blow-up check (health.hpp): throws BlowUp.
   void step();
   void advance(double duration);  // whole steps covering duration
 
@@ -39,6 +41,12 @@ class Simulation {
   Integrator integrator() const { return integ_; }
   long steps() const { return steps_; }
   long rebuilds() const { return static_cast<long>(nl_.builds); }
+  // Blow-up check interval in steps (0 = off) and thresholds; default every 10 steps, which costs
+  // about a tenth of one pair loop per step.
+  void set_health_check(int every, HealthLimits lim = {}) { health_every_ = every; health_ = lim; }
+  int health_every() const { return health_every_; }
+  // Run the blow-up check now; throws BlowUp naming the time, the disc or body and the likely cause.
+  void check_health() const;
 
   // Call after changing positions from outside (e.g. the coupling moved a body, or discs were edited).
   void invalidate() { need_rebuild_ = true; primed_ = false; }
@@ -72,6 +80,8 @@ class Simulation {
   bool need_rebuild_ = true;
   bool primed_ = false;
   long steps_ = 0;
+  int health_every_ = 10;
+  HealthLimits health_;
   struct Rk4;
   std::unique_ptr<Rk4> rk4_;
 };

@@ -7,7 +7,8 @@
 
 namespace molesim::scenarios {
 
-BenchResult run_bench(long particles, long steps, int nthreads, const std::string& integ, bool verbose) {
+BenchResult run_bench(long particles, long steps, int nthreads, const std::string& integ, bool verbose,
+                      const Progress& progress) {
   Scenario sc = Scenario::defaults();
   sc.set("bed.particles=" + std::to_string(particles));
   sc.set("run.integrator=" + integ);
@@ -27,7 +28,10 @@ BenchResult run_bench(long particles, long steps, int nthreads, const std::strin
   sim.freeze_wall_preload();
   const long evals0 = sim.forces().evaluations;
   const auto t0 = std::chrono::steady_clock::now();
-  for (long k = 0; k < steps; ++k) sim.step();
+  for (long k = 0; k < steps; ++k) {
+    sim.step();
+    if (progress && (k + 1) % 500 == 0) progress(static_cast<double>(k + 1), static_cast<double>(steps), k + 1);
+  }
   BenchResult r;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.particles = bed.n;

@@ -6,6 +6,8 @@
 #include <cstddef>
 #include <string>
 
+#include "scenarios/progress.hpp"
+
 namespace molesim::scenarios {
 
 struct BenchResult {
@@ -20,6 +22,7 @@ struct BenchResult {
   bool bed_from_cache = false;
 };
 
-BenchResult run_bench(long particles, long steps, int threads, const std::string& integrator, bool verbose);
+BenchResult run_bench(long particles, long steps, int threads, const std::string& integrator, bool verbose,
+                      const Progress& progress = {});
 
 }  // namespace molesim::scenarios

@@ -112,7 +112,13 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     const long nset = std::lround(sc.f("mole.settle_time") / sim.dt());
     double quiet = 0.0;
     for (long k = 0; k < nset; ++k) {
-      sim.step();
+      try {
+        sim.step();
+      } catch (const granular::BlowUp& e) {
+        res.incomplete = std::string("while settling around the casing: ") + e.what();
+        res.initial_depth = res.final_depth = sc.f("mole.initial_depth");
+        return res;
+      }
       if (k % 20 == 0) {
         quiet = sim.kinetic_energy() < ke_rest ? quiet + 20 * sim.dt() : 0.0;
         if (quiet > sc.f("hammer.rest_window")) break;
@@ -141,6 +147,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   if (drag_on && sim.dt() * drag_f / (ps.m_casing * drag_v) >= 2.0)
     throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
                      std::to_string(sim.dt() * drag_f / (2.0 * ps.m_casing)) + " m/s");
+  if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
   for (long st = 1; st <= nstrokes; ++st) {
     ms.t = 0.0;
     mole.start_stroke(ms);
@@ -157,14 +164,22 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       double f_drag = 0.0;
       if (drag_on) f_drag = -drag_f * std::tanh(ms.v_c / drag_v);
       const double z_prev = ms.z_c;
-      const double f = coupler.step(ms, f_drag);
+      double f = 0.0;
+      try {
+        f = coupler.step(ms, f_drag);
+        if (!std::isfinite(ms.z_c) || !std::isfinite(ms.v_c))
+          throw granular::BlowUp(s.t, "the mole's casing state is non-finite in stroke " + std::to_string(st),
+                                 granular::likely_cause(sim.integrator(), dt, granular::time_step_limits(sim.model(), granular::species_of(s), sim.bodies())));
+      } catch (const granular::BlowUp& e) {
+        res.incomplete = e.what();
+        break;
+      }
       drag_work += f_drag * (ms.z_c - z_prev);
       t_st += dt;
       ++k;
       ++step_count;
       rec.recoil = std::max(rec.recoil, z0 - ms.z_c);
       rec.v_peak = std::max(rec.v_peak, ms.v_c);
-      if (!std::isfinite(ms.z_c)) throw std::runtime_error("mole state became non-finite in stroke " + std::to_string(st));
       if (k % sample_every == 0) {
         res.t.push_back(s.t);
         res.z_h.push_back(ms.z_h);
@@ -191,6 +206,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         if (t_st >= t_min && quiet >= w_rest) { rec.at_rest = true; break; }
       }
     }
+    if (!res.incomplete.empty()) break;  // the interrupted stroke is not a stroke
     if (progress) progress(static_cast<double>(st), static_cast<double>(nstrokes), step_count);
     const mole::EnergyLedger led = mole::energy_ledger(ps, ms);
     rec.duration = t_st;
@@ -212,7 +228,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     res.strokes.push_back(rec);
   }
   res.final_depth = depth_prev;
-  res.mean_progress = (res.final_depth - res.initial_depth) / static_cast<double>(nstrokes);
+  res.mean_progress = res.strokes.empty() ? 0.0 : (res.final_depth - res.initial_depth) / static_cast<double>(res.strokes.size());
   res.steps = step_count;
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return res;
@@ -224,6 +240,7 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::attr(g, "final_depth_m", r.final_depth);
   h5::attr(g, "mean_progress_per_stroke_m", r.mean_progress);
   h5::attr(g, "slice_fraction", r.slice_fraction);
+  if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
   auto col = [&](auto get) {
     std::vector<double> v;
     for (const auto& s : r.strokes) v.push_back(get(s));

@@ -39,7 +39,8 @@ struct HammerResult {
   std::size_t particles = 0;
   long steps = 0;
   double wall_s = 0.0;
-  std::vector<StrokeRecord> strokes;
+  std::vector<StrokeRecord> strokes;  // the completed strokes
+  std::string incomplete;             // empty, or the blow-up that stopped the run (granular/health.hpp)
   // time series (sampled): t, positions (m, + down, relative to the start), velocities, casing
   // acceleration, bed force on the casing (N, slice, + down), stroke index
   // acceleration and internal forces of all three bodies: drive spring (+ pushes the hammer forward),
@@ -48,7 +49,8 @@ struct HammerResult {
   std::vector<double> t, z_h, z_c, z_s, v_h, v_c, v_s, a_h, a_c, a_s, f_bed, f_drive, f_brake, stroke;
 };
 
-// The bed for the mole (same cache as the impact beds).
+// The bed for the mole (same cache as the impact beds).  A blow-up stops the run at once: the strokes
+// completed before it and the series up to it are kept, `incomplete` says why.
 HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
                         const Progress& progress = {});
 mole::TipSpec mole_tip(const Scenario& sc);

@@ -126,10 +126,15 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
       res.snapshots.push_back(take_snapshot(sim, b));
       next_snap += snap_dt;
     }
-    sim.step();
+    try {
+      sim.step();
+      if (!std::isfinite(s.body(b)[granular::BY])) sim.check_health();  // between the periodic checks
+    } catch (const granular::BlowUp& e) {
+      res.incomplete = e.what();
+      break;
+    }
     ++k;
     const double* bq = s.body(b);
-    if (!std::isfinite(bq[granular::BY])) throw std::runtime_error("penetrator state became non-finite at t = " + std::to_string(s.t));
     if (k % sample_every == 0) record();
     if (bq[granular::BY] - low_off < model.bottom.y) {  // fell through the whole bed: nothing stops it
       res.passed_through = true;
@@ -144,8 +149,10 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     }
     if (progress && k % 200 == 0) progress(s.t, t_end, k);
   }
-  if (k % sample_every != 0) record();
-  res.snapshots.push_back(take_snapshot(sim, b));
+  if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
+    if (k % sample_every != 0) record();
+    res.snapshots.push_back(take_snapshot(sim, b));
+  }
   res.stop_time = res.stopped ? rest_since : s.t;
   // Final depth: mean depth over the last stop_window of the run.  When the penetrator has come to
   // rest that window is the rest period; when it is still rocking on the elastic bed (soft grains,
@@ -181,6 +188,7 @@ void write_impact(H5::Group& g, const ImpactResult& r) {
   h5::attr(g, "tip_length_m", r.tip_length);
   h5::attr(g, "surface_y_m", r.surface_y);
   h5::attr(g, "bottom", r.bottom);
+  if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
   if (!r.probe_depth.empty()) {
     H5::Group pg = h5::group(g, "probes");
     h5::write(pg, "depth", r.probe_depth);

@@ -8,6 +8,7 @@
 #include "granular/model.hpp"
 #include "granular/state.hpp"
 #include "scenarios/h5.hpp"
+#include "scenarios/progress.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {
@@ -34,6 +35,7 @@ struct ImpactResult {
   bool passed_through = false;  // the penetrator left through the bottom of the bed
   bool settled = false;         // the bed was relaxed again under equilibrium-changing effects
   double settle_time = 0.0;     // s simulated of that relaxation
+  std::string incomplete;       // empty, or the blow-up that stopped the run (granular/health.hpp)
   long steps = 0;
   double wall_s = 0.0;
   std::size_t particles = 0;
@@ -41,9 +43,9 @@ struct ImpactResult {
   std::vector<Snapshot> snapshots;
 };
 
-using Progress = std::function<void(double t_sim, double t_end, long steps)>;
 
 // Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
+// A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
                         bool with_probes, const Progress& progress = {});
 

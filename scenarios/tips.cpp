@@ -52,8 +52,11 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
                         {"tip_length_m", r.tip_length}, {"mass_kg", penetrator_body(one).mass}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped},
                         {"steps", r.steps}, {"wall_s", r.wall_s}};
     j["angle_deg"] = kind == "cone" ? nlohmann::json(angle) : nlohmann::json(nullptr);
+    if (!r.incomplete.empty()) j["incomplete"] = r.incomplete;
     tips.push_back(j);
+    const bool stop = !r.incomplete.empty();
     out.tips.push_back(std::move(r));
+    if (stop) break;  // a blow-up stops the whole study at once; the tips before it are kept
   }
   out.summary["tips"] = tips;
   // Paper's finding: final depth increases as alpha decreases (cones of tips.angles_deg, in order).
@@ -80,7 +83,8 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
     if (c45) o["cone45_final_depth_m"] = c45->final_depth;
     out.summary["ogive_vs_cone25"] = o;
   }
-  if (sc.b("tips.wall_contrast")) {
+  out.incomplete = out.tips.empty() ? "" : out.tips.back().incomplete;
+  if (sc.b("tips.wall_contrast") && out.incomplete.empty()) {
     nlohmann::json wc;
     for (const char* bottom : {"standard", "absorbing"}) {
       Scenario one = sc;
@@ -88,7 +92,10 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
       ImpactResult r = run_impact(one, bed, penetrator_body(one), true, progress);
       // after the penetrator has stopped the probes should be quiet; a reflecting bottom keeps them ringing
       wc[bottom] = {{"final_depth_m", r.final_depth}, {"probe_rms_velocity_after_20ms_mps", late_rms(r, 0.02)}};
+      const bool stop = !r.incomplete.empty();
+      if (stop) { wc[bottom]["incomplete"] = r.incomplete; out.incomplete = r.incomplete; }
       out.wall_contrast.push_back(std::move(r));
+      if (stop) break;
     }
     out.summary["wall_contrast"] = wc;
   }

@@ -14,6 +14,7 @@ struct TipsResult {
   std::vector<ImpactResult> tips;
   std::vector<ImpactResult> wall_contrast;  // standard, absorbing (if requested)
   nlohmann::json summary;                   // tips[], trend checks, wall contrast
+  std::string incomplete;                   // empty, or the blow-up that stopped the study
 };
 
 // The tip list of the study: cones of tips.angles_deg, plus (tips.ogive) the 25 deg cone and the ogive.

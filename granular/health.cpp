@@ -1,0 +1,133 @@
+#include "granular/health.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "granular/body_contact.hpp"
+
+namespace molesim::granular {
+
+namespace {
+
+std::string disc_name(const BedState& s, std::size_t i) {
+  std::ostringstream os;
+  os.precision(4);
+  os << "disc " << s.id[i];
+  if (std::isfinite(s.x()[i]) && std::isfinite(s.y()[i])) os << " (x = " << s.x()[i] << " m, y = " << s.y()[i] << " m)";
+  return os.str();
+}
+
+std::string pct(double f) {
+  std::ostringstream os;
+  os.precision(3);
+  os << 100.0 * f << " %";
+  return os.str();
+}
+
+}  // namespace
+
+std::optional<std::string> find_blow_up(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                                        const NeighborList& nl, const ForceWork& w, double dt,
+                                        const HealthLimits& lim) {
+  const std::size_t n = s.n;
+  const double* q = s.q.data();
+  // 1. non-finite values (the six per-disc blocks, then the bodies)
+  for (std::size_t k = 0; k < 6 * n; ++k)
+    if (!std::isfinite(q[k])) {
+      static const char* what[] = {"x", "y", "vx", "vy", "angle", "spin"};
+      return disc_name(s, k % n) + " has a non-finite " + what[k / n];
+    }
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    for (std::size_t k = 0; k < kBodyBlock; ++k)
+      if (!std::isfinite(s.body(b)[k])) return "body '" + bodies[b].name + "' has a non-finite state";
+  // 2. runaway speed: |v| dt > max_step_travel * r_min
+  double rmin = 1e300;
+  for (double r : s.r) rmin = std::min(rmin, r);
+  const double vlim = lim.max_step_travel * rmin / dt;
+  {
+    double v2max = 0.0;
+    std::size_t worst = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double v2 = q[2 * n + i] * q[2 * n + i] + q[3 * n + i] * q[3 * n + i];
+      if (v2 > v2max) { v2max = v2; worst = i; }
+    }
+    if (v2max > vlim * vlim) {
+      std::ostringstream os;
+      os.precision(4);
+      os << disc_name(s, worst) << " moves at " << std::sqrt(v2max) << " m/s (> r_min/dt = " << vlim << " m/s)";
+      return os.str();
+    }
+  }
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const double* bq = s.body(b);
+    const double v = std::hypot(bq[BVX], bq[BVY]) + std::abs(bq[BW]) * bodies[b].bounding_radius();
+    if (v > vlim) {
+      std::ostringstream os;
+      os.precision(4);
+      os << "body '" << bodies[b].name << "' moves at " << v << " m/s (> r_min/dt = " << vlim << " m/s)";
+      return os.str();
+    }
+  }
+  // 3. runaway overlaps: grain-grain over the Verlet list (valid while the list is: it is rebuilt
+  // before any pair can close its skin gap), the bottom wall, and each body's candidate discs
+  if (nl.start.size() == n + 1) {
+    const double W = model.width;
+    double worst = 0.0;
+    std::size_t wi = 0, wj = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const std::uint32_t j = nl.j[k];
+        const double dx = q[j] + nl.shift[k] * W - q[i], dy = q[n + j] - q[n + i];
+        const double rs = s.r[i] + s.r[j];
+        const double d2 = dx * dx + dy * dy;
+        if (d2 >= rs * rs) continue;
+        const double f = (rs - std::sqrt(d2)) / std::min(s.r[i], s.r[j]);
+        if (f > worst) { worst = f; wi = i; wj = j; }
+      }
+    if (worst > lim.max_overlap_fraction)
+      return disc_name(s, wi) + " overlaps disc " + std::to_string(s.id[wj]) + " by " + pct(worst) + " of the smaller radius";
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const double f = (s.r[i] - (q[n + i] - model.bottom.y)) / s.r[i];
+    if (f > lim.max_overlap_fraction) return disc_name(s, i) + " overlaps the bottom wall by " + pct(f) + " of its radius";
+  }
+  for (std::size_t b = 0; b < bodies.size() && b < w.body_candidates.size(); ++b) {
+    const double* bq = s.body(b);
+    const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
+    for (std::uint32_t i : w.body_candidates[b]) {
+      if (i >= n) continue;
+      const double dx = wrap_dx(q[i] - bq[BX], model.width), dy = q[n + i] - bq[BY];
+      const SurfaceContact c = disc_vs_body(bodies[b], cs * dx + sn * dy, -sn * dx + cs * dy, s.r[i]);
+      if (c.touching && c.delta > lim.max_overlap_fraction * s.r[i])
+        return disc_name(s, i) + " overlaps body '" + bodies[b].name + "' by " + pct(c.delta / s.r[i]) + " of its radius";
+    }
+  }
+  return std::nullopt;
+}
+
+std::string likely_cause(Integrator integ, double dt, const TimeStepLimits& lim) {
+  const double stab = integ == Integrator::RK4 ? lim.dt_max_rk4 : lim.dt_max_verlet;
+  const char* iname = integ == Integrator::RK4 ? "RK4" : "velocity-Verlet";
+  std::ostringstream os;
+  os.precision(3);
+  const double limit = std::min(stab, lim.t_contact_eq9);
+  os << "dt = " << dt << " s is " << dt / limit << "x the limit of the stiffest contact (" << lim.contact << ", k = " << lim.k
+     << " N/m: " << iname << " stability " << stab << " s, Eq. 9 t_c = " << lim.t_contact_eq9 << " s)";
+  if (dt >= limit)
+    os << ": the time step is too large, reduce run.dt below " << limit << " s";
+  else
+    os << ": the step is within the limits, so suspect the input (impact speed, masses, stiffness, geometry) far outside the model's range";
+  return os.str();
+}
+
+BlowUp::BlowUp(double t_, std::string what_, std::string cause_)
+    : std::runtime_error([&] {
+        std::ostringstream os;
+        os.precision(6);
+        os << "blow-up at t = " << t_ << " s: " << what_ << "; likely cause: " << cause_;
+        return os.str();
+      }()),
+      t(t_), where(std::move(what_)), cause(std::move(cause_)) {}
+
+}  // namespace molesim::granular

@@ -1,0 +1,50 @@
+#pragma once
+// Blow-up detection: a cheap stage that Simulation::step runs every `health_every` steps.  A blown-up
+// run (a numerical instability, or an input far outside the model's range) shows one of:
+//   * a non-finite coordinate or velocity (NaN/inf) of a disc or body;
+//   * a runaway overlap: a grain-grain, grain-wall or grain-body overlap larger than
+//     max_overlap_fraction (default 50 %) of the smaller radius.  A sound run stays far below: the
+//     soft Eq. 3 contacts of the paper's bed reach ~12 % under a 3.6 m/s tip impact (measured on the
+//     tip-study bed), and the 100x stiffer tip-grain contacts much less;
+//   * a runaway speed: a disc or body that would travel more than max_step_travel (default 1) times
+//     the smallest disc radius in one step, |v| dt > r_min.  Contacts cannot then be resolved at all,
+//     and no scenario of this model comes near: at the shipped dt that is 20-30 m/s, against
+//     impact speeds of 3.6 m/s and grain speeds below ~1 m/s.
+// The stage reads the state and the current neighbour and body-candidate lists only (no extra search).
+// On a finding, Simulation throws BlowUp with the time, the disc (stable id) or body, and the likely
+// cause, comparing dt with the Eq. 9 contact time and the integrator's stability limit (timestep.hpp).
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "granular/forces.hpp"
+#include "granular/model.hpp"
+#include "granular/neighbor.hpp"
+#include "granular/state.hpp"
+#include "granular/timestep.hpp"
+
+namespace molesim::granular {
+
+struct HealthLimits {
+  double max_overlap_fraction = 0.5;  // overlap / smaller radius
+  double max_step_travel = 1.0;       // |v| dt / r_min
+};
+
+// What is wrong with the state (one phrase naming the disc or body), or nothing.
+std::optional<std::string> find_blow_up(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
+                                        const NeighborList& nl, const ForceWork& w, double dt,
+                                        const HealthLimits& lim = {});
+
+// The likely cause, from dt against the limits of the stiffest contact of the current state.
+std::string likely_cause(Integrator integ, double dt, const TimeStepLimits& lim);
+
+class BlowUp : public std::runtime_error {
+ public:
+  BlowUp(double t, std::string where, std::string cause);
+  double t;            // s, simulated time at detection
+  std::string where;   // e.g. "disc 1234 overlaps disc 567 by 73 % of its radius"
+  std::string cause;   // e.g. "dt = 5e-05 s is 1.8x the velocity-Verlet stability limit ..."
+};
+
+}  // namespace molesim::granular
