@@ -21,6 +21,7 @@
 #include "scenarios/scenario.hpp"
 #include "scenarios/setup.hpp"
 #include "scenarios/tips.hpp"
+#include "scenarios/xdmf.hpp"
 
 #ifndef MOLESIM_SOURCE_DIR
 #define MOLESIM_SOURCE_DIR "."
@@ -210,6 +211,11 @@ void write_outputs(const Common& o, const Scenario& sc, const std::string& comma
     groups(root);
     if (!incomplete.empty() && !root.attrExists("incomplete")) h5::attr(root, "incomplete", incomplete);
     f.commit();
+  }
+  // ParaView descriptor of the bed snapshots (none: remove a stale one from an earlier run in DIR)
+  if (write_xdmf(o.out + "/results.h5", o.out + "/results.xmf") == 0) {
+    std::error_code ec;
+    fs::remove(o.out + "/results.xmf", ec);
   }
   h5::write_text_atomic(o.out + "/summary.json", summary.dump(2) + "\n");
   h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());

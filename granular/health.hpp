@@ -3,9 +3,12 @@
 // run (a numerical instability, or an input far outside the model's range) shows one of:
 //   * a non-finite coordinate or velocity (NaN/inf) of a disc or body;
 //   * a runaway overlap: a grain-grain, grain-wall or grain-body overlap larger than
-//     max_overlap_fraction (default 50 %) of the smaller radius.  A sound run stays far below: the
-//     soft Eq. 3 contacts of the paper's bed reach ~12 % under a 3.6 m/s tip impact (measured on the
-//     tip-study bed), and the 100x stiffer tip-grain contacts much less;
+//     max_overlap_fraction (default 2) times the smaller radius, i.e. the smaller disc lies wholly
+//     inside the other (or wholly behind the wall / inside the body): the contact has lost its
+//     geometry.  Sound runs of the paper's soft bed (k = 1e3..1.5e3 N/m) come surprisingly close
+//     (measured, 3,000-disc bed, largest pair overlap / smaller radius over the run): 60 deg tip at
+//     3.6 m/s 0.67, 120 deg tip 0.87, steel ball 0.68, hammering mole 0.19, but a 120 deg tip at
+//     7 m/s reaches 1.29 and at 12 m/s 1.87, so a 50 % threshold would stop sound runs;
 //   * a runaway speed: a disc or body that would travel more than max_step_travel (default 1) times
 //     the smallest disc radius in one step, |v| dt > r_min.  Contacts cannot then be resolved at all,
 //     and no scenario of this model comes near: at the shipped dt that is 20-30 m/s, against
@@ -27,7 +30,7 @@
 namespace molesim::granular {
 
 struct HealthLimits {
-  double max_overlap_fraction = 0.5;  // overlap / smaller radius
+  double max_overlap_fraction = 2.0;  // overlap / smaller radius
   double max_step_travel = 1.0;       // |v| dt / r_min
 };
 

@@ -2,6 +2,7 @@ add_library(molesim_scenarios
   schema.cpp
   scenario.cpp
   h5.cpp
+  xdmf.cpp
   setup.cpp
   impact.cpp
   tips.cpp

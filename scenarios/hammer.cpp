@@ -148,6 +148,8 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
                      std::to_string(sim.dt() * drag_f / (2.0 * ps.m_casing)) + " m/s");
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
+  const long snap_every = sc.i("hammer.snapshot_every");
+  if (snap_every > 0) res.snapshots.push_back(take_snapshot(sim, b));
   for (long st = 1; st <= nstrokes; ++st) {
     ms.t = 0.0;
     mole.start_stroke(ms);
@@ -226,6 +228,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.closure_J = led.closure;
     rec.max_overlap_fraction = max_overlap_near(sim, b, 0.02);
     res.strokes.push_back(rec);
+    if (snap_every > 0 && st % snap_every == 0) res.snapshots.push_back(take_snapshot(sim, b));
   }
   res.final_depth = depth_prev;
   res.mean_progress = res.strokes.empty() ? 0.0 : (res.final_depth - res.initial_depth) / static_cast<double>(res.strokes.size());
@@ -282,6 +285,7 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::write(tg, "force_brake", r.f_brake);
   h5::write(tg, "force_bed", r.f_bed);
   h5::write(tg, "stroke", r.stroke);
+  if (!r.snapshots.empty()) write_snapshots(g, r.snapshots);
 }
 
 }  // namespace molesim::scenarios

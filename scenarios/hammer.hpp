@@ -47,6 +47,7 @@ struct HammerResult {
   // brake spring + damper (on the suppressor, + forward); accelerations exclude impact impulses and a
   // body merged with the casing (resting contact) moves with it
   std::vector<double> t, z_h, z_c, z_s, v_h, v_c, v_s, a_h, a_c, a_s, f_bed, f_drive, f_brake, stroke;
+  std::vector<Snapshot> snapshots;  // the bed and casing after settling and every hammer.snapshot_every strokes
 };
 
 // The bed for the mole (same cache as the impact beds).  A blow-up stops the run at once: the strokes

@@ -10,10 +10,8 @@
 
 namespace molesim::scenarios {
 
-namespace {
-
-Snapshot take_snapshot(granular::Simulation& sim, std::size_t body) {
-  granular::BedState& s = sim.state();
+Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
+  const granular::BedState& s = sim.state();
   Snapshot sn;
   sn.t = s.t;
   sn.x.assign(s.x(), s.x() + s.n);
@@ -43,8 +41,6 @@ Snapshot take_snapshot(granular::Simulation& sim, std::size_t body) {
   }
   return sn;
 }
-
-}  // namespace
 
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
                         bool with_probes, const Progress& progress) {
@@ -194,9 +190,13 @@ void write_impact(H5::Group& g, const ImpactResult& r) {
     h5::write(pg, "depth", r.probe_depth);
     h5::write2d(pg, "vy", r.probe_vy, r.t.size(), r.probe_depth.size());
   }
+  write_snapshots(g, r.snapshots);
+}
+
+void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps) {
   H5::Group sg = h5::group(g, "snapshots");
-  for (std::size_t k = 0; k < r.snapshots.size(); ++k) {
-    const Snapshot& s = r.snapshots[k];
+  for (std::size_t k = 0; k < snaps.size(); ++k) {
+    const Snapshot& s = snaps[k];
     H5::Group one = h5::group(sg, std::to_string(k));
     h5::attr(one, "t", s.t);
     h5::write(one, "x", s.x);

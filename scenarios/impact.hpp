@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "granular/model.hpp"
+#include "granular/simulation.hpp"
 #include "granular/state.hpp"
 #include "scenarios/h5.hpp"
 #include "scenarios/progress.hpp"
@@ -51,5 +52,10 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
 
 // HDF5: /<prefix>trajectory/{t,depth,velocity,force,tip_depth}, /<prefix>snapshots/<k>/..., attrs.
 void write_impact(H5::Group& g, const ImpactResult& r);
+
+// The bed and the outline of body `body` now (also used by the hammering runner).
+Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body);
+// g/snapshots/<k>/{x,y,r,vx,vy,force,id,outline_x,outline_y}, attribute t (docs/hdf5.md).
+void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps);
 
 }  // namespace molesim::scenarios

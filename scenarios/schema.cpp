@@ -114,6 +114,7 @@ std::vector<KeySpec> make_schema() {
       F("hammer.rest_window", 5e-3, 0.0, 10.0, "s", "... continuously for this long"),
       F("hammer.min_stroke_time", 0.01, 0.0, 10.0, "s", "no stroke ends before this"),
       F("hammer.sample_every", 1e-4, 1e-7, 1.0, "s", "interval of the stored time series"),
+      I("hammer.snapshot_every", 1, 0, 1000000, "", "bed snapshot (for plots and ParaView) after settling and at the end of every this many strokes (0 = none)"),
       B("hammer.compare_tips", false, "run the tip set of [tips] (cones and ogive), each from the same initial bed"),
       // ---- effects
       B("effects.rotation.enabled", false, "Eq. 8 rotation with omega x r in Eq. 2 (off in the paper)"),

@@ -80,8 +80,8 @@ TEST_CASE("Health: dt beyond the stability limit blows up and is stopped with th
 
 TEST_CASE("Health: a runaway overlap and a NaN are named with the disc", "[granular][health]") {
   const double r = kSmall.radius;
-  // two small discs overlapping by 60 % of the radius: beyond the 50 % threshold
-  BedState s = make_state({{kSmall, 0.05, 0.5}, {kSmall, 0.05 + 2.0 * r - 0.6 * r, 0.5}});
+  // a small disc wholly inside a large one (overlap 2.1 r_small): beyond the threshold of 2
+  BedState s = make_state({{kSmall, 0.05, 0.5}, {kLarge, 0.05 + kLarge.radius - 1.1 * r, 0.5}});
   Simulation sim(free_space_model(), {}, s, Integrator::Verlet, 1e-5);
   sim.set_health_check(1);
   try {
@@ -92,8 +92,8 @@ TEST_CASE("Health: a runaway overlap and a NaN are named with the disc", "[granu
     CHECK(has(e.where, "overlaps disc"));
     CHECK(has(e.cause, "within the limits"));  // dt is fine: the input is the cause
   }
-  // 40 % is a (very) hard contact, not a blow-up
-  BedState ok = make_state({{kSmall, 0.05, 0.5}, {kSmall, 0.05 + 2.0 * r - 0.4 * r, 0.5}});
+  // 150 % is a deep soft contact (a fast blunt tip reaches it), not a blow-up
+  BedState ok = make_state({{kSmall, 0.05, 0.5}, {kSmall, 0.05 + 2.0 * r - 1.5 * r, 0.5}});
   Simulation sim2(free_space_model(), {}, ok, Integrator::Verlet, 1e-5);
   sim2.set_health_check(1);
   CHECK_NOTHROW(sim2.step());

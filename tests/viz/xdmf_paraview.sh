@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# CTest: a tiny impact and a two-tip study written by molesim, opened with ParaView's XDMF reader
+# (pvpython, reader only: no rendering, so no X display is needed).  Skips (code 77) without pvpython.
+set -euo pipefail
+molesim="$1"; here="$(cd "$(dirname "$0")" && pwd)"
+command -v pvpython >/dev/null || { echo "pvpython not found (Debian: apt-get install paraview python3-paraview): skipped"; exit 77; }
+d="$(mktemp -d)"; trap 'rm -rf "$d"' EXIT
+cat > "$d/tiny.toml" <<'TOML'
+[run]
+dt = 3e-5
+duration = 0.012
+snapshots = 3
+sample_every = 1e-3
+threads = 1
+plot = false
+[bed]
+particles = 600
+width = 0.04
+[penetrator]
+shape = "cone"
+angle_deg = 60.0
+speed = 1.0
+base_width = 0.01
+base_height = 0.005
+[tips]
+angles_deg = [90.0, 45.0]
+ogive = false
+TOML
+"$molesim" impact "$d/tiny.toml" --quiet --out "$d/impact"
+"$molesim" tips "$d/tiny.toml" --quiet --set run.snapshots=2 --out "$d/tips"
+export OMPI_MCA_plm=isolated OMPI_MCA_btl_vader_single_copy_mechanism=none
+pvpython "$here/pv_check_xdmf.py" "$d/impact" 1
+pvpython "$here/pv_check_xdmf.py" "$d/tips" 2
