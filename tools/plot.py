@@ -273,7 +273,7 @@ def fig_trajectory(out, im, name="trajectory.png", title=None):
         tt, y = im.series("tip_depth")
         ax0.plot(tt, 1e3 * y, color="C1", lw=1, ls="--", label="tip point")
         ax0.lines[0].set_label("base" if im.tip_length > 0 else "reference point")
-        ax0.legend(loc="lower right")
+        ax0.legend(loc="upper right")  # the lower right holds the final-depth note
     ax0.invert_yaxis()
     if np.isfinite(im.final_depth):
         ax0.axhline(1e3 * im.final_depth, color="0.5", ls="--", lw=0.8)
@@ -300,10 +300,11 @@ def load_snapshot(im, key, width):
         return None
     vx, vy, fo = get_data(s, "vx", 1), get_data(s, "vy", 1), get_data(s, "force", 1)
     n = min(len(x), len(y), len(r))
-    snap = {"t": get_float(s, "t"), "x": x[:n], "y": y[:n], "r": r[:n]}
+    snap = {"t": get_float(s, "t"), "x": x[:n], "y": y[:n], "r": r[:n], "key": key}
     snap["speed"] = (np.hypot(vx[:n], vy[:n]) if vx is not None and vy is not None
                      and len(vx) >= n and len(vy) >= n else None)
     snap["force"] = fo[:n] if fo is not None and len(fo) >= n else None
+    snap["displacement"] = im.displacement(key, width) if hasattr(im, "displacement") else None
     ol = im.outline(key)
     snap["outline"] = ol
     if ol is not None:
@@ -342,12 +343,17 @@ def fig_snapshots(out, im, width, name="snapshots.png", color_by="speed", title=
     for s in snaps:
         if s["outline"] is not None:
             ytop = max(ytop, float(np.max(s["outline"][1])) + 0.003)
-    ytop = min(ytop, surf + 0.08)
+    ytop = min(ytop, surf + getattr(im, "above", 0.08))  # a long casing: show only its lower part
     # a common color scale over all panels
     vals = np.concatenate([s[color_by] for s in snaps if s[color_by] is not None] or [np.zeros(1)])
     vals = vals[np.isfinite(vals)]
     if plain:
         norm, cmap, clabel = None, None, None
+    elif color_by == "displacement":
+        vmax = float(np.percentile(vals, 99.5)) if vals.size else 1.0
+        norm = Normalize(vmin=0.0, vmax=1e3 * vmax if vmax > 0 else 1.0)
+        cmap = plt.get_cmap("viridis")
+        clabel = "grain displacement since the previous snapshot (mm)"
     elif color_by == "force":
         pos = vals[vals > 0]
         if pos.size == 0:
@@ -385,6 +391,8 @@ def fig_snapshots(out, im, width, name="snapshots.png", color_by="speed", title=
             c = s[color_by][sel]
             if color_by == "force":
                 c = np.clip(c, norm.vmin, None)
+            if color_by == "displacement":
+                c = 1e3 * c
             ec.set_array(c)
         ax.add_collection(ec)
         mappable = ec
@@ -397,7 +405,10 @@ def fig_snapshots(out, im, width, name="snapshots.png", color_by="speed", title=
         ax.set_aspect("equal")
         ax.grid(False)
         ax.set_facecolor("white")
-        ax.set_title("t = %.1f ms" % (1e3 * s["t"]) if np.isfinite(s["t"]) else "")
+        if hasattr(im, "panel_title"):
+            ax.set_title(im.panel_title(s["key"]))
+        else:
+            ax.set_title("t = %.1f ms" % (1e3 * s["t"]) if np.isfinite(s["t"]) else "")
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     for ax in axes[-1, :]:
@@ -413,12 +424,140 @@ def fig_snapshots(out, im, width, name="snapshots.png", color_by="speed", title=
     out.save(fig, name)
 
 
+class SnapshotSeries:
+    """The snapshots of a group that is not an impact (a hammering run): what fig_snapshots needs."""
+
+    def __init__(self, g, name, label):
+        self.g = g
+        self.name = name
+        self.label = label
+        self.snaps = get_group(g, "snapshots")
+        self.snap_keys = snapshot_keys(self.snaps)
+        self.all_keys = list(self.snap_keys)  # snap_keys may be narrowed to the panels drawn
+        self.above = 0.02
+        # the free surface: the casing tip of the first snapshot sits initial_depth_m below it
+        self.surface_y = float("nan")
+        d0 = get_float(g, "initial_depth_m")
+        ol = self.outline(self.snap_keys[0]) if self.snap_keys else None
+        if ol is not None and np.isfinite(d0):
+            self.surface_y = float(np.min(ol[1])) + d0
+
+    outline = Impact.outline
+
+    def displacement(self, key, width):
+        """|displacement| of each disc of snapshot `key` since the previous stored snapshot, matched
+        by disc id (the arrays are re-ordered during a run); None for the first snapshot."""
+        i = self.all_keys.index(key)
+        if i == 0:
+            return None
+        cur, prev = get_group(self.snaps, key), get_group(self.snaps, self.all_keys[i - 1])
+        ids, pid = get_data(cur, "id", 1), get_data(prev, "id", 1)
+        x, y, px, py = (get_data(cur, "x", 1), get_data(cur, "y", 1), get_data(prev, "x", 1), get_data(prev, "y", 1))
+        if any(a is None for a in (ids, pid, x, y, px, py)) or len(pid) == 0:
+            return None
+        ids, pid = ids.astype(np.int64), pid.astype(np.int64)
+        where = np.full(int(max(ids.max(), pid.max())) + 1, -1)
+        where[pid] = np.arange(len(pid))
+        j = where[ids]
+        ok = j >= 0
+        dx = np.where(ok, x - px[np.maximum(j, 0)], 0.0)
+        if width:
+            dx = (dx + 0.5 * width) % width - 0.5 * width
+        d = np.hypot(dx, np.where(ok, y - py[np.maximum(j, 0)], 0.0))
+        d[~ok] = np.nan
+        return d
+
+    def panel_title(self, key):
+        """Hammer snapshots: 0 after settling, then one every hammer.snapshot_every strokes."""
+        every = 1
+        text = get_attr(self.g.file, "scenario", "")
+        m = re.search(r"^\s*snapshot_every\s*=\s*(\d+)", text if isinstance(text, str) else "", re.M)
+        if m:
+            every = max(1, int(m.group(1)))
+        k = int(key) * every
+        return "before the first stroke" if k == 0 else "after stroke %d" % k
+
+
+def fig_movie(out, im, width, name):
+    """An MP4 of the stored snapshots (discs coloured by speed, the outline), when ffmpeg exists.
+    Frames are the run's snapshots: `--set run.snapshots=60` gives a smooth movie of an impact."""
+    from matplotlib import animation
+    if not animation.writers.is_available("ffmpeg"):
+        note("%s skipped: ffmpeg not found (apt-get install ffmpeg)" % name)
+        return
+    keys = im.snap_keys
+    if len(keys) < 2:
+        raise Skip("%s: fewer than 2 snapshots" % im.label)
+    snaps = [s for s in (load_snapshot(im, k, width) for k in keys) if s is not None and s["speed"] is not None]
+    if len(snaps) < 2:
+        raise Skip("%s: snapshots without x/y/r/vx/vy" % im.label)
+    half = WINDOW_HALF_WIDTH if not (width and width > 0) else min(WINDOW_HALF_WIDTH, 0.5 * width)
+    surf = im.surface_y if np.isfinite(im.surface_y) else float(np.percentile(snaps[0]["y"] + snaps[0]["r"], 99.5))
+    ybot = min(float(np.min(s["y"] - s["r"])) for s in snaps)
+    ytop = surf + 0.01
+    for s in snaps:
+        if s["outline"] is not None:
+            ytop = max(ytop, float(np.max(s["outline"][1])) + 0.003)
+    ytop = min(ytop, surf + 0.08)
+    vals = np.concatenate([s["speed"] for s in snaps])
+    vmax = float(np.percentile(vals[np.isfinite(vals)], 99.5)) or 1.0
+    norm = Normalize(vmin=0.0, vmax=vmax)
+    aspect = (ytop - ybot) / (2 * half)
+    dpi = 120
+    # H.264 with yuv420p needs even pixel dimensions
+    w_in, h_in = 5.6, max(3.0, 4.4 * aspect) + 0.6
+    fig, ax = plt.subplots(figsize=(2 * round(w_in * dpi / 2) / dpi, 2 * round(h_in * dpi / 2) / dpi))
+    ax.set_xlim(-1e3 * half, 1e3 * half)
+    ax.set_ylim(1e3 * (ybot - surf), 1e3 * (ytop - surf))
+    ax.set_aspect("equal")
+    ax.grid(False)
+    ax.set_xlabel("x - x$_{axis}$ (mm)")
+    ax.set_ylabel("height above free surface (mm)")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=plt.get_cmap("viridis"))
+    fig.colorbar(sm, ax=ax, label="disc speed |v| (m/s)", extend="max", shrink=0.7)
+    fig.tight_layout()
+    artists = []
+
+    def draw(i):
+        for a in artists:
+            a.remove()
+        artists.clear()
+        s = snaps[i]
+        sel = (np.abs(s["dx"]) < half + 0.002) & (s["y"] > ybot - 0.002) & (s["y"] < ytop + 0.002)
+        d_mm = 2e3 * s["r"][sel]
+        ec = EllipseCollection(d_mm, d_mm, np.zeros_like(d_mm), units="xy",
+                               offsets=np.column_stack([1e3 * s["dx"][sel], 1e3 * (s["y"][sel] - surf)]),
+                               offset_transform=ax.transData, cmap="viridis", norm=norm, linewidths=0)
+        ec.set_array(s["speed"][sel])
+        artists.append(ax.add_collection(ec))
+        if s["outline"] is not None:
+            artists.extend(ax.fill(1e3 * (s["outline"][0] - s["x0"]), 1e3 * (s["outline"][1] - surf),
+                                   facecolor="0.85", edgecolor="crimson", lw=1.2, zorder=5))
+        ax.set_title("%s, t = %.1f ms" % (im.name, 1e3 * s["t"]))
+        return artists
+
+    fps = max(2, min(20, len(snaps) // 5))
+    anim = animation.FuncAnimation(fig, draw, frames=len(snaps), blit=False)
+    path = os.path.join(out.dir, name)
+    tmp = os.path.join(out.dir, "." + name + ".tmp.mp4")
+    try:
+        anim.save(tmp, writer=animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"]), dpi=dpi)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    out.written.append(path)
+    print(path, flush=True)
+
+
 def run_impact(out, f, d):
     im = Impact(f, label="impact")
     width = bed_width(f)
     attempt(out, "trajectory.png", fig_trajectory, im)
     attempt(out, "snapshots.png", fig_snapshots, im, width)
     attempt(out, "snapshots_force.png", fig_snapshots, im, width, "snapshots_force.png", "force")
+    attempt(out, "impact.mp4", fig_movie, im, width, "impact.mp4")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -621,6 +760,8 @@ def run_tips(out, f, d):
         if snap_tip is not None:
             nm = "snapshots_%s.png" % re.sub(r"[^A-Za-z0-9_.-]", "_", snap_tip.name)
             attempt(out, nm, fig_snapshots, snap_tip, width, nm)
+            mv = "impact_%s.mp4" % re.sub(r"[^A-Za-z0-9_.-]", "_", snap_tip.name)
+            attempt(out, mv, fig_movie, snap_tip, width, mv)
         else:
             note("tip snapshots skipped: no tip has snapshots")
     if get_group(f, "wall_contrast") is not None:
@@ -642,16 +783,46 @@ def fig_staircase(out, f):
     prog = get_data(sg, "progress_m", 1)
     rec = get_data(sg, "recoil_m", 1)
     two = prog is not None or rec is not None
-    fig, axes = plt.subplots(2 if two else 1, 1, sharex=True, figsize=(6.4, 6.2 if two else 4.0), squeeze=False)
+    d0 = get_float(f, "initial_depth_m")
+    # the casing's depth through the run: each stroke a step forward with its recoil
+    sr = get_group(f, "series")
+    st, zc, sk = get_data(sr, "t", 1), get_data(sr, "z_casing", 1), get_data(sr, "stroke", 1)
+    cont = st is not None and zc is not None and sk is not None and np.isfinite(d0) and len(st) > 1
+    n = 1 + int(cont) + int(two)
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 3.0 * n + 0.4), squeeze=False)
     axes = axes[:, 0]
-    ax = axes[0]
-    ax.step(idx, 1e3 * depth, where="post", color="C0", lw=1.4)
-    ax.plot(idx, 1e3 * depth, "o", color="C0", ms=3)
+    if cont:
+        st, zc, sk = same_length(st, zc, sk)
+        # a stroke's time since its own start, strokes laid end to end (the bed time also holds the
+        # settling and pauses, which are not part of the staircase)
+        ts = np.zeros_like(st)
+        off = 0.0
+        for k in np.unique(sk):
+            i = np.nonzero(sk == k)[0]
+            ts[i] = off + (st[i] - st[i[0]])
+            off = ts[i[-1]] + (st[i[-1]] - st[i[-2]] if i.size > 1 else 0.0)
+        ax = axes[0]
+        ax.plot(1e3 * ts, 1e3 * (d0 + zc), color="C3", lw=1.0)
+        ends = [np.nonzero(sk == k)[0][-1] for k in np.unique(sk)]
+        ax.plot(1e3 * ts[ends], 1e3 * (d0 + zc[ends]), "o", color="C0", ms=3, label="end of stroke")
+        ax.axhline(1e3 * d0, color="0.5", ls=":", lw=0.8)
+        ax.invert_yaxis()
+        ax.set_xlabel("stroke time, strokes end to end (ms)")
+        ax.set_ylabel("casing tip depth (mm)")
+        ax.set_title("hammering staircase: casing depth through the strokes")
+        ax.legend(loc="upper right")
+    ax = axes[int(cont)]
+    si, sd = idx, depth
+    if np.isfinite(d0):
+        si, sd = np.concatenate([[0.0], idx]), np.concatenate([[d0], depth])
+    ax.step(si, 1e3 * sd, where="post", color="C0", lw=1.4)
+    ax.plot(si, 1e3 * sd, "o", color="C0", ms=3)
     ax.invert_yaxis()
-    ax.set_ylabel("depth of the mole (mm)")
-    ax.set_title("penetration per stroke")
+    ax.set_ylabel("depth at stroke end (mm)")
+    ax.set_title("penetration per stroke (stroke 0: initial depth)")
     if two:
-        ax = axes[1]
+        axes[-2].sharex(axes[-1])
+        ax = axes[-1]
         w = 0.4 if (prog is not None and rec is not None) else 0.7
         if prog is not None:
             i, p = same_length(idx, prog)
@@ -664,7 +835,7 @@ def fig_staircase(out, f):
         ax.legend(loc="best")
     axes[-1].set_xlabel("stroke")
     if len(idx) <= 30:
-        axes[-1].set_xticks(idx)
+        axes[-1].set_xticks(np.concatenate([[0.0], idx]) if np.isfinite(d0) else idx)
     fig.tight_layout()
     out.save(fig, "staircase.png")
 
@@ -856,6 +1027,14 @@ def run_hammer(out, f, d):
     attempt(out, "staircase.png", fig_staircase, f)
     attempt(out, "stroke_motion.png", fig_stroke_motion, f)
     attempt(out, "energy_ledger.png", fig_energy_ledger, f)
+    if get_group(f, "snapshots") is not None:
+        ser = SnapshotSeries(f, str(get_attr(f, "name", "mole")), "hammer")
+        width = bed_width(f)
+        # at the end of a stroke the bed is at rest (speeds ~0, each disc's net force ~ its weight):
+        # what the stroke did is how far it moved the grains
+        ser.snap_keys = ser.snap_keys[1:]  # each panel: a stroke's displacements
+        attempt(out, "snapshots.png", fig_snapshots, ser, width, "snapshots.png", "displacement",
+                "grains moved by the strokes, %s" % ser.name)
 
 
 # ----------------------------------------------------------------------------------------------
