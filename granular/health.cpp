@@ -29,7 +29,7 @@ std::string pct(double f) {
 
 std::optional<std::string> find_blow_up(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                                         const NeighborList& nl, const ForceWork& w, double dt,
-                                        const HealthLimits& lim) {
+                                        const HealthLimits& lim, bool pairs) {
   const std::size_t n = s.n;
   const double* q = s.q.data();
   // 1. non-finite values (the six per-disc blocks, then the bodies)
@@ -71,7 +71,7 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
   }
   // 3. runaway overlaps: grain-grain over the Verlet list (valid while the list is: it is rebuilt
   // before any pair can close its skin gap), the bottom wall, and each body's candidate discs
-  if (nl.start.size() == n + 1) {
+  if (pairs && nl.start.size() == n + 1) {
     const double W = model.width;
     double worst = 0.0;
     std::size_t wi = 0, wj = 0;

@@ -14,6 +14,9 @@
 //     and no scenario of this model comes near: at the shipped dt that is 20-30 m/s, against
 //     impact speeds of 3.6 m/s and grain speeds below ~1 m/s.
 // The stage reads the state and the current neighbour and body-candidate lists only (no extra search).
+// Cost: the per-disc scans are linear and cheap; the grain-grain scan (`pairs`) is a pass over the
+// Verlet list, so Simulation runs it on every 5th check only (measured, 15,000 discs, 1 thread: the
+// full check every 10 steps cost 3.5 % of the step time).
 // On a finding, Simulation throws BlowUp with the time, the disc (stable id) or body, and the likely
 // cause, comparing dt with the Eq. 9 contact time and the integrator's stability limit (timestep.hpp).
 #include <optional>
@@ -37,7 +40,7 @@ struct HealthLimits {
 // What is wrong with the state (one phrase naming the disc or body), or nothing.
 std::optional<std::string> find_blow_up(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                                         const NeighborList& nl, const ForceWork& w, double dt,
-                                        const HealthLimits& lim = {});
+                                        const HealthLimits& lim = {}, bool pairs = true);
 
 // The likely cause, from dt against the limits of the stiffest contact of the current state.
 std::string likely_cause(Integrator integ, double dt, const TimeStepLimits& lim);

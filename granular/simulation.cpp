@@ -249,11 +249,12 @@ void Simulation::step() {
   for (std::size_t b = 0; b < bodies_.size(); ++b)
     last_mean_force_[b] = {(s_.body(b)[BIX] - imp0[2 * b]) / dt_, (s_.body(b)[BIY] - imp0[2 * b + 1]) / dt_};
   ++steps_;
-  if (health_every_ > 0 && (steps_ % health_every_ == 0 || steps_ == 1)) check_health();  // the first step: absurd input at once
+  // the first step too: absurd input is reported at once
+  if (health_every_ > 0 && (steps_ % health_every_ == 0 || steps_ == 1)) check_health(steps_ % (5L * health_every_) == 0 || steps_ == 1);
 }
 
-void Simulation::check_health() const {
-  const auto bad = find_blow_up(model_, bodies_, s_, nl_, work_, dt_, health_);
+void Simulation::check_health(bool pairs) const {
+  const auto bad = find_blow_up(model_, bodies_, s_, nl_, work_, dt_, health_, pairs);
   if (!bad) return;
   // the limits of the state as it is now (masses or bodies may differ from those checked at construction)
   throw BlowUp(s_.t, *bad, likely_cause(integ_, dt_, time_step_limits(model_, species_of(s_), bodies_)));

@@ -41,12 +41,13 @@ class Simulation {
   Integrator integrator() const { return integ_; }
   long steps() const { return steps_; }
   long rebuilds() const { return static_cast<long>(nl_.builds); }
-  // Blow-up check interval in steps (0 = off) and thresholds; default every 10 steps, which costs
-  // about a tenth of one pair loop per step.
+  // Blow-up check interval in steps (0 = off) and thresholds; default every 10 steps, the grain-grain
+  // overlap scan every 5th check (health.hpp).
   void set_health_check(int every, HealthLimits lim = {}) { health_every_ = every; health_ = lim; }
   int health_every() const { return health_every_; }
-  // Run the blow-up check now; throws BlowUp naming the time, the disc or body and the likely cause.
-  void check_health() const;
+  // Run the blow-up check now (with the grain-grain overlap scan unless pairs = false); throws BlowUp
+  // naming the time, the disc or body and the likely cause.
+  void check_health(bool pairs = true) const;
 
   // Call after changing positions from outside (e.g. the coupling moved a body, or discs were edited).
   void invalidate() { need_rebuild_ = true; primed_ = false; }
