@@ -106,6 +106,15 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
   return std::nullopt;
 }
 
+bool velocities_sane(const BedState& s, double v_limit) {
+  const double* vx = s.vx();
+  const double* vy = s.vy();
+  const double l2 = v_limit * v_limit;
+  bool ok = true;
+  for (std::size_t i = 0; i < s.n; ++i) ok &= vx[i] * vx[i] + vy[i] * vy[i] <= l2;
+  return ok;
+}
+
 std::string likely_cause(Integrator integ, double dt, const TimeStepLimits& lim) {
   const double stab = integ == Integrator::RK4 ? lim.dt_max_rk4 : lim.dt_max_verlet;
   const char* iname = integ == Integrator::RK4 ? "RK4" : "velocity-Verlet";

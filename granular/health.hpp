@@ -16,7 +16,8 @@
 // The stage reads the state and the current neighbour and body-candidate lists only (no extra search).
 // Cost: the per-disc scans are linear and cheap; the grain-grain scan (`pairs`) is a pass over the
 // Verlet list, so Simulation runs it on every 5th check only (measured, 15,000 discs, 1 thread: the
-// full check every 10 steps cost 3.5 % of the step time).
+// full check every 10 steps cost 3.5 % of the step time).  Between checks velocities_sane runs every
+// step.
 // On a finding, Simulation throws BlowUp with the time, the disc (stable id) or body, and the likely
 // cause, comparing dt with the Eq. 9 contact time and the integrator's stability limit (timestep.hpp).
 #include <optional>
@@ -41,6 +42,12 @@ struct HealthLimits {
 std::optional<std::string> find_blow_up(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                                         const NeighborList& nl, const ForceWork& w, double dt,
                                         const HealthLimits& lim = {}, bool pairs = true);
+
+// The per-step fast path: true while every disc velocity is finite and below v_limit (one fused pass
+// over vx, vy; a NaN fails the comparison).  An instability grows by its amplification factor every
+// step, so this catches it before positions run off (which would make the next neighbour-grid
+// rebuild enormous).
+bool velocities_sane(const BedState& s, double v_limit);
 
 // The likely cause, from dt against the limits of the stiffest contact of the current state.
 std::string likely_cause(Integrator integ, double dt, const TimeStepLimits& lim);

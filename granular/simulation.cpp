@@ -38,6 +38,7 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
                                   std::to_string(dt_ * b.drag_force / (2.0 * b.mass)) + " m/s");
   }
   work_.threads = std::max(1, threads);
+  r_min_ = s_.r.empty() ? 0.0 : *std::min_element(s_.r.begin(), s_.r.end());
   last_mean_force_.assign(bodies_.size(), Vec2{});
 }
 
@@ -250,7 +251,12 @@ void Simulation::step() {
     last_mean_force_[b] = {(s_.body(b)[BIX] - imp0[2 * b]) / dt_, (s_.body(b)[BIY] - imp0[2 * b + 1]) / dt_};
   ++steps_;
   // the first step too: absurd input is reported at once
-  if (health_every_ > 0 && (steps_ % health_every_ == 0 || steps_ == 1)) check_health(steps_ % (5L * health_every_) == 0 || steps_ == 1);
+  if (health_every_ > 0) {
+    if (steps_ % health_every_ == 0 || steps_ == 1)
+      check_health(steps_ % (5L * health_every_) == 0 || steps_ == 1);
+    else if (!velocities_sane(s_, health_.max_step_travel * r_min_ / dt_))
+      check_health(false);
+  }
 }
 
 void Simulation::check_health(bool pairs) const {

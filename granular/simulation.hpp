@@ -83,6 +83,7 @@ class Simulation {
   long steps_ = 0;
   int health_every_ = 10;
   HealthLimits health_;
+  double r_min_ = 0.0;  // smallest disc radius (the per-step speed limit is max_step_travel r_min / dt)
   struct Rk4;
   std::unique_ptr<Rk4> rk4_;
 };
