@@ -102,4 +102,13 @@ TEST_CASE("Run output: a blow-up stops the run with one line, exit code 3, resul
   const std::string summary = slurp(d.p / "out" / "summary.json");
   CHECK(has(summary, "\"incomplete\": \"blow-up at t = "));
   CHECK(fs::exists(d.p / "out" / "results.h5"));
+  // the hammering runner: a drive spring 400x too stiff throws the casing into the grains
+  const Run h = molesim(d, "hammer '" + (d.p / "tiny.toml").string() + "' --quiet --set mole.initial_depth=0.02 --set mole.diameter=0.02 "
+                           "--set hammer.strokes=2 --set mole.k_drive=1e7 --out '" + (d.p / "ham").string() + "'");
+  INFO("hammer stderr = " << h.err);
+  CHECK(h.code == 3);
+  CHECK(lines(h.err) == 1);
+  CHECK(has(h.err, "blow-up at t = "));
+  CHECK(has(h.err, "likely cause: dt = 3e-05 s"));
+  CHECK(has(slurp(d.p / "ham" / "summary.json"), "\"incomplete\": \"blow-up at t = "));
 }
