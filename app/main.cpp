@@ -520,6 +520,9 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::cerr << "molesim: error: " << e.what() << "\n";
     return 2;
+  } catch (const molesim::granular::BlowUp& e) {  // outside a runner (bed relaxation, bench): nothing to keep
+    std::cerr << "molesim: " << e.what() << " (before any result: nothing written)\n";
+    return kExitBlowUp;
   } catch (const H5::Exception& e) {
     std::cerr << "molesim: HDF5 error: " << e.getDetailMsg() << "\n";
     return 1;
