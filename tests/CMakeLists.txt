@@ -25,7 +25,7 @@ molesim_test(test_health SOURCES test_health.cpp LABEL granular)
 molesim_test(test_run_output SOURCES test_run_output.cpp LABEL viz)
 
 # ParaView's own reader on molesim's XDMF descriptors (needs pvpython: Debian paraview + python3-paraview)
-add_test(NAME "XDMF: ParaView's reader opens impact and tip-study snapshots as stored"
+add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viz/xdmf_paraview.sh $<TARGET_FILE:molesim>)
-set_tests_properties("XDMF: ParaView's reader opens impact and tip-study snapshots as stored" PROPERTIES
+set_tests_properties("XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored" PROPERTIES
                      LABELS viz SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)

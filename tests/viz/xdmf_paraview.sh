@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# CTest: a tiny impact and a two-tip study written by molesim, opened with ParaView's XDMF reader
+# CTest: a tiny impact, a two-tip study and two hammer strokes written by molesim, opened with ParaView's XDMF reader
 # (pvpython, reader only: no rendering, so no X display is needed).  Skips (code 77) without pvpython.
 set -euo pipefail
 molesim="$1"; here="$(cd "$(dirname "$0")" && pwd)"
@@ -28,6 +28,9 @@ ogive = false
 TOML
 "$molesim" impact "$d/tiny.toml" --quiet --out "$d/impact"
 "$molesim" tips "$d/tiny.toml" --quiet --set run.snapshots=2 --out "$d/tips"
+"$molesim" hammer "$d/tiny.toml" --quiet --set mole.initial_depth=0.02 --set mole.diameter=0.02 --set hammer.strokes=2 \
+  --set hammer.stroke_max_time=0.03 --out "$d/hammer"
 export OMPI_MCA_plm=isolated OMPI_MCA_btl_vader_single_copy_mechanism=none
 pvpython "$here/pv_check_xdmf.py" "$d/impact" 1
 pvpython "$here/pv_check_xdmf.py" "$d/tips" 2
+pvpython "$here/pv_check_xdmf.py" "$d/hammer" 1
