@@ -10,10 +10,8 @@
 
 namespace molesim::scenarios {
 
-namespace {
-
-Snapshot take_snapshot(granular::Simulation& sim, std::size_t body) {
-  granular::BedState& s = sim.state();
+Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
+  const granular::BedState& s = sim.state();
   Snapshot sn;
   sn.t = s.t;
   sn.x.assign(s.x(), s.x() + s.n);
@@ -43,8 +41,6 @@ Snapshot take_snapshot(granular::Simulation& sim, std::size_t body) {
   }
   return sn;
 }
-
-}  // namespace
 
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
                         bool with_probes, const Progress& progress) {
@@ -126,10 +122,15 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
       res.snapshots.push_back(take_snapshot(sim, b));
       next_snap += snap_dt;
     }
-    sim.step();
+    try {
+      sim.step();
+      if (!std::isfinite(s.body(b)[granular::BY])) sim.check_health();  // between the periodic checks
+    } catch (const granular::BlowUp& e) {
+      res.incomplete = e.what();
+      break;
+    }
     ++k;
     const double* bq = s.body(b);
-    if (!std::isfinite(bq[granular::BY])) throw std::runtime_error("penetrator state became non-finite at t = " + std::to_string(s.t));
     if (k % sample_every == 0) record();
     if (bq[granular::BY] - low_off < model.bottom.y) {  // fell through the whole bed: nothing stops it
       res.passed_through = true;
@@ -144,8 +145,10 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     }
     if (progress && k % 200 == 0) progress(s.t, t_end, k);
   }
-  if (k % sample_every != 0) record();
-  res.snapshots.push_back(take_snapshot(sim, b));
+  if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
+    if (k % sample_every != 0) record();
+    res.snapshots.push_back(take_snapshot(sim, b));
+  }
   res.stop_time = res.stopped ? rest_since : s.t;
   // Final depth: mean depth over the last stop_window of the run.  When the penetrator has come to
   // rest that window is the rest period; when it is still rocking on the elastic bed (soft grains,
@@ -181,14 +184,19 @@ void write_impact(H5::Group& g, const ImpactResult& r) {
   h5::attr(g, "tip_length_m", r.tip_length);
   h5::attr(g, "surface_y_m", r.surface_y);
   h5::attr(g, "bottom", r.bottom);
+  if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
   if (!r.probe_depth.empty()) {
     H5::Group pg = h5::group(g, "probes");
     h5::write(pg, "depth", r.probe_depth);
     h5::write2d(pg, "vy", r.probe_vy, r.t.size(), r.probe_depth.size());
   }
+  write_snapshots(g, r.snapshots);
+}
+
+void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps) {
   H5::Group sg = h5::group(g, "snapshots");
-  for (std::size_t k = 0; k < r.snapshots.size(); ++k) {
-    const Snapshot& s = r.snapshots[k];
+  for (std::size_t k = 0; k < snaps.size(); ++k) {
+    const Snapshot& s = snaps[k];
     H5::Group one = h5::group(sg, std::to_string(k));
     h5::attr(one, "t", s.t);
     h5::write(one, "x", s.x);

@@ -6,8 +6,10 @@
 #include <vector>
 
 #include "granular/model.hpp"
+#include "granular/simulation.hpp"
 #include "granular/state.hpp"
 #include "scenarios/h5.hpp"
+#include "scenarios/progress.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {
@@ -34,6 +36,7 @@ struct ImpactResult {
   bool passed_through = false;  // the penetrator left through the bottom of the bed
   bool settled = false;         // the bed was relaxed again under equilibrium-changing effects
   double settle_time = 0.0;     // s simulated of that relaxation
+  std::string incomplete;       // empty, or the blow-up that stopped the run (granular/health.hpp)
   long steps = 0;
   double wall_s = 0.0;
   std::size_t particles = 0;
@@ -41,13 +44,18 @@ struct ImpactResult {
   std::vector<Snapshot> snapshots;
 };
 
-using Progress = std::function<void(double t_sim, double t_end, long steps)>;
 
 // Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
+// A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
                         bool with_probes, const Progress& progress = {});
 
 // HDF5: /<prefix>trajectory/{t,depth,velocity,force,tip_depth}, /<prefix>snapshots/<k>/..., attrs.
 void write_impact(H5::Group& g, const ImpactResult& r);
+
+// The bed and the outline of body `body` now (also used by the hammering runner).
+Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body);
+// g/snapshots/<k>/{x,y,r,vx,vy,force,id,outline_x,outline_y}, attribute t (docs/hdf5.md).
+void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps);
 
 }  // namespace molesim::scenarios
