@@ -66,6 +66,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& specs, bool tole
       const Scenario& sc = scs[k];
       if (specs[k].command == "hammer") {
         const auto r = scenarios::run_hammer(sc, *beds[k], scenarios::mole_tip(sc));
+        if (!r.incomplete.empty()) throw scenarios::InputError("the model blew up: " + r.incomplete);
         for (std::size_t i = 0; i < r.t.size(); ++i) {
           tr.t.push_back(r.t[i] - r.t.front());
           tr.depth.push_back(r.initial_depth + r.z_c[i]);
@@ -75,6 +76,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& specs, bool tole
         tr.wall_s = r.wall_s;
       } else {
         const auto r = scenarios::run_impact(sc, *beds[k], scenarios::penetrator_body(sc), false);
+        if (!r.incomplete.empty()) throw scenarios::InputError("the model blew up: " + r.incomplete);
         for (std::size_t i = 0; i < r.t.size(); ++i) tr.t.push_back(r.t[i] - r.t.front());
         tr.depth = r.depth;
         tr.velocity = r.velocity;

@@ -89,6 +89,11 @@ std::string selfcheck_markdown(const json& s) {
   os << "\nWall " << num(s["wall_s"].get<double>(), "%.0f") << " s.\n\n| case | kind | truth | verdict | top | correct | shrink of truth |\n|---|---|---|---|---|---|---|\n";
   for (const auto& c : s["cases"]) {
     const json& t = c["truth"]["effect"];
+    if (c.contains("skipped")) {
+      os << "| " << c["case"].get<int>() << " | " << c["kind"].get<std::string>() << " | " << (t.is_string() ? t.get<std::string>() : "-")
+         << " | skipped: " << c["skipped"].get<std::string>() << " | | | |\n";
+      continue;
+    }
     os << "| " << c["case"].get<int>() << " | " << c["kind"].get<std::string>() << " | " << (t.is_string() ? t.get<std::string>() : "-") << " | "
        << c["verdict"].get<std::string>() << " | " << c["top"].get<std::string>() << " | " << (c["correct"].get<bool>() ? "yes" : "no") << " | "
        << num(c["heldout_shrink_of_truth"].get<double>(), "%.2f") << " |\n";

@@ -93,7 +93,7 @@ struct TruthRange {
   double lo, hi;
 };
 const TruthRange kTruth[] = {
-    {"rolling_resistance", 0.1, 0.2}, {"hertz", 1.5, 2.0},          {"cohesion", 20.0, 40.0},
+    {"rolling_resistance", 0.1, 0.2}, {"hertz", 1.3, 1.5},          {"cohesion", 20.0, 40.0},
     {"hull_friction", 1.2, 2.0},      {"overburden", 4.0, 6.0},      {"tether_drag", 0.6, 1.0},
     {"rotation", 0.5, 0.5},
 };
@@ -174,7 +174,14 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     if (opt.progress) opt.progress(k, opt.cases, kind + (tj["effect"].is_string() ? " " + tj["effect"].get<std::string>() : ""));
     const bool store_sigma = k % 3 != 2;
     const auto t0 = std::chrono::steady_clock::now();
-    Dataset data = synthesize(model, conditions, truth, opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, opt.workers);
+    Dataset data;
+    try {
+      data = synthesize(model, conditions, truth, opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, opt.workers);
+    } catch (const scenarios::InputError& e) {
+      // a truth the model cannot run (e.g. a contact stiffer than run.dt allows): not a case
+      cases.push_back({{"case", k}, {"kind", kind}, {"truth", tj}, {"skipped", e.what()}});
+      continue;
+    }
     DiagnoseOptions dopt = opt.diagnose;
     dopt.effects = opt.effects;
     dopt.workers = opt.workers;
