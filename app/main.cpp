@@ -496,6 +496,7 @@ struct DataOpts {
   double noise = 1e-4, sample_every = 5e-4;
   unsigned seed = 1;
   bool no_sigma = false;
+  std::string command = "impact";
   int workers = 0;
 };
 
@@ -511,7 +512,7 @@ int cmd_export_data(const DataOpts& o) {
     for (const auto& a : c) probe.set(a);
   }
   if (o.out.empty() || fs::path(o.out).extension() != ".h5") throw InputError("--out '" + o.out + "': a .h5 file is expected");
-  auto d = molesim::diagnosis::synthesize(model, conds, {}, o.noise, o.seed, !o.no_sigma, o.workers, o.sample_every);
+  auto d = molesim::diagnosis::synthesize(model, conds, {}, o.noise, o.seed, !o.no_sigma, o.workers, o.sample_every, o.command);
   if (!fs::path(o.out).parent_path().empty()) prepare_out(fs::path(o.out).parent_path().string());
   molesim::diagnosis::write_h5(o.out, d);
   std::printf("%zu runs written to %s (noise %.3g m)\n", d.runs.size(), o.out.c_str(), o.noise);
@@ -633,6 +634,7 @@ int main(int argc, char** argv) {
   exportd->add_option("--model", data_o.model, "model scenario (default: the built-in self-check model)");
   exportd->add_option("--condition", data_o.conditions, "one condition: \"key=value key=value\" (repeatable; default: three impact speeds)");
   exportd->add_option("--set", data_o.sets, "override applied to every run (e.g. a hidden effect)");
+  exportd->add_option("--command", data_o.command, "impact or hammer runs")->check(CLI::IsMember({"impact", "hammer"}));
   exportd->add_option("--noise", data_o.noise, "Gaussian noise on depth (m)")->check(CLI::Range(0.0, 1.0));
   exportd->add_option("--sample-every", data_o.sample_every, "sampling interval (s)")->check(CLI::Range(1e-6, 1.0));
   exportd->add_option("--seed", data_o.seed, "noise seed");

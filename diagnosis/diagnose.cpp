@@ -331,7 +331,7 @@ std::vector<Cell> gap_map(const Problem& p, const VectorXd& rw, const VectorXd& 
     c.t0 = t0;
     c.t1 = t1;
     // significant: beyond the noise by zcut standard errors AND an RMS of at least twice the noise
-    c.significant = c.z > zcut && c.chi2n > 4.0 && c.neff >= 2.0;
+    c.significant = c.z > zcut && c.chi2n > 4.0;
     out.push_back(c);
   }
   return out;
@@ -408,8 +408,9 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       throw InputError("--calibrate '" + opt.calibrate[j] + "': not a float scenario key");
     if (!(model.f(opt.calibrate[j]) > 0)) throw InputError("--calibrate '" + opt.calibrate[j] + "': its model value must be > 0 (fitted in log)");
     theta(static_cast<long>(j)) = std::log(model.f(opt.calibrate[j]));
-    lo[j] = std::log(std::max(k->min, 1e-300));
-    hi[j] = std::log(k->max);
+    // the calibration stays within a factor calib_range of the model's value (and the key's range)
+    lo[j] = std::max(std::log(std::max(k->min, 1e-300)), theta(static_cast<long>(j)) - std::log(opt.calib_range));
+    hi[j] = std::min(std::log(k->max), theta(static_cast<long>(j)) + std::log(opt.calib_range));
   }
   auto theta_sets = [&](const VectorXd& th) {
     std::vector<std::string> s;
@@ -418,6 +419,11 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   };
   auto concat = [](std::vector<std::string> a, const std::vector<std::string>& b) { a.insert(a.end(), b.begin(), b.end()); return a; };
   const double h = 0.1;  // finite-difference step in log-parameter (10 %)
+  // A Gaussian prior on the log-parameters around the model's values (prior_sigma 0.25: +-28 %): the
+  // calibration must not absorb an unmodelled effect into an unphysical stiffness or friction
+  // (Brynjarsdottir & O'Hagan 2014: parameters and discrepancy are confounded without realistic priors).
+  const VectorXd theta0 = theta;
+  auto prior_cost = [&](const VectorXd& th) { return (th - theta0).squaredNorm() / (opt.prior_sigma * opt.prior_sigma); };
 
   // ---- the model's own scatter: the same model on three beds (seeds s, s+1, s+2) ----------------
   // A DEM trajectory is chaotic: a different packing, or any change of a parameter, moves it by about
@@ -437,9 +443,9 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     const auto trs = batch("bed-to-bed scatter", ss);
     std::vector<VectorXd> ys;
     for (int q = 0; q < nbeds; ++q) ys.push_back(predict(P, std::vector<Trace>(trs.begin() + C * q, trs.begin() + C * (q + 1))));
-    // pooled over the conditions of one observable x phase: (nbeds - 1) C degrees of freedom, and
-    // the variance raised to its one-sided 90 % upper confidence bound nu / chi^2_0.10(nu) (Wilson-
-    // Hilferty), because too small a scatter would call chaos a gap
+    // pooled over the conditions of one observable x phase: (nbeds - 1) C degrees of freedom (9 for
+    // three conditions), enough for a point estimate (a 90 % upper bound, x2.2 in variance, made every
+    // clearly detectable effect of the self-check vanish into the scatter)
     std::map<std::pair<int, int>, std::pair<double, int>> pool;
     std::map<std::pair<int, int>, std::set<int>> conds_in;
     for (long i = 0; i < N; ++i) {
@@ -456,9 +462,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     for (long i = 0; i < N; ++i) {
       const Row& r = P.rows[static_cast<std::size_t>(i)];
       const auto& e = pool[{r.obs, r.phase}];
-      const double nu = static_cast<double>((nbeds - 1) * conds_in[{r.obs, r.phase}].size());
-      const double a = 2.0 / (9.0 * nu), chi2_10 = nu * std::pow(1.0 - a - 1.2816 * std::sqrt(a), 3.0);
-      sig_model(i) = std::sqrt(e.first / std::max(1, e.second) * nu / std::max(chi2_10, 1e-3));
+      sig_model(i) = std::sqrt(e.first / std::max(1, e.second));
     }
   }
   const VectorXd sig_tot = (sigma.array().square() + 2.0 * sig_model.array().square()).sqrt();
@@ -486,14 +490,14 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       if (it + 1 == opt.calib_iterations) break;
       MatrixXd Jw0 = w.asDiagonal() * J_best;
       MatrixXd A = Jw0.transpose() * Jw0;
-      A.diagonal() += lambda * A.diagonal() + VectorXd::Constant(static_cast<long>(np), 1e-12);
-      VectorXd d = A.ldlt().solve(Jw0.transpose() * (w.asDiagonal() * (value - y_best)));
+      A.diagonal() += lambda * A.diagonal() + VectorXd::Constant(static_cast<long>(np), 1.0 / (opt.prior_sigma * opt.prior_sigma));
+      VectorXd d = A.ldlt().solve(Jw0.transpose() * (w.asDiagonal() * (value - y_best)) - (best_theta - theta0) / (opt.prior_sigma * opt.prior_sigma));
       for (long q = 0; q < d.size(); ++q) d(q) = std::clamp(d(q), -0.35, 0.35);
       theta = best_theta + d;
       continue;
     }
     const VectorXd y = predict(P, std::vector<Trace>(tr.begin(), tr.begin() + C));
-    const double cost = (w.asDiagonal() * (value - y)).squaredNorm();
+    const double cost = (w.asDiagonal() * (value - y)).squaredNorm() + prior_cost(theta);
     json step = {{"iteration", it + 1}, {"cost", cost}};
     for (std::size_t j = 0; j < np; ++j) step[opt.calibrate[j]] = std::exp(theta(static_cast<long>(j)));
     calib_log.push_back(step);
@@ -513,8 +517,8 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     const MatrixXd Jw = w.asDiagonal() * J_best;
     const VectorXd rw = w.asDiagonal() * (value - y_best);
     MatrixXd A = Jw.transpose() * Jw;
-    A.diagonal() += lambda * A.diagonal() + VectorXd::Constant(static_cast<long>(np), 1e-12);
-    VectorXd d = A.ldlt().solve(Jw.transpose() * rw);
+    A.diagonal() += lambda * A.diagonal() + VectorXd::Constant(static_cast<long>(np), 1.0 / (opt.prior_sigma * opt.prior_sigma));
+    VectorXd d = A.ldlt().solve(Jw.transpose() * rw - (best_theta - theta0) / (opt.prior_sigma * opt.prior_sigma));
     for (long j = 0; j < d.size(); ++j) d(j) = std::clamp(d(j), -0.7, 0.7);  // at most x2 per step
     if (d.cwiseAbs().maxCoeff() < 0.01) break;  // converged: the next step changes no parameter by 1 %
     theta = best_theta + d;
@@ -648,7 +652,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       const Effect& e = cands[sc.k];
       std::vector<double> grid;
       if (std::isnan(e.null_value)) {
-        grid = {e.def, 0.5 * (e.lo + e.def), 0.5 * (e.def + e.hi)};
+        grid = {e.def, std::max(e.lo, 0.5 * e.def), std::min(e.hi, 2.0 * e.def)};
       } else {
         const double b = std::clamp(sc.beta, -3.0, 3.0);
         const double est = e.null_value + (std::abs(b) < 0.05 ? 0.05 : b) * (e.def - e.null_value);

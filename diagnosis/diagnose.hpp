@@ -24,6 +24,8 @@ struct DiagnoseOptions {
   std::vector<std::string> calibrate = {"material.k", "material.mu"};
   int workers = 0;                                                  // concurrent runs (0: all cores)
   int calib_iterations = 5;
+  double prior_sigma = 0.25;                                        // prior on log calibration parameters (+-28 %)
+  double calib_range = 1.5;                                         // calibration bounds: model value / 1.5 ... x 1.5
   int refit_top = 3;                                                // candidates refitted with real runs
   std::size_t max_samples = 240;                                    // per condition and observable
   double significance = 3.0;                                        // z threshold of a gap cell

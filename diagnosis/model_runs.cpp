@@ -83,6 +83,13 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& specs, bool tole
         tr.wall_s = r.wall_s;
       }
       out[k] = std::move(tr);
+    } catch (const std::invalid_argument& e) {  // InputError derives from runtime_error; invalid_argument from checks
+      if (tolerate) {
+        errors[k] = e.what();
+      } else {
+        std::lock_guard<std::mutex> lk(mu);
+        if (!err) err = std::current_exception();
+      }
     } catch (const scenarios::InputError& e) {
       if (tolerate) {
         errors[k] = e.what();

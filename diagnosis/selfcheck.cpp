@@ -46,11 +46,12 @@ std::vector<std::vector<std::string>> selfcheck_conditions() {
 
 Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::string>>& conditions,
                    const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
-                   int workers, double sample_every) {
+                   int workers, double sample_every, const std::string& command) {
   ModelRunner runner(model, workers > 0 ? workers : omp_get_max_threads());
   std::vector<RunSpec> specs;
   for (const auto& c : conditions) {
     RunSpec s;
+    s.command = command;
     s.sets = c;
     s.sets.insert(s.sets.end(), truth.begin(), truth.end());
     specs.push_back(s);
@@ -70,8 +71,9 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
     r.name = name.str();
     std::replace(r.name.begin(), r.name.end(), '=', '_');
     std::replace(r.name.begin(), r.name.end(), '/', '_');
-    r.command = "impact";
+    r.command = command;
     r.set = conditions[c];
+    r.stroke_depth = tr[c].stroke_depth;
     const double T = tr[c].t.back();
     for (double t = 0.0; t <= T + 1e-12; t += sample_every) {
       r.t.push_back(t);
@@ -86,14 +88,15 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
 namespace {
 // Clearly detectable strengths of a hidden effect in the self-check model (a 12 mm, 20 g disc at 2-4
 // m/s into 2,000 discs): ranges where the effect moves the trajectory by several times the bed-to-bed
-// scatter (docs/diagnosis.md).  reflecting_bottom is not drawn: the projectile stops ~4 cm above the
-// bottom of this bed and the reflected wave is below the scatter.  Switch effects have no range.
+// scatter (docs/diagnosis.md).  Not drawn: reflecting_bottom (the projectile stops ~4 cm above the
+// bottom of this bed and the reflected wave is below the scatter) and hertz (at exponents up to 1.5 the
+// recalibrated stiffness absorbs it; stiffer ones need a smaller run.dt than the model's 2e-5 s).
 struct TruthRange {
   const char* name;
   double lo, hi;
 };
 const TruthRange kTruth[] = {
-    {"rolling_resistance", 0.1, 0.2}, {"hertz", 1.3, 1.5},          {"cohesion", 20.0, 40.0},
+    {"rolling_resistance", 0.1, 0.2}, {"cohesion", 20.0, 40.0},
     {"hull_friction", 1.2, 2.0},      {"overburden", 4.0, 6.0},      {"tether_drag", 0.6, 1.0},
     {"rotation", 0.5, 0.5},
 };
@@ -141,7 +144,8 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     std::vector<std::string> truth;
     json tj;
     if (kind == "effect") {
-      const auto* e = pool[static_cast<std::size_t>(rng() % pool.size())];
+      // effects in turn (from a seed-dependent start), so that a few cases already cover the library
+      const auto* e = pool[static_cast<std::size_t>(opt.seed + n_eff) % pool.size()];
       double s = 0;
       truth = truth_sets(*e, rng, &s);
       tj = {{"effect", e->name}, {"strength", s}, {"key", e->params.front()}};

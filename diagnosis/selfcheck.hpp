@@ -24,7 +24,7 @@ std::vector<std::vector<std::string>> selfcheck_conditions();
 // when store_sigma.
 Dataset synthesize(const scenarios::Scenario& model, const std::vector<std::vector<std::string>>& conditions,
                    const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
-                   int workers, double sample_every = 5e-4);
+                   int workers, double sample_every = 5e-4, const std::string& command = "impact");
 
 struct SelfcheckOptions {
   int cases = 10;
