@@ -13,6 +13,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "scenarios/bed_io.hpp"
 #include "scenarios/bench.hpp"
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/h5.hpp"
@@ -77,7 +78,7 @@ void plot(const std::string& dir, const std::string& kind, bool quiet) {
 }
 
 json base_summary(const Scenario& sc, const std::string& command, const BedInfo& bi) {
-  return {{"command", command}, {"scenario_file", sc.origin}, {"bed_cache", bi.cache_file},
+  return {{"command", command}, {"scenario_file", sc.origin}, {"bed_file", bi.bed_file}, {"bed_cache", bi.cache_file},
           {"bed_from_cache", bi.from_cache}, {"bed_relax_time_s", bi.relax.time},
           {"bed_relax_converged", bi.relax.converged}, {"bed_build_wall_s", bi.build_wall_s}};
 }
@@ -312,12 +313,13 @@ struct BenchOpts {
   int threads = 0;
   std::string integrator = "verlet";
   std::string out;
+  std::vector<std::string> sets;
   bool quiet = false;
 };
 
 int cmd_bench(const BenchOpts& b) {
   prepare_out(b.out);
-  const BenchResult r = run_bench(b.particles, b.steps, b.threads, b.integrator, !b.quiet);
+  const BenchResult r = run_bench(b.particles, b.steps, b.threads, b.integrator, !b.quiet, b.sets);
   struct rusage ru {};
   ::getrusage(RUSAGE_SELF, &ru);
   json s = {{"command", "bench"}, {"particles", r.particles}, {"steps", r.steps}, {"threads", r.threads},
@@ -348,6 +350,49 @@ int cmd_effects(bool as_json) {
   std::printf("switch one on: --set effects.<name>.enabled=true --set effects.<name>.<parameter>=<value>\n");
   return 0;
 }
+
+// molesim export-bed: the scenario's initial bed (built, cached or read from bed.file) as a LAMMPS data
+// file or CSV (scenarios/bed_io.hpp, docs/interchange.md), written atomically.
+struct ExportOpts {
+  std::string scenario;
+  bool bench = false;
+  long particles = 15000;
+  std::vector<std::string> sets;
+  std::string format = "lammps";
+  std::string out;
+  std::string scenario_out;
+  bool with_penetrator = false;
+  bool quiet = false;
+};
+
+int cmd_export_bed(const ExportOpts& e) {
+  if (e.bench == !e.scenario.empty())
+    throw InputError("export-bed: give either a SCENARIO file or --bench (the bed of molesim bench)");
+  const bedio::Format fmt = bedio::parse_format(e.format);
+  const Scenario sc = e.bench ? bench_scenario(e.particles, "verlet", 0, e.sets) : Scenario::load_file(e.scenario, e.sets);
+  BedInfo bi;
+  molesim::granular::BedState bed = make_bed(sc, &bi, !e.quiet);
+  std::vector<bedio::ExtraSphere> extra;
+  if (e.with_penetrator) {
+    if (sc.s("penetrator.shape") != "disc")
+      throw InputError("--with-penetrator: penetrator.shape = \"" + sc.s("penetrator.shape") +
+                       "\"; only a disc projectile is a sphere atom (allowed: disc)");
+    if (fmt != bedio::Format::Lammps) throw InputError("--with-penetrator needs --format lammps");
+    const molesim::granular::Body body = penetrator_body(sc);
+    const molesim::granular::BedModel model = bed_model(sc);
+    const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), nullptr);
+    const double* bq = bed.body(b);
+    extra.push_back({bq[molesim::granular::BX], bq[molesim::granular::BY], body.circle_radius, body.mass,
+                     bq[molesim::granular::BVX], bq[molesim::granular::BVY]});
+    bed.clear_bodies();
+  }
+  bedio::write_bed_file(e.out, fmt, bed, sc.f("bed.width"), extra);
+  if (!e.scenario_out.empty()) h5::write_text_atomic(e.scenario_out, sc.to_toml());
+  if (!e.quiet)
+    std::printf("%s: %zu discs%s, width %.6g m (%s)\n", e.out.c_str(), bed.n, extra.empty() ? "" : " + the projectile",
+                sc.f("bed.width"), e.format.c_str());
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -372,7 +417,19 @@ int main(int argc, char** argv) {
   bench->add_option("--threads", bench_o.threads, "OpenMP threads (0 = all)")->check(CLI::Range(0, 256));
   bench->add_option("--integrator", bench_o.integrator, "verlet or rk4")->check(CLI::IsMember({"verlet", "rk4"}));
   bench->add_option("--out", bench_o.out, "output directory")->required();
+  bench->add_option("--set", bench_o.sets, "override a scenario key of the bench (applied after its own settings)");
   bench->add_flag("--quiet,-q", bench_o.quiet);
+  ExportOpts export_o;
+  auto* exp = app.add_subcommand("export-bed", "write the scenario's initial bed as a LAMMPS data file or CSV");
+  exp->add_option("scenario", export_o.scenario, "scenario file (TOML); or --bench");
+  exp->add_flag("--bench", export_o.bench, "the bed of molesim bench (with --particles)");
+  exp->add_option("--particles", export_o.particles, "discs of the bench bed")->check(CLI::Range(100L, 2000000L));
+  exp->add_option("--set", export_o.sets, "override a scenario key: --set key=value (repeatable)");
+  exp->add_option("--format", export_o.format, "lammps (data file, atom_style sphere, 2D) or csv")->check(CLI::IsMember({"lammps", "csv"}));
+  exp->add_option("--out", export_o.out, "output file")->required();
+  exp->add_option("--scenario-out", export_o.scenario_out, "also write the resolved scenario (TOML) here");
+  exp->add_flag("--with-penetrator", export_o.with_penetrator, "append the scenario's disc projectile, placed as for an impact, as one more atom type (LAMMPS only)");
+  exp->add_flag("--quiet,-q", export_o.quiet);
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
   auto* effects = app.add_subcommand("effects", "list the candidate physics effects and their parameters");
   bool effects_json_flag = false;
@@ -392,6 +449,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("tips")) return cmd_tips(tips_o);
     if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
     if (bench->parsed()) return cmd_bench(bench_o);
+    if (exp->parsed()) return cmd_export_bed(export_o);
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
     if (effects->parsed()) return cmd_effects(effects_json_flag);
     if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }

@@ -7,6 +7,7 @@ add_library(molesim_scenarios
   tips.cpp
   hammer.cpp
   bench.cpp
+  bed_io.cpp
   effects_catalog.cpp
 )
 target_include_directories(molesim_scenarios PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})

@@ -7,7 +7,7 @@
 
 namespace molesim::scenarios {
 
-BenchResult run_bench(long particles, long steps, int nthreads, const std::string& integ, bool verbose) {
+Scenario bench_scenario(long particles, const std::string& integ, int nthreads, const std::vector<std::string>& sets) {
   Scenario sc = Scenario::defaults();
   sc.set("bed.particles=" + std::to_string(particles));
   sc.set("run.integrator=" + integ);
@@ -17,12 +17,19 @@ BenchResult run_bench(long particles, long steps, int nthreads, const std::strin
   sc.set("penetrator.radius=0.0223");
   sc.set("penetrator.mass=0.0322");
   sc.set("penetrator.k_factor=1");
+  for (const auto& a : sets) sc.set(a);
+  return sc;
+}
+
+BenchResult run_bench(long particles, long steps, int nthreads, const std::string& integ, bool verbose,
+                      const std::vector<std::string>& sets) {
+  const Scenario sc = bench_scenario(particles, integ, nthreads, sets);
   BedInfo bi;
   granular::BedState bed = make_bed(sc, &bi, verbose);
   const granular::BedModel model = bed_model(sc);
   const granular::Body body = penetrator_body(sc);
   double surf = 0.0;
-  place_body(bed, model, body, 0.5, 1e-3, 3.6, &surf);
+  place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), &surf);
   granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
   sim.freeze_wall_preload();
   const long evals0 = sim.forces().evaluations;

@@ -5,6 +5,9 @@
 // Only the stepping loop is timed; the bed comes from the cache when it exists.
 #include <cstddef>
 #include <string>
+#include <vector>
+
+#include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {
 
@@ -20,6 +23,13 @@ struct BenchResult {
   bool bed_from_cache = false;
 };
 
-BenchResult run_bench(long particles, long steps, int threads, const std::string& integrator, bool verbose);
+// The bench's scenario: defaults + the bench's own settings + `sets` ("key=value", applied last; e.g.
+// bed.file, or material.damping=always and bed.bottom=standard for bench/compare_lammps).  The
+// projectile is placed as the impact runner places it (penetrator.x, .gap, .speed).
+Scenario bench_scenario(long particles, const std::string& integrator, int threads,
+                        const std::vector<std::string>& sets = {});
+
+BenchResult run_bench(long particles, long steps, int threads, const std::string& integrator, bool verbose,
+                      const std::vector<std::string>& sets = {});
 
 }  // namespace molesim::scenarios

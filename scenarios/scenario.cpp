@@ -37,6 +37,7 @@ std::string allowed(const KeySpec& k) {
     case KType::Bool: return "true or false";
     case KType::FloatList: return "a list of numbers in [" + fmt(k.min) + ", " + fmt(k.max) + "]" + (k.unit.empty() ? "" : " " + k.unit);
     case KType::String: {
+      if (k.choices.empty()) return "a string";  // free text, e.g. a file name
       std::string s = "one of ";
       for (std::size_t c = 0; c < k.choices.size(); ++c) s += (c ? ", \"" : "\"") + k.choices[c] + "\"";
       return s;
@@ -89,7 +90,8 @@ Value convert(const KeySpec& k, const toml::node& n, const std::string& where) {
     case KType::String: {
       auto* s = n.as_string();
       if (!s) throw bad("not a string");
-      if (std::find(k.choices.begin(), k.choices.end(), s->get()) == k.choices.end()) throw bad("not a valid choice");
+      if (!k.choices.empty() && std::find(k.choices.begin(), k.choices.end(), s->get()) == k.choices.end())
+        throw bad("not a valid choice");
       return s->get();
     }
     case KType::FloatList: {

@@ -13,6 +13,7 @@
 #include "granular/forces.hpp"
 #include "granular/simulation.hpp"
 #include <numbers>
+#include "scenarios/bed_io.hpp"
 #include "scenarios/h5.hpp"
 
 namespace molesim::scenarios {
@@ -279,6 +280,12 @@ bool load_bed(const std::string& path, const std::string& key, granular::BedStat
 granular::BedState make_bed(const Scenario& sc, BedInfo* info, bool verbose) {
   BedInfo local;
   BedInfo& bi = info ? *info : local;
+  if (const std::string& file = sc.s("bed.file"); !file.empty()) {  // a bed built elsewhere (docs/interchange.md)
+    bi.bed_file = file;
+    granular::BedState s = bedio::read_bed_file(file, sc.f("bed.width"), sc.f("effects.rotation.inertia_factor"));
+    if (verbose) std::cerr << "molesim: bed from file " << file << " (" << s.n << " discs)\n";
+    return s;
+  }
   const std::string key = bed_cache_key(sc);
   std::ostringstream name;
   name << cache_dir() << "/beds/bed-" << std::hex << fnv1a(key) << ".h5";

@@ -41,12 +41,13 @@ double lowest_point_offset(const granular::Body& b);
 
 struct BedInfo {
   std::string cache_file;  // empty if not cached
+  std::string bed_file;    // bed.file, when the bed was read from a file
   bool from_cache = false;
   granular::RelaxReport relax;
   double build_wall_s = 0.0;
 };
 
-// Build (deposit + relax) or load the scenario's bed.  The cache key covers every bed, material and
+// Read the scenario's bed.file (when set), else build (deposit + relax) or load the scenario's bed.  The cache key covers every bed, material and
 // rotation parameter and the seed; directory: $MOLESIM_CACHE, else $XDG_CACHE_HOME/molesim, else
 // ~/.cache/molesim.
 granular::BedState make_bed(const Scenario& sc, BedInfo* info = nullptr, bool verbose = false);
