@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <sstream>
 #include <system_error>
 
@@ -21,8 +22,11 @@ namespace molesim::scenarios::bedio {
 
 namespace {
 
-// 4 pi / 3 to double precision: the value LAMMPS uses (MY_4PI3) in read_data's mass of a sphere.
-constexpr double k4Pi3 = 4.18879020478639098461685784437;
+// read_data's sphere volume factor 4 pi / 3, as Debian 12's LAMMPS (29 Sep 2021) evaluates it:
+// 4.0*MY_PI/3.0 in double, 1 ulp below the correctly rounded 4 pi/3 (the constant MY_4PI3 that
+// later LAMMPS versions use).  Verified against `lmp` with write_dump (bench/compare_lammps).
+constexpr double k4Pi3 = 4.0 * std::numbers::pi / 3.0;
+constexpr double k4Pi3Later = 4.18879020478639098461685784437;  // MY_4PI3
 
 // One line of input and its 1-based number, for "NAME:LINE: ..." messages.
 struct Reader {
@@ -175,23 +179,29 @@ bool is_section(std::string_view first_word) {
 double lammps_mass(double diameter, double density) {
   const double r = 0.5 * diameter;
   double m = density;
-  m *= k4Pi3 * r * r * r;  // read_data: rmass *= MY_4PI3 * r * r * r (same operation order)
+  m *= k4Pi3 * r * r * r;  // read_data: rmass *= 4.0*MY_PI/3.0 * r*r*r (same operations, same order)
   return m;
 }
 
 double lammps_density_for(double diameter, double mass) {
   const double r = 0.5 * diameter;
-  const double v = k4Pi3 * r * r * r;
+  const double v = k4Pi3 * r * r * r, v_later = k4Pi3Later * r * r * r;
   const double rho = mass / v;
-  if (rho * v == mass) return rho;
+  // The doubles around the quotient (division and product each round once, so a few ulps suffice):
+  // the first that gives the mass exactly with both LAMMPS constants, else with Debian's.
+  double fallback = rho;
+  bool have_fallback = false;
   double up = rho, dn = rho;
-  for (int k = 0; k < 8; ++k) {  // division and product each round once: a few ulps suffice
+  for (int k = 0; k <= 16; ++k) {
+    for (const double c : {up, dn}) {
+      if (c * v != mass) continue;
+      if (c * v_later == mass) return c;
+      if (!have_fallback) { fallback = c; have_fallback = true; }
+    }
     up = std::nextafter(up, std::numeric_limits<double>::infinity());
-    if (up * v == mass) return up;
     dn = std::nextafter(dn, 0.0);
-    if (dn * v == mass) return dn;
   }
-  return rho;
+  return fallback;
 }
 
 FileBed parse_lammps(std::string_view text, const std::string& name, double inertia_factor) {

@@ -10,8 +10,9 @@
 // Mass convention: our discs carry 3D-equivalent masses (the paper's Sec. 3.2).  LAMMPS's read_data
 // for atom_style sphere sets mass = density * (4 pi / 3) r^3 in 2D as in 3D (atom_vec_sphere.cpp,
 // data_atom_post).  The exporter therefore writes density = m / ((4 pi / 3) r^3), picking among the
-// doubles next to that quotient one whose product with the volume rounds back to m exactly, so
-// LAMMPS's mass equals ours to the last bit; the importer computes the mass the same way.
+// doubles next to that quotient one whose product with the volume rounds back to m exactly (with
+// Debian 12's LAMMPS and, where possible, with later versions' constant too), so LAMMPS's mass equals
+// ours to the last bit; the importer computes the mass as Debian's LAMMPS does.
 //
 // No physics code reads files: this is the only place that knows these formats.
 #include <string>
