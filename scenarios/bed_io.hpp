@@ -52,8 +52,9 @@ std::string to_csv(const granular::BedState& s, double width);
 
 // LAMMPS's mass of a sphere of this diameter and density, evaluated as read_data does.
 double lammps_mass(double diameter, double density);
-// The density for which lammps_mass(diameter, density) == mass (exactly, when such a double exists
-// within a few ulps of the quotient; else the correctly rounded quotient).
+// The density for which lammps_mass(diameter, density) == mass: exactly when such a double exists
+// (about 90 % of arbitrary diameter/mass pairs, and the paper's discs), else within one ulp of the
+// mass; among exact ones, one that is exact with later LAMMPS versions' constant as well.
 double lammps_density_for(double diameter, double mass);
 
 // ".csv" (any case) -> Csv, everything else -> Lammps.
