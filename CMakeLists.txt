@@ -12,6 +12,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 option(MOLESIM_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(MOLESIM_NATIVE "Tune for the build machine (-march=native)" OFF)
+option(MOLESIM_FUZZ "Build the libFuzzer targets (clang only; tests/fuzz, docs/interchange.md)" OFF)
 
 # Dependencies: Debian 12 packages only (see README and docs/dependencies.md).
 find_package(Eigen3 3.4 REQUIRED CONFIG)
@@ -30,6 +31,10 @@ if(MOLESIM_SANITIZE)
   target_compile_options(molesim_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(molesim_warnings INTERFACE -fsanitize=address,undefined)
 endif()
+if(MOLESIM_FUZZ)  # everything linked into a fuzz target gets ASan/UBSan and coverage
+  target_compile_options(molesim_warnings INTERFACE -fsanitize=address,undefined,fuzzer-no-link -fno-omit-frame-pointer)
+  target_link_options(molesim_warnings INTERFACE -fsanitize=address,undefined)
+endif()
 if(MOLESIM_NATIVE)
   target_compile_options(molesim_warnings INTERFACE -march=native)
 endif()
@@ -40,6 +45,10 @@ add_subdirectory(mole)
 add_subdirectory(coupling)
 add_subdirectory(scenarios)
 add_subdirectory(app)
+
+if(MOLESIM_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

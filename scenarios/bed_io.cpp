@@ -124,9 +124,14 @@ struct Disc {
 };
 
 void check_disc(const Reader& rd, const Disc& d, double width, double ytop) {
+  // Generous physical bounds, so that every derived quantity (density, volume, inertia) is a normal
+  // finite number: a disc no wider than the box, no lighter than a bacterium, no heavier than a ton.
   if (!(d.r > 0.0)) rd.fail("radius " + num(d.r) + " m: must be > 0");
-  if (!(d.m > 0.0) || !std::isfinite(d.m)) rd.fail("mass " + num(d.m) + " kg: must be finite and > 0");
-  if (!std::isfinite(1.0 / (d.m * d.r * d.r))) rd.fail("radius and mass too small for a finite moment of inertia");
+  if (!(d.r >= kMinRadius && d.r <= 0.5 * width))
+    rd.fail("radius " + num(d.r) + " m: allowed [" + num(kMinRadius) + ", " + num(0.5 * width) + "] m (half the box width)");
+  if (!(d.m > 0.0)) rd.fail("mass " + num(d.m) + " kg: must be > 0");
+  if (!(d.m >= kMinMass && d.m <= kMaxMass))
+    rd.fail("mass " + num(d.m) + " kg: allowed [" + num(kMinMass) + ", " + num(kMaxMass) + "] kg");
   if (d.x < 0.0 || d.x > width)
     rd.fail("x = " + num(d.x) + " m is outside the box [0, " + num(width) + "] (after subtracting xlo)");
   if (d.y < 0.0 || d.y > ytop)
@@ -271,6 +276,8 @@ FileBed parse_lammps(std::string_view text, const std::string& name, double iner
   if (n_types < 0) rd.fail_at(rd.line, "the header gives no 'N atom types' line");
   if (!have_x || !have_y) rd.fail_at(rd.line, "the header gives no '" + std::string(have_x ? "ylo yhi" : "xlo xhi") + "' line");
   const double width = xhi - xlo, ytop = yhi - ylo;
+  if (!(width <= kMaxWidth)) rd.fail_at(rd.line, "box width xhi - xlo = " + num(width) + " m: allowed up to " + num(kMaxWidth) + " m (bed.width's range)");
+  if (!std::isfinite(ytop)) rd.fail_at(rd.line, "box height yhi - ylo is not finite");
   std::vector<Disc> discs;
   std::vector<std::size_t> by_rank;  // filled for the Velocities section
   bool atoms_done = false, vel_done = false;
@@ -367,7 +374,8 @@ FileBed parse_csv(std::string_view text, const std::string& name, double inertia
       const std::size_t w = t.find("width_m=");
       if (w != std::string_view::npos) {
         width = number(rd, trim(t.substr(w + 8)), "width_m");
-        if (!(width > 0.0)) rd.fail("width_m = " + num(width) + ": must be > 0");
+        if (!(width > 0.0 && width <= kMaxWidth))
+          rd.fail("width_m = " + num(width) + ": allowed (0, " + num(kMaxWidth) + "] m (bed.width's range)");
       }
       continue;
     }

@@ -34,6 +34,9 @@ struct FileBed {
 
 // Largest bed a file may hold (bed.particles' range): a header cannot make us allocate more.
 inline constexpr std::size_t kMaxDiscs = 2000000;
+inline constexpr double kMaxWidth = 10.0;  // m, bed.width's upper bound
+inline constexpr double kMinRadius = 1e-9;  // m; radii up to half the box width
+inline constexpr double kMinMass = 1e-30, kMaxMass = 1e6;  // kg
 
 // Parsers.  Any defect throws InputError("NAME:LINE: what is wrong").  `default_width` bounds x for
 // a CSV file that states no width (ignored for LAMMPS files, whose box is mandatory).
@@ -46,7 +49,8 @@ struct ExtraSphere {
 };
 
 // Writers.  x is wrapped into [0, width).  Numbers are written in the shortest form that reads back
-// to the same double, so export -> import reproduces the state bit for bit.
+// to the same double, so export -> import reproduces the state bit for bit; the one exception is a
+// LAMMPS file's mass when no double density gives it exactly (lammps_density_for): one ulp away.
 std::string to_lammps(const granular::BedState& s, double width, const std::vector<ExtraSphere>& extra = {});
 std::string to_csv(const granular::BedState& s, double width);
 

@@ -19,6 +19,7 @@
 
 #include "scenarios/bed_io.hpp"
 #include "scenarios/scenario.hpp"
+#include "tests/fuzz/bed_oracle.hpp"
 
 namespace bedio = molesim::scenarios::bedio;
 using molesim::granular::BedState;
@@ -199,6 +200,7 @@ TEST_CASE("Bed import: malformed LAMMPS files name the file, the line and the de
       {"t\nmany atoms\n", "bed.data:2: atoms = 'many' is not an integer"},
       {"t\n3000000 atoms\n", "bed.data:2: 3000000 atoms: allowed 1..2000000"},
       {"t\n1 atoms\n1 atom types\n0.25 0 xlo xhi\n", "bed.data:4: xhi must be > xlo"},
+      {"t\n1 atoms\n1 atom types\n-1e308 1e308 xlo xhi\n0 1 ylo yhi\nAtoms\n", "box width xhi - xlo = inf m: allowed up to 10 m"},
       {"t\n1 atoms\n1 atom types\n0 1 zlo zhi\n", "bed.data:4: zlo zhi must straddle z = 0"},
       {"t\n1 atoms\n1 atom types\n0.1 0 0 xy xz yz\n", "triclinic"},
       {"t\n1 atoms\n5 bonds\n", "bed.data:3: header line '5 bonds' is not supported"},
@@ -247,14 +249,16 @@ TEST_CASE("Bed import: malformed CSV files name the file, the line and the defec
       {kCsvHead, "no discs in the file"},
       {kCsvHead + "0,0,0.1,0.01,0.0006\n", "bed.csv:3: 5 fields, the header has 6 columns"},
       {kCsvHead + "0,0,0.1,0.01,0,2e-5\n", "bed.csv:3: radius 0 m: must be > 0"},
-      {kCsvHead + "0,0,0.1,0.01,0.0006,-1\n", "bed.csv:3: mass -1 kg: must be finite and > 0"},
+      {kCsvHead + "0,0,0.1,0.01,0.0006,-1\n", "bed.csv:3: mass -1 kg: must be > 0"},
+      {kCsvHead + "0,0,0.1,0.01,0.0006,1e-40\n", "bed.csv:3: mass 1e-40 kg: allowed [1e-30, 1e+06] kg"},
+      {kCsvHead + "0,0,0.1,0.01,0.2,2e-5\n", "bed.csv:3: radius 0.2 m: allowed [1e-09, 0.125] m"},
       {kCsvHead + "0,0,0.26,0.01,0.0006,2e-5\n", "bed.csv:3: x = 0.26 m is outside the box [0, 0.25]"},
       {kCsvHead + "0,0,0.1,-0.01,0.0006,2e-5\n", "bed.csv:3: y = -0.01 m is outside the box"},
       {kCsvHead + "0,300,0.1,0.01,0.0006,2e-5\n", "bed.csv:3: species 300 outside 0..255"},
       {kCsvHead + "-1,0,0.1,0.01,0.0006,2e-5\n", "bed.csv:3: id -1 must be >= 0"},
       {kCsvHead + "0,0,0.1,0.01,0.0006,2e-5\n0,0,0.2,0.01,0.0006,2e-5\n", "bed.csv:4: id 0 repeats the id of line 3"},
       {kCsvHead + "0,0,0.1,0.01,0.0006,2 e-5\n", "bed.csv:3: mass_kg = '2 e-5' is not a finite number"},
-      {"# width_m=-3\nx_m,y_m,radius_m,mass_kg\n", "bed.csv:1: width_m = -3: must be > 0"},
+      {"# width_m=-3\nx_m,y_m,radius_m,mass_kg\n", "bed.csv:1: width_m = -3: allowed (0, 10] m"},
   };
   for (const auto& c : cases) {
     const std::string msg = error_of(c.text, true);
@@ -305,4 +309,26 @@ TEST_CASE("bed.file: missing file, width mismatch and bad lines give one line on
     CHECK(lines(err) == 1);
     CHECK(has(err, "bad.data:13: an Atoms line"));
   }
+}
+
+TEST_CASE("Bed import: every input the fuzzer flagged (tests/fuzz/regressions) now behaves", "[granular][bedio]") {
+  namespace fs = std::filesystem;
+  int files = 0;
+  for (const char* fmt : {"lammps", "csv"}) {
+    const fs::path dir = fs::path(MOLESIM_SOURCE_DIR) / "tests/fuzz/regressions" / fmt;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      INFO(e.path());
+      CHECK(molesim::fuzz::bed_input_ok(slurp(e.path()), std::string(fmt) == "csv"));
+      ++files;
+    }
+  }
+  CHECK(files >= 1);
+  // the first finding: a disc (r = 8.6 mm, m = 2.2e-5 kg) whose mass no double density reproduces
+  // through LAMMPS's density * 4/3 pi r^3 (the file itself is now refused for another disc's mass
+  // of 2.2e-50 kg); through LAMMPS the mass comes back one ulp away, through CSV exactly
+  const bedio::FileBed fb = bedio::parse_csv("x_m,y_m,radius_m,mass_kg\n0.1,0.0006,0.0086,2.2e-05\n", "f.csv", 0.5, 0.25);
+  const bedio::FileBed back = bedio::parse_lammps(bedio::to_lammps(fb.bed, fb.width), "b.data", 0.5);
+  REQUIRE(fb.bed.n == 1);
+  CHECK(back.bed.m[0] == std::nextafter(fb.bed.m[0], 1.0));
+  CHECK(molesim::fuzz::same_bed(fb.bed, back.bed, true));
 }
