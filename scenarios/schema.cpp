@@ -157,7 +157,7 @@ std::string schema_markdown() {
       case KType::Int: os << "int | " << std::get<long>(k.def) << " | [" << k.min << ", " << k.max << "]"; break;
       case KType::Bool: os << "bool | " << (std::get<bool>(k.def) ? "true" : "false") << " | true, false"; break;
       case KType::String: {
-        os << "string | \"" << std::get<std::string>(k.def) << "\" | ";
+        os << "string | \"" << std::get<std::string>(k.def) << "\" | " << (k.choices.empty() ? "any (a path)" : "");
         for (std::size_t c = 0; c < k.choices.size(); ++c) os << (c ? ", " : "") << k.choices[c];
         break;
       }
