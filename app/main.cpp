@@ -363,11 +363,14 @@ struct ExportOpts {
   std::string scenario_out;
   bool with_penetrator = false;
   bool quiet = false;
+  bool particles_given = false;
 };
 
 int cmd_export_bed(const ExportOpts& e) {
   if (e.bench == !e.scenario.empty())
     throw InputError("export-bed: give either a SCENARIO file or --bench (the bed of molesim bench)");
+  if (!e.bench && e.particles_given)
+    throw InputError("export-bed: --particles goes with --bench; for a scenario use --set bed.particles=N");
   const bedio::Format fmt = bedio::parse_format(e.format);
   const Scenario sc = e.bench ? bench_scenario(e.particles, "verlet", 0, e.sets) : Scenario::load_file(e.scenario, e.sets);
   BedInfo bi;
@@ -449,7 +452,10 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("tips")) return cmd_tips(tips_o);
     if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
     if (bench->parsed()) return cmd_bench(bench_o);
-    if (exp->parsed()) return cmd_export_bed(export_o);
+    if (exp->parsed()) {
+      export_o.particles_given = exp->count("--particles") > 0;
+      return cmd_export_bed(export_o);
+    }
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
     if (effects->parsed()) return cmd_effects(effects_json_flag);
     if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }

@@ -35,6 +35,7 @@ struct Reader {
   std::size_t pos = 0;
   long line = 0;
   bool next(std::string_view& out) {
+    if (pos == 0 && text.substr(0, 3) == "\xEF\xBB\xBF") pos = 3;  // a UTF-8 byte-order mark (spreadsheet exports)
     if (pos >= text.size()) return false;
     std::size_t e = text.find('\n', pos);
     if (e == std::string_view::npos) e = text.size();

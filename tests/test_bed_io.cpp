@@ -266,8 +266,9 @@ TEST_CASE("Bed import: malformed CSV files name the file, the line and the defec
     CHECK(has(msg, c.expect));
     CHECK(msg.find('\n') == std::string::npos);
   }
-  // minimal columns, no width line: bounded by the scenario's width, ids default to the row index
-  const bedio::FileBed fb = bedio::parse_csv("x_m,y_m,radius_m,mass_kg\n0.1,0.01,0.0006,2.2e-5\n0.2,0.01,0.0009,5e-5\n", "m.csv", 0.5, 0.25);
+  // minimal columns, no width line, a spreadsheet's byte-order mark: bounded by the scenario's
+  // width, ids default to the row index
+  const bedio::FileBed fb = bedio::parse_csv("\xEF\xBB\xBFx_m,y_m,radius_m,mass_kg\n0.1,0.01,0.0006,2.2e-5\n0.2,0.01,0.0009,5e-5\n", "m.csv", 0.5, 0.25);
   CHECK(fb.bed.n == 2);
   CHECK(fb.width == 0.25);
   CHECK(fb.bed.id[1] == 1);
