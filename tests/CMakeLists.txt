@@ -29,3 +29,4 @@ add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapsh
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viz/xdmf_paraview.sh $<TARGET_FILE:molesim>)
 set_tests_properties("XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored" PROPERTIES
                      LABELS viz SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+molesim_test(test_bed_io SOURCES test_bed_io.cpp LABEL granular)
