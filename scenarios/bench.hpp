@@ -28,7 +28,7 @@ struct BenchResult {
 // bed.file, or material.damping=always and bed.bottom=standard for bench/compare_lammps).  The
 // projectile is placed as the impact runner places it (penetrator.x, .gap, .speed).
 Scenario bench_scenario(long particles, const std::string& integrator, int threads,
-                        const std::vector<std::string>& sets = {}, const Progress& progress = {});
+                        const std::vector<std::string>& sets = {});
 
 BenchResult run_bench(long particles, long steps, int threads, const std::string& integrator, bool verbose,
                       const std::vector<std::string>& sets = {}, const Progress& progress = {});
