@@ -426,30 +426,33 @@ int cmd_hammer(const Common& o) {
 // sides, absorbing bottom) with a disc projectile impact (r = 22.3 mm, 32.2 g, 3.6 m/s, as the peer
 // measurements in ../shared/reference/peers.md), velocity Verlet at 2e-5 s.  Only the stepping loop is timed.
 struct BenchOpts {
-  long particles = 15000, steps = 5000;
-  int threads = 0;
-  std::string integrator = "verlet";
+  BenchOptions run;
   std::string out;
-  std::vector<std::string> sets;
   bool quiet = false;
 };
 
 int cmd_bench(const BenchOpts& b) {
   prepare_out(b.out);
+  BenchOptions o = b.run;
+  o.verbose = !b.quiet;
   const ProgressHandle prog = progress_fn(b.quiet, "step");
-  const BenchResult r = run_bench(b.particles, b.steps, b.threads, b.integrator, !b.quiet, b.sets, prog.fn);
+  const BenchResult r = run_bench(o, prog.fn);
   prog.finish();
   struct rusage ru {};
   ::getrusage(RUSAGE_SELF, &ru);
+  // The first eight keys are the contract read by bench/compare_lammps; the rest are diagnostics.
   json s = {{"command", "bench"}, {"particles", r.particles}, {"steps", r.steps}, {"threads", r.threads},
-            {"integrator", b.integrator}, {"dt_s", r.dt}, {"particle_steps_per_s", r.particle_steps_per_s},
+            {"integrator", o.integrator}, {"dt_s", r.dt}, {"particle_steps_per_s", r.particle_steps_per_s},
             {"force_evaluations_per_s", r.force_evaluations_per_s}, {"neighbour_rebuilds", r.rebuilds},
             {"peak_rss_bytes", static_cast<long>(ru.ru_maxrss) * 1024L}, {"wall_s", r.wall_s},
+            {"cpu_s", r.cpu_s}, {"particle_steps_per_cpu_s", static_cast<double>(r.particles) * r.steps / r.cpu_s},
+            {"pairs_per_disc", r.pairs_per_disc}, {"width_m", r.width}, {"tile", o.tile},
             {"bed_from_cache", r.bed_from_cache}};
   h5::write_text_atomic(b.out + "/summary.json", s.dump(2) + "\n");
   if (!b.quiet)
-    std::printf("%zu discs x %ld steps (%s, %d threads): %.3g particle-steps/s, %.1f s\n", r.particles, r.steps,
-                b.integrator.c_str(), r.threads, r.particle_steps_per_s, r.wall_s);
+    std::printf("%zu discs x %ld steps (%s, %d threads): %.3g particle-steps/s, %.1f s wall, %.1f s cpu, %ld rebuilds\n",
+                r.particles, r.steps, o.integrator.c_str(), r.threads, r.particle_steps_per_s, r.wall_s, r.cpu_s,
+                r.rebuilds);
   return 0;
 }
 // `molesim effects`: the candidate-effects catalogue (scenarios/effects_catalog.hpp), as JSON or a table.
@@ -534,12 +537,14 @@ int main(int argc, char** argv) {
   add_common(app.add_subcommand("hammer", "the three-mass mole hammering itself into the bed, N strokes"), hammer_o);
   BenchOpts bench_o;
   auto* bench = app.add_subcommand("bench", "throughput of the DEM core on the paper's bed with a disc impact");
-  bench->add_option("--particles", bench_o.particles, "discs")->check(CLI::Range(100L, 2000000L));
-  bench->add_option("--steps", bench_o.steps, "steps to time")->check(CLI::Range(1L, 100000000L));
-  bench->add_option("--threads", bench_o.threads, "OpenMP threads (0 = all)")->check(CLI::Range(0, 256));
-  bench->add_option("--integrator", bench_o.integrator, "verlet or rk4")->check(CLI::IsMember({"verlet", "rk4"}));
+  bench->add_option("--particles", bench_o.run.particles, "discs")->check(CLI::Range(100L, 2000000L));
+  bench->add_option("--steps", bench_o.run.steps, "steps to time")->check(CLI::Range(1L, 100000000L));
+  bench->add_option("--threads", bench_o.run.threads, "OpenMP threads (0 = all)")->check(CLI::Range(0, 256));
+  bench->add_option("--integrator", bench_o.run.integrator, "verlet or rk4")->check(CLI::IsMember({"verlet", "rk4"}));
+  bench->add_option("--tile", bench_o.run.tile, "copies of the relaxed bed side by side (periodic in x): big beds without a long deposition")
+      ->check(CLI::Range(1, 1000));
   bench->add_option("--out", bench_o.out, "output directory")->required();
-  bench->add_option("--set", bench_o.sets, "override a scenario key of the bench (applied after its own settings)");
+  bench->add_option("--set", bench_o.run.sets, "override a scenario key of the bench (applied after its own settings; repeatable)");
   bench->add_flag("--quiet,-q", bench_o.quiet);
   ExportOpts export_o;
   auto* exp = app.add_subcommand("export-bed", "write the scenario's initial bed as a LAMMPS data file or CSV");

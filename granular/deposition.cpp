@@ -94,6 +94,32 @@ RelaxReport relax(BedModel model, BedState& s, const RelaxParams& p) {
   return rep;
 }
 
+BedState tile_periodic(const BedState& unit, double width, int copies) {
+  if (copies < 1) throw std::invalid_argument("tile_periodic: copies must be >= 1");
+  const std::size_t n = unit.n, N = n * static_cast<std::size_t>(copies);
+  BedState s;
+  s.resize(N, 0);
+  for (int c = 0; c < copies; ++c) {
+    const std::size_t o = n * static_cast<std::size_t>(c);
+    for (std::size_t blk = 0; blk < 6; ++blk)
+      for (std::size_t i = 0; i < n; ++i) s.q[blk * N + o + i] = unit.q[blk * n + i];
+    for (std::size_t i = 0; i < n; ++i) {
+      double xi = std::fmod(unit.x()[i], width);
+      if (xi < 0.0) xi += width;
+      s.x()[o + i] = xi + c * width;
+      s.r[o + i] = unit.r[i];
+      s.m[o + i] = unit.m[i];
+      s.inv_m[o + i] = unit.inv_m[i];
+      s.inv_I[o + i] = unit.inv_I[i];
+      s.wall_preload[o + i] = unit.wall_preload[i];
+      s.species[o + i] = unit.species[i];
+    }
+  }
+  s.t = unit.t;
+  s.surface_y = unit.surface_y;
+  return s;
+}
+
 double free_surface_near(const BedState& s, double width, double x0, double half_width, double bin) {
   const int nb = std::max(1, static_cast<int>(std::floor(width / bin)));
   const double bw = width / nb;

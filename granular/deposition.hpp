@@ -51,6 +51,11 @@ struct RelaxReport {
 // zeroed and the free surface is measured.
 RelaxReport relax(BedModel model, BedState& s, const RelaxParams& p);
 
+// `copies` copies of a bed that is periodic in x over [0, width), side by side: a periodic bed of
+// copies*width whose every disc has the same neighbours as in the unit (the seam is the unit's own
+// periodic boundary), so a relaxed unit gives a relaxed wide bed at once.  Bodies are not copied.
+BedState tile_periodic(const BedState& unit, double width, int copies);
+
 // Free-surface height: the mean over x bins (of width `bin`) of the highest disc top in each bin.
 double free_surface(const BedState& s, double width, double bin = 5e-3);
 // Free-surface height near x0 (within +- half_width), same definition.

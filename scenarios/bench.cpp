@@ -1,11 +1,22 @@
 #include "scenarios/bench.hpp"
 
+#include <time.h>
+
 #include <chrono>
 
+#include "granular/deposition.hpp"
 #include "granular/simulation.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {
+
+namespace {
+double process_cpu_s() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+}  // namespace
 
 Scenario bench_scenario(long particles, const std::string& integ, int nthreads, const std::vector<std::string>& sets) {
   Scenario sc = Scenario::defaults();
@@ -21,11 +32,15 @@ Scenario bench_scenario(long particles, const std::string& integ, int nthreads, 
   return sc;
 }
 
-BenchResult run_bench(long particles, long steps, int nthreads, const std::string& integ, bool verbose,
-                      const std::vector<std::string>& sets, const Progress& progress) {
-  const Scenario sc = bench_scenario(particles, integ, nthreads, sets);
+BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
+  Scenario sc = bench_scenario(o.particles, o.integrator, o.threads, o.sets);
   BedInfo bi;
-  granular::BedState bed = make_bed(sc, &bi, verbose);
+  granular::BedState bed = make_bed(sc, &bi, o.verbose);
+  if (o.tile > 1) {
+    const double w = sc.f("bed.width");
+    bed = granular::tile_periodic(bed, w, o.tile);
+    sc.set_value("bed.width", Value(w * o.tile), "bench --tile");
+  }
   const granular::BedModel model = bed_model(sc);
   const granular::Body body = penetrator_body(sc);
   double surf = 0.0;
@@ -33,20 +48,25 @@ BenchResult run_bench(long particles, long steps, int nthreads, const std::strin
   granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
   sim.freeze_wall_preload();
   const long evals0 = sim.forces().evaluations;
+  const long builds0 = sim.rebuilds();
+  const double c0 = process_cpu_s();
   const auto t0 = std::chrono::steady_clock::now();
-  for (long k = 0; k < steps; ++k) {
+  for (long k = 0; k < o.steps; ++k) {
     sim.step();
-    if (progress && (k + 1) % 500 == 0) progress(static_cast<double>(k + 1), static_cast<double>(steps), k + 1);
+    if (progress && (k + 1) % 500 == 0) progress(static_cast<double>(k + 1), static_cast<double>(o.steps), k + 1);
   }
   BenchResult r;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.cpu_s = process_cpu_s() - c0;
   r.particles = bed.n;
-  r.steps = steps;
+  r.steps = o.steps;
   r.threads = threads(sc);
   r.dt = sc.f("run.dt");
-  r.particle_steps_per_s = static_cast<double>(bed.n) * static_cast<double>(steps) / r.wall_s;
+  r.width = model.width;
+  r.particle_steps_per_s = static_cast<double>(bed.n) * static_cast<double>(o.steps) / r.wall_s;
   r.force_evaluations_per_s = static_cast<double>(sim.forces().evaluations - evals0) * static_cast<double>(bed.n) / r.wall_s;
-  r.rebuilds = sim.rebuilds();
+  r.rebuilds = sim.rebuilds() - builds0;
+  r.pairs_per_disc = static_cast<double>(sim.neighbors().j.size()) / static_cast<double>(bed.n);
   r.bed_from_cache = bi.from_cache;
   return r;
 }
