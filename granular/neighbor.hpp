@@ -4,6 +4,12 @@
 // than skin/2 since it was built (then no pair can have closed the skin gap).  Periodic in x: each
 // pair stores the image shift (-1, 0, +1 box widths) chosen when the list was built; positions are
 // wrapped into [0, width) only at rebuilds, so the shift stays consistent between them.
+//
+// Performance notes (docs/performance.md): the impact makes the list expire every few steps, so
+// the build is on the hot path.  It visits each pair of cells once (a half stencil: own cell, east,
+// and the three cells of the row above), so no pair is tested twice, and it runs over contiguous
+// ranges of discs in parallel; the per-thread pieces are joined in thread order, so the list is
+// identical for any thread count.
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -17,18 +23,24 @@ struct CellGrid {
   int nx = 0, ny = 0;
   std::vector<std::uint32_t> start;  // nx*ny + 1, CSR into items
   std::vector<std::uint32_t> items;  // disc indices, cell by cell (row-major: cy*nx + cx)
+  std::vector<std::uint32_t> cell_of;  // cell of each disc at the last build
   int cell_x(double x) const;
   int cell_y(double y) const;
 };
 
 struct NeighborList {
   std::vector<std::uint32_t> start;  // n + 1, CSR: neighbours of i are j[start[i] .. start[i+1])
-  std::vector<std::uint32_t> j;      // partner index, always > i (half list)
+  std::vector<std::uint32_t> j;      // partner index (each pair once: a half list; j may be < i)
   std::vector<std::int8_t> shift;    // x image of j: x_j + shift*width
   std::vector<std::uint32_t> near_bottom;  // discs that may touch the bottom wall
   std::vector<double> x_ref, y_ref;  // positions at build
   CellGrid grid;
   std::size_t builds = 0;
+  struct Scratch {  // per-thread pieces of a build, kept to avoid re-allocation
+    std::vector<std::uint32_t> j, near_bottom;
+    std::vector<std::int8_t> shift;
+  };
+  std::vector<Scratch> scratch;
 };
 
 // Bin discs into a grid covering their current y range; cells at least `cell` wide and high.
@@ -36,7 +48,7 @@ void build_grid(CellGrid& g, const BedState& s, double width, double cell);
 // Permutation that orders discs cell by cell (for cache locality of the force loop).
 std::vector<std::uint32_t> cell_order(const CellGrid& g);
 // Build the half list from the grid (the grid must be current).
-void build_pairs(NeighborList& nl, const BedState& s, double width, double skin, double wall_y);
+void build_pairs(NeighborList& nl, const BedState& s, double width, double skin, double wall_y, int threads = 1);
 // Largest displacement of any disc since the last build.
 double max_displacement(const NeighborList& nl, const BedState& s);
 

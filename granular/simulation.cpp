@@ -58,10 +58,17 @@ std::vector<Species> species_of(const BedState& s) {
 
 void Simulation::rebuild() {
   // wrap x into [0, width) (only here, so pair image shifts stay valid between rebuilds)
+  // A disc moves far less than a box width between rebuilds, so one conditional add/subtract wraps it;
+  // x - width is exact for x in [width, 2 width) (Sterbenz), so this equals the fmod it replaces.
   double* x = s_.x();
+  const double W = model_.width;
+  const int T = work_.threads;
+#pragma omp parallel for num_threads(T) schedule(static)
   for (std::size_t i = 0; i < s_.n; ++i) {
-    x[i] = std::fmod(x[i], model_.width);
-    if (x[i] < 0.0) x[i] += model_.width;
+    double xi = x[i];
+    if (xi >= W || xi < -W) xi = std::fmod(xi, W);
+    if (xi < 0.0) xi += W;
+    x[i] = xi;
   }
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     double* bq = s_.body(b);
@@ -78,19 +85,19 @@ void Simulation::rebuild() {
     permute_discs(s_, cell_order(nl_.grid));
     build_grid(nl_.grid, s_, model_.width, cell);
   }
-  build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y);
+  build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y, work_.threads);
   refresh_surface_load();
   for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
   need_rebuild_ = false;
   primed_ = false;
 }
 
-void Simulation::maybe_rebuild(double margin) {
+void Simulation::maybe_rebuild(double margin, double max_disp) {
   if (need_rebuild_ || nl_.x_ref.size() != s_.n) {
     rebuild();
     return;
   }
-  if (max_displacement(nl_, s_) + margin > 0.5 * model_.skin) {
+  if ((max_disp >= 0.0 ? max_disp : max_displacement(nl_, s_)) + margin > 0.5 * model_.skin) {
     rebuild();
     return;
   }
@@ -128,6 +135,12 @@ void Simulation::evaluate(const double* q, double* dq) {
     dq[5 * n + i] = rot ? tq[i] * iI[i] : 0.0;
   }
   for (const auto& [i, f] : surface_load_) dq[3 * n + i] -= f * im[i];  // overburden (empty when off)
+  body_derivatives(q, dq);
+}
+
+void Simulation::body_derivatives(const double* q, double* dq) const {
+  const std::size_t n = s_.n;
+  const double g = model_.gravity;
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const Body& body = bodies_[b];
     const double* bq = q + 6 * n + kBodyBlock * b;
@@ -192,18 +205,31 @@ void Simulation::step_verlet() {
   }
   const double h = dt_, hh = 0.5 * dt_;
   const int T = work_.threads;
-  // kick + drift (discs)
+  const bool rot = model_.effects.rotation.enabled;
+  // kick + drift (discs), and on the way the largest displacement since the list was built (so the
+  // list check needs no pass of its own)
   double* a = acc_.data();
-#pragma omp parallel for num_threads(T) schedule(static)
+  const bool have_ref = nl_.x_ref.size() == n && !need_rebuild_;
+  const double* xr = have_ref ? nl_.x_ref.data() : q;
+  const double* yr = have_ref ? nl_.y_ref.data() : q + n;
+  double m2 = 0.0;
+#pragma omp parallel for num_threads(T) schedule(static) reduction(max : m2)
   for (std::size_t i = 0; i < n; ++i) {
-    q[2 * n + i] += hh * a[2 * n + i];
-    q[3 * n + i] += hh * a[3 * n + i];
-    q[5 * n + i] += hh * a[5 * n + i];
-    q[i] += h * q[2 * n + i];
-    q[n + i] += h * q[3 * n + i];
-    q[4 * n + i] += h * q[5 * n + i];
+    const double vx = q[2 * n + i] + hh * a[2 * n + i];
+    const double vy = q[3 * n + i] + hh * a[3 * n + i];
+    q[2 * n + i] = vx;
+    q[3 * n + i] = vy;
+    const double x = q[i] + h * vx, y = q[n + i] + h * vy;
+    q[i] = x;
+    q[n + i] = y;
+    if (rot) {
+      q[5 * n + i] += hh * a[5 * n + i];
+      q[4 * n + i] += h * q[5 * n + i];
+    }
+    const double dx = x - xr[i], dy = y - yr[i];
+    m2 = std::max(m2, dx * dx + dy * dy);
   }
-  std::vector<double> acc_old(a + 6 * n, a + nq);
+  acc_old_.assign(a + 6 * n, a + nq);
   for (std::size_t k = 6 * n; k < nq; k += kBodyBlock) {
     q[k + BVX] += hh * a[k + BVX];
     q[k + BVY] += hh * a[k + BVY];
@@ -212,34 +238,55 @@ void Simulation::step_verlet() {
     q[k + BY] += h * q[k + BVY];
     q[k + BTH] += h * q[k + BW];
   }
-  maybe_rebuild(0.0);
+  maybe_rebuild(0.0, have_ref ? std::sqrt(m2) : -1.0);
   q = s_.q.data();  // rebuild may have re-ordered discs (same storage, but be explicit)
-  evaluate(q, a);
+  // forces at the new positions, then the second half kick fused with the acceleration assembly
+  compute_forces(model_, bodies_, s_, q, nl_, work_);
+  {
+    const double g = model_.gravity;
+    const double* im = s_.inv_m.data();
+    const double* iI = s_.inv_I.data();
+    const double* fx = work_.fx.data();
+    const double* fy = work_.fy.data();
+    const double* tq = work_.tq.data();
 #pragma omp parallel for num_threads(T) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    q[2 * n + i] += hh * a[2 * n + i];
-    q[3 * n + i] += hh * a[3 * n + i];
-    q[5 * n + i] += hh * a[5 * n + i];
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ax = fx[i] * im[i], ay = fy[i] * im[i] - g;
+      a[2 * n + i] = ax;
+      a[3 * n + i] = ay;
+      q[2 * n + i] += hh * ax;
+      q[3 * n + i] += hh * ay;
+      if (rot) {
+        const double aw = tq[i] * iI[i];
+        a[5 * n + i] = aw;
+        q[5 * n + i] += hh * aw;
+      }
+    }
+    for (const auto& [i, f] : surface_load_) {  // overburden effect (empty when off), as in evaluate()
+      a[3 * n + i] -= f * im[i];
+      q[3 * n + i] -= hh * f * im[i];
+    }
   }
+  body_derivatives(q, a);
   for (std::size_t k = 6 * n, b = 0; k < nq; k += kBodyBlock, ++b) {
     q[k + BVX] += hh * a[k + BVX];
     q[k + BVY] += hh * a[k + BVY];
     q[k + BW] += hh * a[k + BW];
     // trapezoidal impulse/work accumulators
-    const double* ao = acc_old.data() + (k - 6 * n);
+    const double* ao = acc_old_.data() + (k - 6 * n);
     q[k + BIX] += hh * (ao[BIX] + a[k + BIX]);
     q[k + BIY] += hh * (ao[BIY] + a[k + BIY]);
     q[k + BWORK] += hh * (ao[BWORK] + a[k + BWORK]);
   }
-  primed_ = true;  // acc_ holds the derivative of the current state
+  primed_ = true;  // acc_ holds the derivative of the current state (disc velocity slots unused)
   s_.t += dt_;
 }
 
 void Simulation::step() {
-  std::vector<double> imp0(2 * bodies_.size());
+  imp0_.resize(2 * bodies_.size());
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
-    imp0[2 * b] = s_.body(b)[BIX];
-    imp0[2 * b + 1] = s_.body(b)[BIY];
+    imp0_[2 * b] = s_.body(b)[BIX];
+    imp0_[2 * b + 1] = s_.body(b)[BIY];
   }
   if (integ_ == Integrator::RK4) {
     step_rk4();
@@ -248,7 +295,7 @@ void Simulation::step() {
     step_verlet();
   }
   for (std::size_t b = 0; b < bodies_.size(); ++b)
-    last_mean_force_[b] = {(s_.body(b)[BIX] - imp0[2 * b]) / dt_, (s_.body(b)[BIY] - imp0[2 * b + 1]) / dt_};
+    last_mean_force_[b] = {(s_.body(b)[BIX] - imp0_[2 * b]) / dt_, (s_.body(b)[BIY] - imp0_[2 * b + 1]) / dt_};
   ++steps_;
   // the first step too: absurd input is reported at once
   if (health_every_ > 0) {

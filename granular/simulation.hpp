@@ -61,10 +61,13 @@ class Simulation {
   const std::vector<std::pair<std::uint32_t, double>>& surface_load() const { return surface_load_; }
 
  private:
-  void maybe_rebuild(double margin);
+  // max_disp: largest disc displacement since the last build when the caller already knows it
+  // (the Verlet drift computes it on the fly), < 0 to compute it here.
+  void maybe_rebuild(double margin, double max_disp = -1.0);
   void rebuild();
   void refresh_surface_load();
   void evaluate(const double* q, double* dq);
+  void body_derivatives(const double* q, double* dq) const;
   void step_rk4();
   void step_verlet();
 
@@ -76,6 +79,7 @@ class Simulation {
   NeighborList nl_;
   ForceWork work_;
   std::vector<double> acc_;  // Verlet: derivative of the last evaluation
+  std::vector<double> acc_old_, imp0_;  // per-step scratch (bodies only), kept to avoid allocation
   std::vector<Vec2> last_mean_force_;
   std::vector<std::pair<std::uint32_t, double>> surface_load_;  // overburden effect
   bool need_rebuild_ = true;
