@@ -33,9 +33,11 @@ struct ContactLaw {
 };
 
 // Eq. 3: F_n = k*delta + m_r*eta_n*v_n*theta(v_n).  Returns the repulsive magnitude along n.
+// Written without branches (theta as a max, the sign as copysign): the loading/unloading sign of v_n is
+// random from contact to contact, and a mispredicted branch costs more than the arithmetic.
 inline double normal_force(const ContactLaw& c, double k, double m_r, double delta, double v_n) {
-  const double damp = (c.phase == DampingPhase::Always || v_n > 0.0) ? m_r * c.eta_n * v_n : 0.0;
-  return k * delta + damp;
+  const double v_damp = c.phase == DampingPhase::Always ? v_n : std::max(v_n, 0.0);  // v_n theta(v_n)
+  return k * delta + m_r * c.eta_n * v_damp;
 }
 
 // Eq. 4: F_t = min(mu*F_n, m_r*eta_t*|v_t|), directed against the tangential slip v_t.
@@ -44,7 +46,7 @@ inline double tangential_force(double mu, double eta_t, double m_r, double f_n, 
   const double cap = mu * std::max(f_n, 0.0);
   const double visc = m_r * eta_t * std::abs(v_t);
   const double mag = std::min(cap, visc);
-  return v_t > 0.0 ? -mag : (v_t < 0.0 ? mag : 0.0);
+  return std::copysign(mag, -v_t);  // against the slip; mag = 0 when v_t = 0
 }
 
 inline double reduced_mass(double inv_ma, double inv_mb) { return 1.0 / (inv_ma + inv_mb); }

@@ -17,6 +17,13 @@ namespace {
 
 // Stage 1: grain-grain contacts.  Eq. 2 relative velocity at the contact point (with omega x r when
 // the rotation effect is on), Eq. 3 normal force, Eq. 4 tangential force; torques T = r x F_t (Eq. 8).
+// Rot is a template parameter so that the common case (rotation off, as in the paper) carries no
+// per-pair test and no torque traffic.
+//
+// Threads: each thread owns a static range of i and accumulates into its own force arrays (thread 0
+// directly into w.fx/fy/tq, the others into w.buf); stage 2 adds the buffers in thread order, so the
+// result is deterministic at a fixed thread count.  With one thread there is no buffer and no reduction.
+template <bool Rot>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
                    ForceWork& w) {
   const std::size_t n = s.n;
@@ -28,11 +35,9 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const double* r = s.r.data();
   const double* im = s.inv_m.data();
   const double width = model.width;
-  const ContactLaw c = model.grain;
-  const bool rot = model.effects.rotation.enabled;
   // effect hooks (granular/effect_*.hpp); loop-invariant switches, the plain law when all are off
   const Effects& fxs = model.effects;
-  const bool hz = fxs.hertz.enabled, coh = fxs.cohesion.enabled, roll = rot && fxs.rolling.enabled;
+  const bool hz = fxs.hertz.enabled, coh = fxs.cohesion.enabled, roll = Rot && fxs.rolling.enabled;
   const double fcoh = coh ? fxs.cohesion.force : 0.0;
   const std::uint32_t* start = nl.start.data();
   const std::uint32_t* nj = nl.j.data();
@@ -42,14 +47,19 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
 
 #pragma omp parallel num_threads(T)
   {
+    // the law's parameters as thread-local values, so that they live in registers in the loop
+    const ContactLaw c = model.grain;
     const int tid = omp_get_thread_num();
-    double* fx = buf + static_cast<std::size_t>(tid) * 3 * n;
-    double* fy = fx + n;
-    double* tq = fy + n;
-    std::fill(fx, fx + 3 * n, 0.0);
+    double* fx = tid == 0 ? w.fx.data() : buf + static_cast<std::size_t>(tid - 1) * 3 * n;
+    double* fy = tid == 0 ? w.fy.data() : fx + n;
+    double* tq = tid == 0 ? w.tq.data() : fy + n;
+    std::fill(fx, fx + n, 0.0);
+    std::fill(fy, fy + n, 0.0);
+    if (Rot) std::fill(tq, tq + n, 0.0);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       const double xi = x[i], yi = y[i], ri = r[i];
+      const double vxi = vx[i], vyi = vy[i], imi = im[i];
       double fxi = 0.0, fyi = 0.0, tqi = 0.0;
       for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
         const std::uint32_t j = nj[k];
@@ -74,11 +84,11 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         const double inv_d = 1.0 / d;
         const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
         const double delta = rs - d;
-        const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+        const double dvx = vxi - vx[j], dvy = vyi - vy[j];
         const double vn = dvx * nx + dvy * ny;  // > 0 loading
         double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
-        if (rot) vt += om[i] * ri + om[j] * r[j];
-        const double mr = 1.0 / (im[i] + im[j]);
+        if (Rot) vt += om[i] * ri + om[j] * r[j];
+        const double mr = 1.0 / (imi + im[j]);
         const double fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, r[j]))
                              : normal_force(c, c.k, mr, delta, vn);
         const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t (cap: repulsive part)
@@ -89,7 +99,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         fyi += fiy;
         fx[j] -= fix;
         fy[j] -= fiy;
-        if (rot) {
+        if (Rot) {
           tqi += ri * ft;    // (r_i n) x (ft t) = r_i ft
           tq[j] += r[j] * ft;  // (-r_j n) x (-ft t) = r_j ft
           if (roll) {
@@ -101,21 +111,23 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
       }
       fx[i] += fxi;
       fy[i] += fyi;
-      tq[i] += tqi;
+      if (Rot) tq[i] += tqi;
     }
-    // Stage 2: reduction in fixed thread order.
+    // Stage 2: reduction in fixed thread order (thread 0's part is already in w.fx/fy/tq).
+    if (T > 1) {
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      double sx = 0.0, sy = 0.0, st = 0.0;
-      for (int t = 0; t < T; ++t) {
-        const double* b = buf + static_cast<std::size_t>(t) * 3 * n;
-        sx += b[i];
-        sy += b[n + i];
-        st += b[2 * n + i];
+      for (std::size_t i = 0; i < n; ++i) {
+        double sx = w.fx[i], sy = w.fy[i], st = w.tq[i];
+        for (int t = 1; t < T; ++t) {
+          const double* b = buf + static_cast<std::size_t>(t - 1) * 3 * n;
+          sx += b[i];
+          sy += b[n + i];
+          if (Rot) st += b[2 * n + i];
+        }
+        w.fx[i] = sx;
+        w.fy[i] = sy;
+        w.tq[i] = st;
       }
-      w.fx[i] = sx;
-      w.fy[i] = sy;
-      w.tq[i] = st;
     }
   }
 }
@@ -218,14 +230,17 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
 void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                     const double* q, const NeighborList& nl, ForceWork& w) {
   const std::size_t n = s.n;
-  if (w.buf.size() != static_cast<std::size_t>(w.threads) * 3 * n) {
-    w.buf.assign(static_cast<std::size_t>(w.threads) * 3 * n, 0.0);
+  if (w.fx.size() != n || w.buf.size() != static_cast<std::size_t>(w.threads - 1) * 3 * n) {
+    w.buf.assign(static_cast<std::size_t>(w.threads - 1) * 3 * n, 0.0);
     w.fx.assign(n, 0.0);
     w.fy.assign(n, 0.0);
-    w.tq.assign(n, 0.0);
+    w.tq.assign(n, 0.0);  // stays zero while the rotation effect is off
   }
   w.body.assign(bodies.size(), BodyLoad{});
-  pair_contacts(model, s, q, nl, w);
+  if (model.effects.rotation.enabled)
+    pair_contacts<true>(model, s, q, nl, w);
+  else
+    pair_contacts<false>(model, s, q, nl, w);
   bottom_wall(model, s, q, nl, w);
   body_contacts(model, bodies, s, q, w);
   ++w.evaluations;

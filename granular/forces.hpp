@@ -23,7 +23,7 @@ struct BodyLoad {
 
 struct ForceWork {
   int threads = 1;
-  std::vector<double> buf;         // threads * 3n: per-thread fx | fy | tq
+  std::vector<double> buf;         // (threads - 1) * 3n: fx | fy | tq of threads 1.. (thread 0 writes fx, fy, tq)
   std::vector<double> fx, fy, tq;  // reduced grain forces and torques
   std::vector<BodyLoad> body;      // per body
   std::vector<std::vector<std::uint32_t>> body_candidates;  // discs near each body
