@@ -73,7 +73,6 @@ struct BedModel {
   Effects effects;
   double skin = 0.3e-3;    // m, Verlet skin of the grain neighbour list
   double body_skin = 2e-3; // m, skin of the body-grain candidate lists
-  int sort_every = 20;     // re-order discs by cell every this many list rebuilds (0 = never)
 };
 
 }  // namespace molesim::granular

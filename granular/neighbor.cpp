@@ -43,17 +43,37 @@ void build_grid(CellGrid& g, const BedState& s, double width, double cell) {
   g.items.resize(n);
   g.cell_of.resize(n);
   const double* x = s.x();
+  bool sorted = true;
+  std::uint32_t prev = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = static_cast<std::uint32_t>(g.cell_y(y[i]) * g.nx + g.cell_x(x[i]));
     g.cell_of[i] = c;
+    sorted = sorted && c >= prev;
+    prev = c;
     ++g.start[c + 1];
   }
   for (std::size_t c = 0; c < ncell; ++c) g.start[c + 1] += g.start[c];
-  std::vector<std::uint32_t> fill(g.start.begin(), g.start.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) g.items[fill[g.cell_of[i]]++] = static_cast<std::uint32_t>(i);
+  if (sorted) {
+    for (std::size_t i = 0; i < n; ++i) g.items[i] = static_cast<std::uint32_t>(i);
+  } else {
+    std::vector<std::uint32_t> fill(g.start.begin(), g.start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) g.items[fill[g.cell_of[i]]++] = static_cast<std::uint32_t>(i);
+  }
+  g.sorted = sorted;
 }
 
 std::vector<std::uint32_t> cell_order(const CellGrid& g) { return g.items; }
+
+void sort_by_cell(CellGrid& g, BedState& s, int threads, PermuteScratch* scratch) {
+  if (g.sorted) return;
+  permute_discs(s, g.items, threads, scratch);
+  // the cells of the sorted discs: non-decreasing, cell c holding indices [start[c], start[c+1])
+  const std::size_t ncell = g.start.size() - 1;
+  for (std::size_t c = 0; c < ncell; ++c)
+    std::fill(g.cell_of.begin() + g.start[c], g.cell_of.begin() + g.start[c + 1], static_cast<std::uint32_t>(c));
+  for (std::size_t k = 0; k < g.items.size(); ++k) g.items[k] = static_cast<std::uint32_t>(k);
+  g.sorted = true;
+}
 
 void build_pairs(NeighborList& nl, const BedState& s, double width, double skin, double wall_y, int threads) {
   const std::size_t n = s.n;
@@ -61,11 +81,15 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
   const double* y = s.y();
   const double* r = s.r.data();
   const CellGrid& g = nl.grid;
+  if (!g.sorted) throw std::logic_error("build_pairs: discs must be sorted by cell (sort_by_cell)");
+  const std::uint32_t* cs = g.start.data();
+  const int nx = g.nx;
   const int T = std::max(1, threads);
   nl.start.resize(n + 1);
   nl.start[0] = 0;
   if (nl.scratch.size() != static_cast<std::size_t>(T)) nl.scratch.assign(static_cast<std::size_t>(T), {});
   std::vector<std::size_t> offset(static_cast<std::size_t>(T) + 1, 0), offset_b(static_cast<std::size_t>(T) + 1, 0);
+  std::vector<std::size_t> count(static_cast<std::size_t>(T), 0);
 #pragma omp parallel num_threads(T)
   {
     // Contiguous range of discs per thread (discs are stored cell by cell, so a range is a band of
@@ -75,46 +99,66 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
     const std::size_t i0 = n * static_cast<std::size_t>(tid) / static_cast<std::size_t>(nt);
     const std::size_t i1 = n * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(nt);
     NeighborList::Scratch& sc = nl.scratch[static_cast<std::size_t>(tid)];
-    sc.j.clear();
-    sc.shift.clear();
     sc.near_bottom.clear();
+    std::size_t cnt = 0;
     for (std::size_t i = i0; i < i1; ++i) {
       const double xi = x[i], yi = y[i], ri = r[i];
       const int c = static_cast<int>(g.cell_of[i]);
-      const int cx = c % g.nx, cy = c / g.nx;
-      // Half stencil: each pair of neighbouring cells is visited from one side only.  Own cell
-      // (partners with a larger index), then east, north-west, north, north-east.
-      const int xe = cx + 1 == g.nx ? 0 : cx + 1;
-      const int xw = cx == 0 ? g.nx - 1 : cx - 1;
-      const std::int8_t she = cx + 1 == g.nx ? 1 : 0, shw = cx == 0 ? -1 : 0;
-      const bool up = cy + 1 < g.ny;
-      struct Cell { int c; std::int8_t sh; };
-      const Cell cells[5] = {{c, 0}, {cy * g.nx + xe, she}, {up ? (cy + 1) * g.nx + xw : -1, shw},
-                             {up ? (cy + 1) * g.nx + cx : -1, 0}, {up ? (cy + 1) * g.nx + xe : -1, she}};
-      for (int q = 0; q < 5; ++q) {
-        if (cells[q].c < 0) continue;
-        const double xs = cells[q].sh * width - xi;
-        const std::size_t cc = static_cast<std::size_t>(cells[q].c);
-        for (std::uint32_t k = g.start[cc]; k < g.start[cc + 1]; ++k) {
-          const std::uint32_t jj = g.items[k];
-          if (q == 0 && jj <= i) continue;
+      const int cx = c % nx, cy = c / nx;
+      // Half stencil over index ranges (discs sorted by cell make every cell, and every run of
+      // cells within a row, a contiguous range of indices): the rest of the own cell and the east
+      // cell, then the three cells of the row above; split where the row wraps around the period.
+      struct Range { std::uint32_t lo, hi; std::int8_t sh; };
+      Range rg[4];
+      int nr = 0;
+      const int row = cy * nx;
+      if (cx + 1 < nx) {
+        rg[nr++] = {static_cast<std::uint32_t>(i + 1), cs[c + 2], 0};
+      } else {
+        rg[nr++] = {static_cast<std::uint32_t>(i + 1), cs[c + 1], 0};
+        rg[nr++] = {cs[row], cs[row + 1], 1};
+      }
+      if (cy + 1 < g.ny) {
+        const int up = c + nx, urow = row + nx;
+        if (cx == 0) {
+          rg[nr++] = {cs[up], cs[up + 2], 0};
+          rg[nr++] = {cs[urow + nx - 1], cs[urow + nx], -1};
+        } else if (cx + 1 == nx) {
+          rg[nr++] = {cs[up - 1], cs[up + 1], 0};
+          rg[nr++] = {cs[urow], cs[urow + 1], 1};
+        } else {
+          rg[nr++] = {cs[up - 1], cs[up + 2], 0};
+        }
+      }
+      for (int q = 0; q < nr; ++q) {
+        const Range& R = rg[q];
+        if (R.hi <= R.lo) continue;
+        if (sc.j.size() < cnt + (R.hi - R.lo)) {
+          sc.j.resize(2 * (cnt + (R.hi - R.lo)) + 64);
+          sc.shift.resize(sc.j.size());
+        }
+        std::uint32_t* oj = sc.j.data();
+        std::int8_t* os = sc.shift.data();
+        const double xs = R.sh * width - xi;
+        // Branch-free append: write every candidate, advance only for those within the cut-off.
+        for (std::uint32_t jj = R.lo; jj < R.hi; ++jj) {
           const double ddx = x[jj] + xs;
           const double ddy = y[jj] - yi;
           const double cut = ri + r[jj] + skin;
-          if (ddx * ddx + ddy * ddy < cut * cut) {
-            sc.j.push_back(jj);
-            sc.shift.push_back(cells[q].sh);
-          }
+          oj[cnt] = jj;
+          os[cnt] = R.sh;
+          cnt += (ddx * ddx + ddy * ddy < cut * cut) ? 1 : 0;
         }
       }
-      nl.start[i + 1] = static_cast<std::uint32_t>(sc.j.size());  // local count; offset added below
+      nl.start[i + 1] = static_cast<std::uint32_t>(cnt);  // local count; offset added below
       if (yi - ri < wall_y + skin) sc.near_bottom.push_back(static_cast<std::uint32_t>(i));
     }
+    count[static_cast<std::size_t>(tid)] = cnt;
 #pragma omp barrier
 #pragma omp single
     {
       for (int t = 0; t < nt; ++t) {
-        offset[static_cast<std::size_t>(t) + 1] = offset[static_cast<std::size_t>(t)] + nl.scratch[static_cast<std::size_t>(t)].j.size();
+        offset[static_cast<std::size_t>(t) + 1] = offset[static_cast<std::size_t>(t)] + count[static_cast<std::size_t>(t)];
         offset_b[static_cast<std::size_t>(t) + 1] = offset_b[static_cast<std::size_t>(t)] + nl.scratch[static_cast<std::size_t>(t)].near_bottom.size();
       }
       nl.j.resize(offset[static_cast<std::size_t>(nt)]);
@@ -125,8 +169,8 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
     }  // implicit barrier
     const std::size_t o = offset[static_cast<std::size_t>(tid)];
     for (std::size_t i = i0; i < i1; ++i) nl.start[i + 1] += static_cast<std::uint32_t>(o);
-    std::copy(sc.j.begin(), sc.j.end(), nl.j.begin() + static_cast<std::ptrdiff_t>(o));
-    std::copy(sc.shift.begin(), sc.shift.end(), nl.shift.begin() + static_cast<std::ptrdiff_t>(o));
+    std::copy(sc.j.begin(), sc.j.begin() + static_cast<std::ptrdiff_t>(cnt), nl.j.begin() + static_cast<std::ptrdiff_t>(o));
+    std::copy(sc.shift.begin(), sc.shift.begin() + static_cast<std::ptrdiff_t>(cnt), nl.shift.begin() + static_cast<std::ptrdiff_t>(o));
     std::copy(sc.near_bottom.begin(), sc.near_bottom.end(),
               nl.near_bottom.begin() + static_cast<std::ptrdiff_t>(offset_b[static_cast<std::size_t>(tid)]));
     std::copy(x + i0, x + i1, nl.x_ref.begin() + static_cast<std::ptrdiff_t>(i0));
@@ -148,23 +192,38 @@ double max_displacement(const NeighborList& nl, const BedState& s) {
 }
 
 namespace {
+// Gather v[offset + perm[k]] into a scratch vector kept between calls (no allocation, no zeroing),
+// then copy back: the arrays keep their storage, so pointers into the state stay valid.
 template <class T>
-void permute(std::vector<T>& v, const std::vector<std::uint32_t>& perm, std::size_t offset = 0) {
-  std::vector<T> tmp(perm.size());
-  for (std::size_t k = 0; k < perm.size(); ++k) tmp[k] = v[offset + perm[k]];
-  std::copy(tmp.begin(), tmp.end(), v.begin() + static_cast<std::ptrdiff_t>(offset));
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& perm, int threads, std::vector<T>& tmp,
+             std::size_t offset = 0) {
+  const std::size_t m = perm.size();
+  if (tmp.size() < m) tmp.resize(m);
+  T* t = tmp.data();
+  T* src = v.data() + offset;
+  const std::uint32_t* p = perm.data();
+#pragma omp parallel num_threads(threads)
+  {
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < m; ++k) t[k] = src[p[k]];
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < m; ++k) src[k] = t[k];
+  }
 }
 }  // namespace
 
-void permute_discs(BedState& s, const std::vector<std::uint32_t>& perm) {
-  for (std::size_t blk = 0; blk < 6; ++blk) permute(s.q, perm, blk * s.n);
-  permute(s.r, perm);
-  permute(s.m, perm);
-  permute(s.inv_m, perm);
-  permute(s.inv_I, perm);
-  permute(s.wall_preload, perm);
-  permute(s.id, perm);
-  permute(s.species, perm);
+void permute_discs(BedState& s, const std::vector<std::uint32_t>& perm, int threads, PermuteScratch* scratch) {
+  threads = std::max(1, threads);
+  PermuteScratch local;
+  PermuteScratch& sc = scratch ? *scratch : local;
+  for (std::size_t blk = 0; blk < 6; ++blk) permute(s.q, perm, threads, sc.d, blk * s.n);
+  permute(s.r, perm, threads, sc.d);
+  permute(s.m, perm, threads, sc.d);
+  permute(s.inv_m, perm, threads, sc.d);
+  permute(s.inv_I, perm, threads, sc.d);
+  permute(s.wall_preload, perm, threads, sc.d);
+  permute(s.id, perm, threads, sc.u);
+  permute(s.species, perm, threads, sc.b);
 }
 
 }  // namespace molesim::granular

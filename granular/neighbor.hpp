@@ -6,10 +6,12 @@
 // wrapped into [0, width) only at rebuilds, so the shift stays consistent between them.
 //
 // Performance notes (docs/performance.md): the impact makes the list expire every few steps, so
-// the build is on the hot path.  It visits each pair of cells once (a half stencil: own cell, east,
-// and the three cells of the row above), so no pair is tested twice, and it runs over contiguous
-// ranges of discs in parallel; the per-thread pieces are joined in thread order, so the list is
-// identical for any thread count.
+// the build is on the hot path.  The discs are re-ordered cell by cell at every build (cheap, and it
+// keeps neighbours close in memory for the force loop), so that every cell and every run of cells in
+// a row is a contiguous index range; the build visits each pair of cells once (a half stencil: own
+// cell, east, and the three cells of the row above) and runs over contiguous ranges of discs in
+// parallel; the per-thread pieces are joined in thread order, so the list is identical for any
+// thread count.
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -24,8 +26,15 @@ struct CellGrid {
   std::vector<std::uint32_t> start;  // nx*ny + 1, CSR into items
   std::vector<std::uint32_t> items;  // disc indices, cell by cell (row-major: cy*nx + cx)
   std::vector<std::uint32_t> cell_of;  // cell of each disc at the last build
+  bool sorted = false;                 // discs are stored cell by cell (items[k] == k)
   int cell_x(double x) const;
   int cell_y(double y) const;
+};
+
+struct PermuteScratch {  // work arrays of permute_discs, kept between calls
+  std::vector<double> d;
+  std::vector<std::uint32_t> u;
+  std::vector<std::uint8_t> b;
 };
 
 struct NeighborList {
@@ -41,18 +50,22 @@ struct NeighborList {
     std::vector<std::int8_t> shift;
   };
   std::vector<Scratch> scratch;
+  PermuteScratch permute_scratch;
 };
 
 // Bin discs into a grid covering their current y range; cells at least `cell` wide and high.
 void build_grid(CellGrid& g, const BedState& s, double width, double cell);
 // Permutation that orders discs cell by cell (for cache locality of the force loop).
 std::vector<std::uint32_t> cell_order(const CellGrid& g);
-// Build the half list from the grid (the grid must be current).
+// Re-order the discs cell by cell (permute_discs with the grid's order; the grid stays valid).
+void sort_by_cell(CellGrid& g, BedState& s, int threads = 1, PermuteScratch* scratch = nullptr);
+// Build the half list from the grid (the grid must be current and sorted: sort_by_cell).
 void build_pairs(NeighborList& nl, const BedState& s, double width, double skin, double wall_y, int threads = 1);
 // Largest displacement of any disc since the last build.
 double max_displacement(const NeighborList& nl, const BedState& s);
 
 // Apply a permutation to every per-disc array of the state (new index k holds old disc perm[k]).
-void permute_discs(BedState& s, const std::vector<std::uint32_t>& perm);
+void permute_discs(BedState& s, const std::vector<std::uint32_t>& perm, int threads = 1,
+                   PermuteScratch* scratch = nullptr);
 
 }  // namespace molesim::granular

@@ -81,10 +81,7 @@ void Simulation::rebuild() {
   const double reach = model_.effects.reach(rmax);
   const double cell = 2.0 * rmax + model_.skin + reach;
   build_grid(nl_.grid, s_, model_.width, cell);
-  if (model_.sort_every > 0 && nl_.builds % static_cast<std::size_t>(model_.sort_every) == 0) {
-    permute_discs(s_, cell_order(nl_.grid));
-    build_grid(nl_.grid, s_, model_.width, cell);
-  }
+  sort_by_cell(nl_.grid, s_, work_.threads, &nl_.permute_scratch);  // every build: discs move little, so this is nearly a no-op copy
   build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y, work_.threads);
   refresh_surface_load();
   for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
