@@ -447,6 +447,8 @@ int cmd_bench(const BenchOpts& b) {
             {"peak_rss_bytes", static_cast<long>(ru.ru_maxrss) * 1024L}, {"wall_s", r.wall_s},
             {"cpu_s", r.cpu_s}, {"particle_steps_per_cpu_s", static_cast<double>(r.particles) * r.steps / r.cpu_s},
             {"pairs_per_disc", r.pairs_per_disc}, {"width_m", r.width}, {"tile", o.tile},
+            {"time_split_s", {{"neighbour", r.t_neighbour}, {"pair_forces", r.t_pairs}, {"walls_bodies", r.t_walls_bodies},
+                              {"integration", r.t_integration}}},
             {"bed_from_cache", r.bed_from_cache}};
   h5::write_text_atomic(b.out + "/summary.json", s.dump(2) + "\n");
   if (!b.quiet)

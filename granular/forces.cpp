@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "granular/body_contact.hpp"
@@ -23,7 +24,7 @@ namespace {
 // Threads: each thread owns a static range of i and accumulates into its own force arrays (thread 0
 // directly into w.fx/fy/tq, the others into w.buf); stage 2 adds the buffers in thread order, so the
 // result is deterministic at a fixed thread count.  With one thread there is no buffer and no reduction.
-template <bool Rot>
+template <bool Rot, bool Fx>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
                    ForceWork& w) {
   const std::size_t n = s.n;
@@ -41,6 +42,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const double fcoh = coh ? fxs.cohesion.force : 0.0;
   const std::uint32_t* start = nl.start.data();
   const std::uint32_t* nj = nl.j.data();
+  const std::uint32_t* ni = nl.i.data();
   const std::int8_t* nsh = nl.shift.data();
   const int T = w.threads;
   double* buf = w.buf.data();
@@ -56,63 +58,73 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     std::fill(fx, fx + n, 0.0);
     std::fill(fy, fy + n, 0.0);
     if (Rot) std::fill(tq, tq + n, 0.0);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double xi = x[i], yi = y[i], ri = r[i];
-      const double vxi = vx[i], vyi = vy[i], imi = im[i];
-      double fxi = 0.0, fyi = 0.0, tqi = 0.0;
-      for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
-        const std::uint32_t j = nj[k];
-        const double dx = x[j] + nsh[k] * width - xi;
-        const double dy = y[j] - yi;
-        const double rs = ri + r[j];
-        const double d2 = dx * dx + dy * dy;
-        if (d2 >= rs * rs) {
-          if (coh) {  // cohesion across a small gap: attraction only, no friction
-            const double d = std::sqrt(d2);
-            if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, r[j])) > 0.0) {
-              const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
-              fxi += fax;
-              fyi += fay;
-              fx[j] -= fax;
-              fy[j] -= fay;
-            }
+    // One flat loop over the pair entries of this thread's discs (a static split of the disc range,
+    // as omp for would make it), with the first partner read from nl.i: no inner loop whose varying
+    // trip count (0..6 partners) the branch predictor keeps missing.  Plain law (Fx = false): no
+    // branch on "touching" either: about three entries in four touch, at random, so the force of a
+    // non-touching entry is computed and multiplied by touch = 0 (then fn = 0 and ft = 0: the entry
+    // adds exactly zero).  d > 0 always: two disc centres never coincide.  With effect hooks
+    // (Fx = true: Hertz, cohesion, rolling resistance) the loop branches as the effects need.
+    const int nt = omp_get_num_threads();
+    const std::size_t i0 = n * static_cast<std::size_t>(tid) / static_cast<std::size_t>(nt);
+    const std::size_t i1 = n * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(nt);
+    const std::uint32_t k0 = start[i0], k1 = start[i1];
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      const std::uint32_t i = ni[k], j = nj[k];
+      const double ri = r[i], rj = r[j];
+      const double dx = x[j] + nsh[k] * width - x[i];
+      const double dy = y[j] - y[i];
+      const double rs = ri + rj;
+      const double d2 = dx * dx + dy * dy;
+      if (Fx && d2 >= rs * rs) {
+        if (coh) {  // cohesion across a small gap: attraction only, no friction
+          const double d = std::sqrt(d2);
+          if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, rj)) > 0.0) {
+            const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
+            fx[i] += fax;
+            fy[i] += fay;
+            fx[j] -= fax;
+            fy[j] -= fay;
           }
-          continue;
         }
-        const double d = std::sqrt(d2);
-        const double inv_d = 1.0 / d;
-        const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
-        const double delta = rs - d;
-        const double dvx = vxi - vx[j], dvy = vyi - vy[j];
-        const double vn = dvx * nx + dvy * ny;  // > 0 loading
-        double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
-        if (Rot) vt += om[i] * ri + om[j] * r[j];
-        const double mr = 1.0 / (imi + im[j]);
-        const double fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, r[j]))
-                             : normal_force(c, c.k, mr, delta, vn);
-        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t (cap: repulsive part)
-        const double fnet = fn - fcoh;                                  // cohesion: constant attraction
-        const double fix = -fnet * nx - ft * ny;
-        const double fiy = -fnet * ny + ft * nx;
-        fxi += fix;
-        fyi += fiy;
-        fx[j] -= fix;
-        fy[j] -= fiy;
-        if (Rot) {
-          tqi += ri * ft;    // (r_i n) x (ft t) = r_i ft
-          tq[j] += r[j] * ft;  // (-r_j n) x (-ft t) = r_j ft
-          if (roll) {
-            const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * r[j] / rs, fn, om[i] - om[j]);
-            tqi += mroll;
-            tq[j] -= mroll;
-          }
+        continue;
+      }
+      const double touch = d2 < rs * rs ? 1.0 : 0.0;  // always 1 when Fx
+      const double d = std::sqrt(d2);
+      const double inv_d = 1.0 / d;
+      const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
+      const double delta = rs - d;
+      const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+      const double vn = dvx * nx + dvy * ny;  // > 0 loading
+      double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
+      if (Rot) vt += om[i] * ri + om[j] * rj;
+      const double mr = 1.0 / (im[i] + im[j]);
+      double fn, fnet;
+      if (Fx) {
+        fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, rj)) : normal_force(c, c.k, mr, delta, vn);
+        fnet = fn - fcoh;  // cohesion: constant attraction; the Coulomb cap uses the repulsive part fn
+      } else {
+        fn = touch * normal_force(c, c.k, mr, delta, vn);
+        fnet = fn;
+      }
+      const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+      const double fix = -fnet * nx - ft * ny;
+      const double fiy = -fnet * ny + ft * nx;
+      fx[i] += fix;
+      fy[i] += fiy;
+      fx[j] -= fix;
+      fy[j] -= fiy;
+      if (Rot) {
+        tq[i] += ri * ft;  // (r_i n) x (ft t) = r_i ft
+        tq[j] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
+        if (Fx && roll) {
+          const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * rj / rs, fn, om[i] - om[j]);
+          tq[i] += mroll;
+          tq[j] -= mroll;
         }
       }
-      fx[i] += fxi;
-      fy[i] += fyi;
-      if (Rot) tq[i] += tqi;
     }
+#pragma omp barrier
     // Stage 2: reduction in fixed thread order (thread 0's part is already in w.fx/fy/tq).
     if (T > 1) {
 #pragma omp for schedule(static)
@@ -237,12 +249,19 @@ void compute_forces(const BedModel& model, const std::vector<Body>& bodies, cons
     w.tq.assign(n, 0.0);  // stays zero while the rotation effect is off
   }
   w.body.assign(bodies.size(), BodyLoad{});
-  if (model.effects.rotation.enabled)
-    pair_contacts<true>(model, s, q, nl, w);
+  using clk = std::chrono::steady_clock;
+  const auto t0 = clk::now();
+  const Effects& fx = model.effects;
+  const bool hooks = fx.hertz.enabled || fx.cohesion.enabled || (fx.rotation.enabled && fx.rolling.enabled);
+  if (fx.rotation.enabled)
+    hooks ? pair_contacts<true, true>(model, s, q, nl, w) : pair_contacts<true, false>(model, s, q, nl, w);
   else
-    pair_contacts<false>(model, s, q, nl, w);
+    hooks ? pair_contacts<false, true>(model, s, q, nl, w) : pair_contacts<false, false>(model, s, q, nl, w);
+  const auto t1 = clk::now();
   bottom_wall(model, s, q, nl, w);
   body_contacts(model, bodies, s, q, w);
+  w.times.pairs += std::chrono::duration<double>(t1 - t0).count();
+  w.times.walls_bodies += std::chrono::duration<double>(clk::now() - t1).count();
   ++w.evaluations;
 }
 

@@ -21,6 +21,15 @@ struct BodyLoad {
   int contacts = 0;
 };
 
+// Wall-clock seconds spent in each stage (steady_clock around whole stages, a few calls per step,
+// so the cost of timing is negligible); for the benchmark's time split.
+struct StageTimes {
+  double neighbour = 0.0;  // list checks and rebuilds (grid, sort, pairs, body candidates)
+  double pairs = 0.0;      // stage 1+2: grain-grain contacts and the reduction
+  double walls_bodies = 0.0;  // stages 3+4
+  double total = 0.0;      // whole steps (the rest is integration)
+};
+
 struct ForceWork {
   int threads = 1;
   std::vector<double> buf;         // (threads - 1) * 3n: fx | fy | tq of threads 1.. (thread 0 writes fx, fy, tq)
@@ -30,6 +39,7 @@ struct ForceWork {
   std::vector<Vec2> body_ref;      // body position when its candidate list was built
   std::vector<double> body_ref_th;
   long evaluations = 0;
+  StageTimes times;
 };
 
 // Compute all contact forces for the configuration q (same layout as BedState::q).

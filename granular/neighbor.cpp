@@ -162,6 +162,7 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
         offset_b[static_cast<std::size_t>(t) + 1] = offset_b[static_cast<std::size_t>(t)] + nl.scratch[static_cast<std::size_t>(t)].near_bottom.size();
       }
       nl.j.resize(offset[static_cast<std::size_t>(nt)]);
+      nl.i.resize(offset[static_cast<std::size_t>(nt)]);
       nl.shift.resize(offset[static_cast<std::size_t>(nt)]);
       nl.near_bottom.resize(offset_b[static_cast<std::size_t>(nt)]);
       nl.x_ref.resize(n);
@@ -169,6 +170,9 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
     }  // implicit barrier
     const std::size_t o = offset[static_cast<std::size_t>(tid)];
     for (std::size_t i = i0; i < i1; ++i) nl.start[i + 1] += static_cast<std::uint32_t>(o);
+    // first partner of each pair, for the flat force loop (start[i0] == o: this thread's own entries)
+    for (std::size_t i = i0; i < i1; ++i)
+      std::fill(nl.i.begin() + nl.start[i], nl.i.begin() + nl.start[i + 1], static_cast<std::uint32_t>(i));
     std::copy(sc.j.begin(), sc.j.begin() + static_cast<std::ptrdiff_t>(cnt), nl.j.begin() + static_cast<std::ptrdiff_t>(o));
     std::copy(sc.shift.begin(), sc.shift.begin() + static_cast<std::ptrdiff_t>(cnt), nl.shift.begin() + static_cast<std::ptrdiff_t>(o));
     std::copy(sc.near_bottom.begin(), sc.near_bottom.end(),

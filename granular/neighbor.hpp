@@ -40,6 +40,7 @@ struct PermuteScratch {  // work arrays of permute_discs, kept between calls
 struct NeighborList {
   std::vector<std::uint32_t> start;  // n + 1, CSR: neighbours of i are j[start[i] .. start[i+1])
   std::vector<std::uint32_t> j;      // partner index (each pair once: a half list; j may be < i)
+  std::vector<std::uint32_t> i;      // the disc whose list holds entry k (i[k] = i for start[i] <= k < start[i+1])
   std::vector<std::int8_t> shift;    // x image of j: x_j + shift*width
   std::vector<std::uint32_t> near_bottom;  // discs that may touch the bottom wall
   std::vector<double> x_ref, y_ref;  // positions at build

@@ -1,6 +1,7 @@
 #include "granular/simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 #include <cmath>
 #include <stdexcept>
@@ -90,6 +91,12 @@ void Simulation::rebuild() {
 }
 
 void Simulation::maybe_rebuild(double margin, double max_disp) {
+  const auto t0 = std::chrono::steady_clock::now();
+  struct Tally {  // adds the time of this call to the neighbour stage, whichever way it returns
+    std::chrono::steady_clock::time_point t0;
+    double& acc;
+    ~Tally() { acc += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+  } tally{t0, work_.times.neighbour};
   if (need_rebuild_ || nl_.x_ref.size() != s_.n) {
     rebuild();
     return;
@@ -280,6 +287,7 @@ void Simulation::step_verlet() {
 }
 
 void Simulation::step() {
+  const auto t0 = std::chrono::steady_clock::now();
   imp0_.resize(2 * bodies_.size());
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     imp0_[2 * b] = s_.body(b)[BIX];
@@ -301,6 +309,7 @@ void Simulation::step() {
     else if (!velocities_sane(s_, health_.max_step_travel * r_min_ / dt_))
       check_health(false);
   }
+  work_.times.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void Simulation::check_health(bool pairs) const {

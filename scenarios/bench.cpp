@@ -68,6 +68,11 @@ BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
   r.rebuilds = sim.rebuilds() - builds0;
   r.pairs_per_disc = static_cast<double>(sim.neighbors().j.size()) / static_cast<double>(bed.n);
   r.bed_from_cache = bi.from_cache;
+  const auto& ts = sim.forces().times;
+  r.t_neighbour = ts.neighbour;
+  r.t_pairs = ts.pairs;
+  r.t_walls_bodies = ts.walls_bodies;
+  r.t_integration = ts.total - ts.neighbour - ts.pairs - ts.walls_bodies;
   return r;
 }
 

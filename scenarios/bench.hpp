@@ -40,6 +40,7 @@ struct BenchResult {
   double pairs_per_disc = 0.0;           // Verlet-list entries per disc at the end
   double width = 0.0;                    // m, of the (tiled) bed
   bool bed_from_cache = false;
+  double t_neighbour = 0.0, t_pairs = 0.0, t_walls_bodies = 0.0, t_integration = 0.0;  // s, wall-clock split
 };
 
 // The bench's scenario: defaults + the bench's own settings + `sets` ("key=value", applied last; e.g.
