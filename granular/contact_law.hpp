@@ -36,7 +36,10 @@ struct ContactLaw {
 // Written without branches (theta as a max, the sign as copysign): the loading/unloading sign of v_n is
 // random from contact to contact, and a mispredicted branch costs more than the arithmetic.
 inline double normal_force(const ContactLaw& c, double k, double m_r, double delta, double v_n) {
-  const double v_damp = c.phase == DampingPhase::Always ? v_n : std::max(v_n, 0.0);  // v_n theta(v_n)
+  // v_n theta(v_n) as max(v_n, 0); Always: max(v_n, -inf) = v_n.  (One max with a loop-invariant floor:
+  // a conditional between two expressions is compiled into a data-dependent branch.)
+  const double floor = c.phase == DampingPhase::Always ? -HUGE_VAL : 0.0;
+  const double v_damp = std::max(v_n, floor);
   return k * delta + m_r * c.eta_n * v_damp;
 }
 
