@@ -71,7 +71,7 @@ struct BedModel {
   ContactLaw grain;        // grain-grain law (Eq. 3/4); also grain-wall, and tip-grain with k scaled
   BottomWall bottom;
   Effects effects;
-  double skin = 0.3e-3;    // m, Verlet skin of the grain neighbour list
+  double skin = 0.5e-3;    // m, Verlet skin of the grain neighbour list (docs/performance.md)
   double body_skin = 2e-3; // m, skin of the body-grain candidate lists
 };
 

@@ -50,7 +50,7 @@ std::vector<KeySpec> make_schema() {
       F("bed.relax_tolerance", 1e-4, 1e-12, 1.0, "", "relaxation ends when the kinetic energy per disc stays below this times mean(m) g mean(r)"),
       F("bed.relax_window", 0.05, 0.0, 10.0, "s", "... over this whole window"),
       F("bed.relax_max_time", 3.0, 0.01, 100.0, "s", "relaxation gives up after this much simulated time (a warning)"),
-      F("bed.skin", 0.3e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list"),
+      F("bed.skin", 0.5e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list (0.4-0.6 mm is the throughput optimum of the impact benchmark, docs/performance.md)"),
       S("bed.file", "", {}, "initial bed from a file instead of deposition: a LAMMPS data file (atom_style sphere, 2D) or a .csv (docs/interchange.md); \"\" = build by deposition. Its box width must equal bed.width; bed.particles, the species and the seed are then ignored"),
       B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed and material parameter and the seed)"),
       // ---- grain contact law

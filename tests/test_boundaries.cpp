@@ -19,7 +19,7 @@ TEST_CASE("Periodic wrap: a disc crossing x = width reappears at 0", "[granular]
   const double x0 = m.width - 1e-3, v = 1.0;
   BedState s = make_state({{kSmall, x0, 1.0, v, 0.0}});
   Simulation sim(m, {}, s, Integrator::RK4, 1e-6);
-  sim.advance(5e-3);  // 5 mm: ~30 neighbour-list rebuilds (skin/2 = 0.15 mm), each wraps x
+  sim.advance(5e-3);  // 5 mm: ~20 neighbour-list rebuilds (skin/2 = 0.25 mm), each wraps x
   const double expect = x0 + v * s.t - m.width;
   std::printf("[wrap] x = %.15f, expected %.15f (t = %.6f s, %ld rebuilds)\n", s.x()[0], expect, s.t, sim.rebuilds());
   // positions are wrapped at rebuilds only, so x may exceed the last wrap by < skin/2; here the last
