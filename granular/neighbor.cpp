@@ -81,7 +81,15 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
   const double* y = s.y();
   const double* r = s.r.data();
   const CellGrid& g = nl.grid;
-  if (!g.sorted) throw std::logic_error("build_pairs: discs must be sorted by cell (sort_by_cell)");
+  // Cell ranges are ranges of positions in g.items; when the discs are sorted by cell (the
+  // Simulation sorts at every build) items[p] = p and the indirection reads a sequential array.
+  // pos[i]: position of disc i in items (only needed when unsorted).
+  std::vector<std::uint32_t> pos;
+  if (!g.sorted) {
+    pos.resize(n);
+    for (std::size_t p = 0; p < n; ++p) pos[g.items[p]] = static_cast<std::uint32_t>(p);
+  }
+  const std::uint32_t* items = g.items.data();
   const std::uint32_t* cs = g.start.data();
   const int nx = g.nx;
   const int T = std::max(1, threads);
@@ -112,10 +120,11 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
       Range rg[4];
       int nr = 0;
       const int row = cy * nx;
+      const std::uint32_t after = (pos.empty() ? static_cast<std::uint32_t>(i) : pos[i]) + 1;
       if (cx + 1 < nx) {
-        rg[nr++] = {static_cast<std::uint32_t>(i + 1), cs[c + 2], 0};
+        rg[nr++] = {after, cs[c + 2], 0};
       } else {
-        rg[nr++] = {static_cast<std::uint32_t>(i + 1), cs[c + 1], 0};
+        rg[nr++] = {after, cs[c + 1], 0};
         rg[nr++] = {cs[row], cs[row + 1], 1};
       }
       if (cy + 1 < g.ny) {
@@ -141,7 +150,8 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
         std::int8_t* os = sc.shift.data();
         const double xs = R.sh * width - xi;
         // Branch-free append: write every candidate, advance only for those within the cut-off.
-        for (std::uint32_t jj = R.lo; jj < R.hi; ++jj) {
+        for (std::uint32_t p = R.lo; p < R.hi; ++p) {
+          const std::uint32_t jj = items[p];
           const double ddx = x[jj] + xs;
           const double ddy = y[jj] - yi;
           const double cut = ri + r[jj] + skin;

@@ -60,7 +60,7 @@ void build_grid(CellGrid& g, const BedState& s, double width, double cell);
 std::vector<std::uint32_t> cell_order(const CellGrid& g);
 // Re-order the discs cell by cell (permute_discs with the grid's order; the grid stays valid).
 void sort_by_cell(CellGrid& g, BedState& s, int threads = 1, PermuteScratch* scratch = nullptr);
-// Build the half list from the grid (the grid must be current and sorted: sort_by_cell).
+// Build the half list from the grid (the grid must be current; fastest when sorted: sort_by_cell).
 void build_pairs(NeighborList& nl, const BedState& s, double width, double skin, double wall_y, int threads = 1);
 // Largest displacement of any disc since the last build.
 double max_displacement(const NeighborList& nl, const BedState& s);
