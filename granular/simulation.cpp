@@ -253,19 +253,27 @@ void Simulation::step_verlet() {
     const double* fx = work_.fx.data();
     const double* fy = work_.fy.data();
     const double* tq = work_.tq.data();
-#pragma omp parallel for num_threads(T) schedule(static)
+    // the health check's speed test (velocities_sane) comes for free here: any |v| above the limit, or
+    // a NaN, sets `fast` (the overburden correction below is far too small to matter for it)
+    const double vlim = health_.max_step_travel * r_min_ / dt_, vlim2 = vlim * vlim;
+    bool fast = false;
+#pragma omp parallel for num_threads(T) schedule(static) reduction(|| : fast)
     for (std::size_t i = 0; i < n; ++i) {
       const double ax = fx[i] * im[i], ay = fy[i] * im[i] - g;
       a[2 * n + i] = ax;
       a[3 * n + i] = ay;
-      q[2 * n + i] += hh * ax;
-      q[3 * n + i] += hh * ay;
+      const double vx = q[2 * n + i] + hh * ax, vy = q[3 * n + i] + hh * ay;
+      q[2 * n + i] = vx;
+      q[3 * n + i] = vy;
+      fast = fast || !(vx * vx + vy * vy <= vlim2);
       if (rot) {
         const double aw = tq[i] * iI[i];
         a[5 * n + i] = aw;
         q[5 * n + i] += hh * aw;
       }
     }
+    speeds_checked_ = true;
+    speeds_sane_ = !fast;
     for (const auto& [i, f] : surface_load_) {  // overburden effect (empty when off), as in evaluate()
       a[3 * n + i] -= f * im[i];
       q[3 * n + i] -= hh * f * im[i];
@@ -293,6 +301,7 @@ void Simulation::step() {
     imp0_[2 * b] = s_.body(b)[BIX];
     imp0_[2 * b + 1] = s_.body(b)[BIY];
   }
+  speeds_checked_ = false;  // set by step_verlet's last pass
   if (integ_ == Integrator::RK4) {
     step_rk4();
     primed_ = false;
@@ -306,7 +315,7 @@ void Simulation::step() {
   if (health_every_ > 0) {
     if (steps_ % health_every_ == 0 || steps_ == 1)
       check_health(steps_ % (5L * health_every_) == 0 || steps_ == 1);
-    else if (!velocities_sane(s_, health_.max_step_travel * r_min_ / dt_))
+    else if (!(speeds_checked_ ? speeds_sane_ : velocities_sane(s_, health_.max_step_travel * r_min_ / dt_)))
       check_health(false);
   }
   work_.times.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
