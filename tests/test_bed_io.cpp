@@ -317,6 +317,7 @@ TEST_CASE("Bed import: every input the fuzzer flagged (tests/fuzz/regressions) n
   int files = 0;
   for (const char* fmt : {"lammps", "csv"}) {
     const fs::path dir = fs::path(MOLESIM_SOURCE_DIR) / "tests/fuzz/regressions" / fmt;
+    if (!fs::is_directory(dir)) continue;  // git keeps no empty folder: no finding for this format yet
     for (const auto& e : fs::directory_iterator(dir)) {
       INFO(e.path());
       CHECK(molesim::fuzz::bed_input_ok(slurp(e.path()), std::string(fmt) == "csv"));
