@@ -20,6 +20,7 @@ molesim_test(test_scenario_cli SOURCES test_scenario_cli.cpp LABEL granular)
 molesim_test(test_coupled SOURCES test_coupled.cpp LABEL coupled)
 molesim_test(test_tip_trend SOURCES test_tip_trend.cpp LABEL granular)
 molesim_test(test_effects SOURCES test_effects.cpp LABEL granular)
+molesim_test(test_neighbor SOURCES test_neighbor.cpp LABEL granular)
 molesim_test(test_effects_coupled SOURCES test_effects_coupled.cpp LABEL coupled)
 molesim_test(test_diagnosis SOURCES test_diagnosis.cpp LABEL diagnosis)
 target_link_libraries(test_diagnosis PRIVATE molesim_diagnosis)
@@ -31,3 +32,4 @@ add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapsh
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viz/xdmf_paraview.sh $<TARGET_FILE:molesim>)
 set_tests_properties("XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored" PROPERTIES
                      LABELS viz SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+molesim_test(test_bed_io SOURCES test_bed_io.cpp LABEL granular)
