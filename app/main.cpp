@@ -1,8 +1,12 @@
 // The molesim command.  Thin: parse the command line, load and validate the scenario, call a runner
 // in scenarios/, write summary.json + results.h5 atomically, optionally plot.  Bad input: one line on
 // stderr and exit code 2.
+//
+// Under mpirun/srun the independent runs of a command (tips, per-tip hammer runs) are spread over the
+// ranks (scenarios/spread.hpp, docs/parallel.md); rank 0 alone prints and writes the output.
 #include <CLI/CLI.hpp>
 #include <H5Cpp.h>
+#include <mpi.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -15,12 +19,14 @@
 
 #include "scenarios/bed_io.hpp"
 #include "scenarios/bench.hpp"
+#include "scenarios/codec.hpp"
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/h5.hpp"
 #include "scenarios/hammer.hpp"
 #include "scenarios/impact.hpp"
 #include "scenarios/scenario.hpp"
 #include "scenarios/setup.hpp"
+#include "scenarios/spread.hpp"
 #include "scenarios/tips.hpp"
 #include "scenarios/xdmf.hpp"
 
@@ -154,7 +160,8 @@ void plot(const std::string& dir, const std::string& kind, bool quiet) {
 json base_summary(const Scenario& sc, const std::string& command, const BedInfo& bi) {
   return {{"command", command}, {"scenario_file", sc.origin}, {"bed_file", bi.bed_file}, {"bed_cache", bi.cache_file},
           {"bed_from_cache", bi.from_cache}, {"bed_relax_time_s", bi.relax.time},
-          {"bed_relax_converged", bi.relax.converged}, {"bed_build_wall_s", bi.build_wall_s}};
+          {"bed_relax_converged", bi.relax.converged}, {"bed_build_wall_s", bi.build_wall_s},
+          {"mpi_ranks", spread_size()}};
 }
 
 
@@ -186,10 +193,18 @@ struct Prepared {
   std::chrono::steady_clock::time_point t0;
 };
 
+// Under MPI: every rank loads and validates the scenario (a bad one fails on all ranks alike, before
+// any run); rank 0 alone creates DIR and builds or loads the bed, which it then sends to the others,
+// so that all ranks run on the identical bed whatever their view of the bed cache.
 Prepared prepare(const Common& o) {
-  Prepared p{Scenario::load_file(o.scenario, o.sets), {}, {}, std::chrono::steady_clock::now()};
-  prepare_out(o.out);
-  p.bed = make_bed(p.sc, &p.bed_info, !o.quiet);
+  Prepared p{{}, {}, {}, std::chrono::steady_clock::now()};
+  spread_on_every_rank([&] { p.sc = Scenario::load_file(o.scenario, o.sets); });
+  const auto bed_bytes = spread(1, [&](std::size_t) {
+    prepare_out(o.out);
+    p.bed = make_bed(p.sc, &p.bed_info, !o.quiet);
+    return spread_size() > 1 ? codec::encode(p.bed, p.bed_info) : std::string();
+  });
+  if (!spread_is_root()) codec::decode(bed_bytes[0], p.bed, p.bed_info);
   return p;
 }
 
@@ -234,8 +249,12 @@ int cmd_impact(const Common& o) {
   Prepared p = prepare(o);
   const Scenario& sc = p.sc;
   const ProgressHandle prog = progress_fn(o.quiet, "s");
-  ImpactResult r = run_impact(sc, p.bed, penetrator_body(sc), false, prog.fn);
+  // one run: on rank 0 (spread's task 0); the other ranks only wait
+  ImpactResult r = std::move(spread_map<ImpactResult>(
+      1, [&](std::size_t) { return run_impact(sc, p.bed, penetrator_body(sc), false, prog.fn); },
+      [](const ImpactResult& x) { return codec::encode(x); }, codec::decode_impact)[0]);
   prog.finish();
+  if (!spread_is_root()) return r.incomplete.empty() ? 0 : kExitBlowUp;
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "impact", p.bed_info);
   s["penetration_phase"] = penetration_fit(r);
@@ -263,6 +282,7 @@ int cmd_tips(const Common& o) {
   const ProgressHandle prog = progress_fn(o.quiet, "s", phases);
   TipsResult tr = run_tips(sc, p.bed, prog.fn);
   prog.finish();
+  if (!spread_is_root()) return tr.incomplete.empty() ? 0 : kExitBlowUp;
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "tips", p.bed_info);
   s.update(tr.summary);
@@ -348,12 +368,19 @@ int cmd_hammer(const Common& o) {
     for (const auto& t : tips) phases.push_back(t.name());
   const ProgressHandle prog = progress_fn(o.quiet, "stroke", phases);
   std::string incomplete;
-  for (const auto& t : tips) {
-    runs.push_back(run_hammer(sc, p.bed, t, prog.fn));
-    incomplete = runs.back().incomplete;
-    if (!incomplete.empty()) break;  // stop at once; the runs before it are kept
-  }
+  // the per-tip runs are independent: spread over the MPI ranks, if any (all run; the serial
+  // semantics - stop at the first blow-up, keep the runs before it - are applied to the results)
+  runs = spread_map<HammerResult>(
+      tips.size(), [&](std::size_t i) { return run_hammer(sc, p.bed, tips[i], prog.fn); },
+      [](const HammerResult& x) { return codec::encode(x); }, codec::decode_hammer);
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (!runs[i].incomplete.empty()) {
+      incomplete = runs[i].incomplete;
+      runs.resize(i + 1);
+      break;
+    }
   prog.finish();
+  if (!spread_is_root()) return incomplete.empty() ? 0 : kExitBlowUp;
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "hammer", p.bed_info);
   if (runs.size() == 1) {
@@ -432,6 +459,7 @@ struct BenchOpts {
 };
 
 int cmd_bench(const BenchOpts& b) {
+  if (!spread_is_root()) return 0;  // a throughput measurement of one process: rank 0 only
   prepare_out(b.out);
   BenchOptions o = b.run;
   o.verbose = !b.quiet;
@@ -491,6 +519,7 @@ struct ExportOpts {
 };
 
 int cmd_export_bed(const ExportOpts& e) {
+  if (!spread_is_root()) return 0;  // one file, written by one process
   if (e.bench == !e.scenario.empty())
     throw InputError("export-bed: give either a SCENARIO file or --bench (the bed of molesim bench)");
   if (!e.bench && e.particles_given)
@@ -520,6 +549,35 @@ int cmd_export_bed(const ExportOpts& e) {
                 sc.f("bed.width"), e.format.c_str());
   return 0;
 }
+
+// Launched by mpirun (OpenMPI), or srun/another PMI launcher: only then is MPI initialised, so a
+// plain `molesim` starts fast and needs no launcher.  Finalised when main returns, on every path.
+// MOLESIM_MPI=0 opts out (e.g. molesim started as a subprocess of a program that itself runs under
+// mpirun and so inherits the launcher's variables).
+bool launched_under_mpi() {
+  if (const char* v = std::getenv("MOLESIM_MPI"); v && std::string(v) == "0") return false;
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
+struct MpiSession {
+  bool on = false;
+  MpiSession(int& argc, char**& argv) {
+    if (!launched_under_mpi()) return;
+    int provided = 0;
+    // FUNNELED: OpenMP threads run physics, only the main thread calls MPI (scenarios/spread.cpp)
+    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+    on = true;
+  }
+  ~MpiSession() {
+    if (!on) return;
+    spread_barrier();  // the other ranks sleep while rank 0 writes and plots (MPI_Finalize polls)
+    MPI_Finalize();
+  }
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+};
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -528,8 +586,14 @@ int main(int argc, char** argv) {
   // the runtime loads, so set it and re-execute once unless the user chose one.
   if (!std::getenv("OMP_WAIT_POLICY")) {
     ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
-    ::execv("/proc/self/exe", argv);  // on failure, just continue with the default policy
+    // by its real path, so that ps/top (and mpirun's reports) show "molesim", not "exe"
+    std::error_code ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    ::execv(ec ? "/proc/self/exe" : self.c_str(), argv);  // on failure, just continue with the default policy
   }
+  // After the re-exec (the launcher's environment survives execv), before anything else.
+  MpiSession mpi(argc, argv);
+  const bool root = spread_is_root();
   H5::Exception::dontPrint();  // HDF5 errors are reported once, as one line, by the handlers below
   CLI::App app{"molesim: a planetary mole penetrator in a 2D DEM granular bed"};
   app.require_subcommand(1);
@@ -571,7 +635,12 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (!root) return e.get_exit_code() == 0 ? 0 : 2;  // the same on every rank: rank 0 says it
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (!root) {  // other ranks stay quiet and write nothing
+    for (Common* c : {&impact_o, &tips_o, &hammer_o}) c->quiet = c->no_plot = true;
+    bench_o.quiet = export_o.quiet = true;
   }
   try {
     if (app.got_subcommand("impact")) return cmd_impact(impact_o);
@@ -582,23 +651,28 @@ int main(int argc, char** argv) {
       export_o.particles_given = exp->count("--particles") > 0;
       return cmd_export_bed(export_o);
     }
-    if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
-    if (effects->parsed()) return cmd_effects(effects_json_flag);
-    if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }
+    if (keys->parsed()) { if (root) std::cout << schema_markdown(); return 0; }
+    if (effects->parsed()) return root ? cmd_effects(effects_json_flag) : 0;
+    if (check->parsed()) {
+      const std::string t = Scenario::load_file(check_file, check_sets).to_toml();
+      if (root) std::cout << t;
+      return 0;
+    }
   } catch (const InputError& e) {
-    std::cerr << "molesim: error: " << e.what() << "\n";
+    // spread() re-throws a rank's error on every rank: rank 0 reports it once
+    if (root) std::cerr << "molesim: error: " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "molesim: error: " << e.what() << "\n";
+    if (root) std::cerr << "molesim: error: " << e.what() << "\n";
     return 2;
   } catch (const molesim::granular::BlowUp& e) {  // outside a runner (bed relaxation, bench): nothing to keep
-    std::cerr << "molesim: " << e.what() << " (before any result: nothing written)\n";
+    if (root) std::cerr << "molesim: " << e.what() << " (before any result: nothing written)\n";
     return kExitBlowUp;
   } catch (const H5::Exception& e) {
-    std::cerr << "molesim: HDF5 error: " << e.getDetailMsg() << "\n";
+    if (root) std::cerr << "molesim: HDF5 error: " << e.getDetailMsg() << "\n";
     return 1;
   } catch (const std::exception& e) {
-    std::cerr << "molesim: failed: " << e.what() << "\n";
+    if (root) std::cerr << "molesim: failed: " << e.what() << "\n";
     return 1;
   }
   return 0;

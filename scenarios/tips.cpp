@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "scenarios/codec.hpp"
 #include "scenarios/setup.hpp"
+#include "scenarios/spread.hpp"
 
 namespace molesim::scenarios {
 
@@ -42,12 +44,35 @@ double late_rms(const ImpactResult& r, double t0) {
 
 TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress) {
   TipsResult out;
-  nlohmann::json tips = nlohmann::json::array();
-  for (const auto& [kind, angle] : tip_list(sc)) {
+  // Every run of the study (the tips, then the wall contrast's two bottoms) is independent: one
+  // spread() task each, over the MPI ranks if any (scenarios/spread.hpp), rebuilt here in order.
+  // All runs are computed; a blow-up's serial semantics (stop there, keep the runs before it) are
+  // applied to the results below, so the output is that of the serial loop.
+  const auto list = tip_list(sc);
+  std::vector<Scenario> runs;
+  for (const auto& [kind, angle] : list) {
     Scenario one = sc;
     one.set("penetrator.shape=" + kind);
     if (kind == "cone") one.set_value("penetrator.angle_deg", angle, "tips");
-    ImpactResult r = run_impact(one, bed, penetrator_body(one), false, progress);
+    runs.push_back(std::move(one));
+  }
+  const std::size_t n_tips = runs.size();
+  if (sc.b("tips.wall_contrast"))
+    for (const char* bottom : {"standard", "absorbing"}) {
+      Scenario one = sc;
+      one.set(std::string("bed.bottom=") + bottom);
+      runs.push_back(std::move(one));
+    }
+  std::vector<ImpactResult> results = spread_map<ImpactResult>(
+      runs.size(),
+      [&](std::size_t i) { return run_impact(runs[i], bed, penetrator_body(runs[i]), i >= n_tips, progress); },
+      [](const ImpactResult& r) { return codec::encode(r); }, codec::decode_impact);
+
+  nlohmann::json tips = nlohmann::json::array();
+  for (std::size_t i = 0; i < n_tips; ++i) {
+    const auto& [kind, angle] = list[i];
+    const Scenario& one = runs[i];
+    ImpactResult& r = results[i];
     nlohmann::json j = {{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
                         {"tip_length_m", r.tip_length}, {"mass_kg", penetrator_body(one).mass}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped},
                         {"steps", r.steps}, {"wall_s", r.wall_s}};
@@ -86,10 +111,9 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
   out.incomplete = out.tips.empty() ? "" : out.tips.back().incomplete;
   if (sc.b("tips.wall_contrast") && out.incomplete.empty()) {
     nlohmann::json wc;
+    std::size_t i = n_tips;
     for (const char* bottom : {"standard", "absorbing"}) {
-      Scenario one = sc;
-      one.set(std::string("bed.bottom=") + bottom);
-      ImpactResult r = run_impact(one, bed, penetrator_body(one), true, progress);
+      ImpactResult& r = results[i++];
       // after the penetrator has stopped the probes should be quiet; a reflecting bottom keeps them ringing
       wc[bottom] = {{"final_depth_m", r.final_depth}, {"probe_rms_velocity_after_20ms_mps", late_rms(r, 0.02)}};
       const bool stop = !r.incomplete.empty();
