@@ -28,8 +28,11 @@ def strip(x):  # wall-clock times and the rank count may differ; nothing else
 assert strip(a) == strip(b), "summaries differ"
 print("summary.json identical apart from wall times")
 EOF
-  # only rank 0 writes: no stray temporaries from other ranks
-  [ "$(ls "$work/mpi" | sort | tr '\n' ' ')" = "results.h5 scenario.toml summary.json " ] || fail "unexpected files: $(ls "$work/mpi")"
+  # only rank 0 writes: the same files as the serial run, no stray temporaries from other ranks
+  [ "$(ls "$work/mpi")" = "$(ls "$work/serial")" ] || fail "files differ: $(ls "$work/mpi") vs $(ls "$work/serial")"
+  for f in scenario.toml results.xmf; do
+    [ ! -e "$work/serial/$f" ] || cmp "$work/serial/$f" "$work/mpi/$f" || fail "$f differs"
+  done
   echo "serial and mpirun -np 2 $kind runs identical"
 }
 
