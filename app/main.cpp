@@ -548,6 +548,7 @@ int cmd_export_data(const DataOpts& o) {
   }
   if (o.out.empty() || fs::path(o.out).extension() != ".h5") throw InputError("--out '" + o.out + "': a .h5 file is expected");
   auto d = molesim::diagnosis::synthesize(model, conds, {}, o.noise, o.seed, !o.no_sigma, o.workers, o.sample_every, o.command);
+  if (!spread_is_root()) return 0;  // every rank ran its share; rank 0 writes
   if (!fs::path(o.out).parent_path().empty()) prepare_out(fs::path(o.out).parent_path().string());
   molesim::diagnosis::write_h5(o.out, d);
   std::printf("%zu runs written to %s (noise %.3g m)\n", d.runs.size(), o.out.c_str(), o.noise);
@@ -559,6 +560,7 @@ struct DiagOpts {
   std::vector<std::string> sets;
   bool selfcheck = false, quiet = false, no_plot = false;
   int cases = 10, workers = 0, iterations = 5;
+  std::string twin = "alternate";
   unsigned seed = 1;
   double noise = 1e-4;
 };
@@ -579,7 +581,8 @@ int cmd_diagnose(const DiagOpts& o) {
   dopt.calibrate = split_list(o.calibrate, ',');
   dopt.workers = o.workers;
   dopt.calib_iterations = o.iterations;
-  const bool tty = !o.quiet && ::isatty(2);
+  const bool root = spread_is_root();  // under mpirun every rank runs its share of the model runs
+  const bool tty = root && !o.quiet && ::isatty(2);
   const auto t0 = std::chrono::steady_clock::now();
   if (tty)
     dopt.progress = [t0](const std::string& stage, long done, long total) {
@@ -588,16 +591,18 @@ int cmd_diagnose(const DiagOpts& o) {
     };
   if (o.selfcheck) {
     if (!o.data.empty()) throw InputError("--selfcheck makes its own data: drop --data '" + o.data + "'");
-    prepare_out(o.out);
+    if (root) prepare_out(o.out);
     dg::SelfcheckOptions so;
     so.cases = o.cases;
     so.seed = o.seed;
     so.workers = o.workers;
     so.noise = o.noise;
+    so.twin = o.twin;
     so.effects = dopt.effects;
     so.diagnose = dopt;
-    if (!o.quiet) so.progress = [t0](int k, int n, const std::string& what) { std::fprintf(stderr, "case %d / %d: %s  (%.0f s)\n", k + 1, n, what.c_str(), seconds_since(t0)); };
+    if (root && !o.quiet) so.progress = [t0](int k, int n, const std::string& what) { std::fprintf(stderr, "case %d / %d: %s  (%.0f s)\n", k + 1, n, what.c_str(), seconds_since(t0)); };
     const json s = dg::selfcheck(model, dg::selfcheck_conditions(), so);
+    if (!root) return 0;
     h5::write_text_atomic(o.out + "/selfcheck.json", s.dump(2) + "\n");
     h5::write_text_atomic(o.out + "/selfcheck.md", dg::selfcheck_markdown(s));
     if (!o.quiet)
@@ -608,8 +613,9 @@ int cmd_diagnose(const DiagOpts& o) {
   }
   if (o.data.empty()) throw InputError("diagnose: --data DATA.h5|manifest.toml is required (or --selfcheck)");
   const dg::Dataset data = dg::read_data(o.data);
-  prepare_out(o.out);
+  if (root) prepare_out(o.out);
   const dg::DiagnoseResult r = dg::diagnose(model, data, dopt);
+  if (!root) return 0;
   json j = r.json;
   j["data"] = o.data;
   j["model"] = o.model.empty() ? "<built-in>" : o.model;
@@ -774,6 +780,8 @@ int main(int argc, char** argv) {
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
   diag->add_option("--cases", diag_o.cases, "self-check cases")->check(CLI::Range(1, 10000));
   diag->add_option("--seed", diag_o.seed, "self-check seed");
+  diag->add_option("--twin", diag_o.twin, "self-check: reality differs from the model by another bed seed, another dt, or alternately")
+      ->check(CLI::IsMember({"seed", "dt", "alternate"}));
   diag->add_option("--noise", diag_o.noise, "self-check noise on depth (m)")->check(CLI::Range(0.0, 1.0));
   diag->add_flag("--quiet,-q", diag_o.quiet, "no progress on stderr");
   diag->add_flag("--no-plot", diag_o.no_plot, "do not write PNG plots");

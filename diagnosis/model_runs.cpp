@@ -10,6 +10,9 @@
 #include "scenarios/hammer.hpp"
 #include "scenarios/impact.hpp"
 #include "scenarios/setup.hpp"
+#include "scenarios/spread.hpp"
+
+#include <nlohmann/json.hpp>
 
 namespace molesim::diagnosis {
 
@@ -53,14 +56,14 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& specs, bool tole
     scs.push_back(resolve(s));
     beds.push_back(&bed_for(scs.back()));
   }
-  std::vector<std::string> errors(specs.size());
-  std::vector<Trace> out(specs.size());
-  std::exception_ptr err;
   std::mutex mu;
   long done = 0;
   const auto wall0 = std::chrono::steady_clock::now();
-#pragma omp parallel for schedule(dynamic, 1) num_threads(workers_)
-  for (std::size_t k = 0; k < specs.size(); ++k) {
+  // One task per run, spread over MPI ranks (mpirun -np K molesim diagnose ...) and, in a rank, over
+  // `workers` threads; each simulation on one thread, so the result does not depend on either
+  // (scenarios/spread.hpp).  A trace travels as CBOR.
+  auto task = [&](std::size_t k) -> std::string {
+    nlohmann::json j;
     try {
       Trace tr;
       const Scenario& sc = scs[k];
@@ -82,33 +85,38 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& specs, bool tole
         tr.velocity = r.velocity;
         tr.wall_s = r.wall_s;
       }
-      out[k] = std::move(tr);
-    } catch (const std::invalid_argument& e) {  // InputError derives from runtime_error; invalid_argument from checks
-      if (tolerate) {
-        errors[k] = e.what();
-      } else {
-        std::lock_guard<std::mutex> lk(mu);
-        if (!err) err = std::current_exception();
-      }
+      j = {{"t", tr.t}, {"depth", tr.depth}, {"velocity", tr.velocity}, {"stroke_depth", tr.stroke_depth}, {"wall_s", tr.wall_s}};
+    } catch (const std::invalid_argument& e) {  // a model check that refuses the run
+      if (!tolerate) throw scenarios::InputError(e.what());
+      j = {{"error", e.what()}};
     } catch (const scenarios::InputError& e) {
-      if (tolerate) {
-        errors[k] = e.what();
-      } else {
-        std::lock_guard<std::mutex> lk(mu);
-        if (!err) err = std::current_exception();
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lk(mu);
-      if (!err) err = std::current_exception();
+      if (!tolerate) throw;
+      j = {{"error", e.what()}};
     }
-    std::lock_guard<std::mutex> lk(mu);
-    ++done;
-    if (on_progress) on_progress(runs_ + done, runs_ + static_cast<long>(specs.size()));
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      ++done;
+      if (on_progress) on_progress(runs_ + done, runs_ + static_cast<long>(specs.size()));
+    }
+    const auto bytes = nlohmann::json::to_cbor(j);
+    return std::string(bytes.begin(), bytes.end());
+  };
+  const std::vector<std::string> res = scenarios::spread(specs.size(), task, workers_);
+  std::vector<Trace> out(specs.size());
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    const auto j = nlohmann::json::from_cbor(res[k]);
+    if (j.contains("error")) {
+      out[k].error = j["error"].get<std::string>();
+      continue;
+    }
+    out[k].t = j["t"].get<std::vector<double>>();
+    out[k].depth = j["depth"].get<std::vector<double>>();
+    out[k].velocity = j["velocity"].get<std::vector<double>>();
+    out[k].stroke_depth = j["stroke_depth"].get<std::vector<double>>();
+    out[k].wall_s = j["wall_s"].get<double>();
   }
   runs_ += static_cast<long>(specs.size());
   wall_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  if (err) std::rethrow_exception(err);
-  for (std::size_t k = 0; k < specs.size(); ++k) out[k].error = errors[k];
   return out;
 }
 

@@ -86,7 +86,15 @@ std::string selfcheck_markdown(const json& s) {
   os << "| null false-alarm rate (" << s["n_null_cases"].get<int>() << " null cases) | " << f("null_false_alarm_rate") << " | <= 0.05 |\n";
   os << "| median held-out shrink | " << f("median_heldout_shrink") << " | >= 0.6 |\n";
   os << "| unexplained detection rate (" << s["n_out_of_library_cases"].get<int>() << " out-of-library cases) | " << f("unexplained_detection_rate") << " | |\n";
-  os << "\nWall " << num(s["wall_s"].get<double>(), "%.0f") << " s.\n\n| case | kind | truth | verdict | top | correct | shrink of truth |\n|---|---|---|---|---|---|---|\n";
+  if (s.contains("by_twin"))
+    for (auto it = s["by_twin"].begin(); it != s["by_twin"].end(); ++it) {
+      const json& b = it.value();
+      os << "\nReality on " << (it.key() == "bed.seed" ? "another packing (bed.seed)" : "the same packing with another dt") << ": top-1 "
+         << (b["top1_accuracy"].is_null() ? std::string("-") : num(b["top1_accuracy"].get<double>(), "%.2f")) << " of " << b["effect_cases"].get<int>()
+         << " effect cases, null false alarms " << (b["null_false_alarm_rate"].is_null() ? std::string("-") : num(b["null_false_alarm_rate"].get<double>(), "%.2f"))
+         << " of " << b["null_cases"].get<int>() << ".";
+    }
+  os << "\n\nWall " << num(s["wall_s"].get<double>(), "%.0f") << " s.\n\n| case | kind | truth | verdict | top | correct | shrink of truth |\n|---|---|---|---|---|---|---|\n";
   for (const auto& c : s["cases"]) {
     const json& t = c["truth"]["effect"];
     if (c.contains("skipped")) {

@@ -164,7 +164,8 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     ks << "material.k=" << model.f("material.k") * kfac;
     truth.push_back(ks.str());
     std::string twin;
-    if (k % 2 == 0) {
+    const bool other_bed = opt.twin == "seed" || (opt.twin == "alternate" && k % 2 == 0);
+    if (other_bed) {
       twin = "bed.seed=" + std::to_string(model.i("bed.seed") + 100 + k);
     } else {
       std::ostringstream ds;
@@ -218,6 +219,19 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
                {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     cases.push_back(cj);
   }
+  // the same scores split by how reality differed from the model (another packing, or the same
+  // packing with another time step): the bed-to-bed scatter is the floor of the first kind only
+  json by_twin;
+  for (const char* kind_of_twin : {"bed.seed", "run.dt"}) {
+    int ne = 0, ok = 0, nn = 0, na = 0;
+    for (const auto& c : cases) {
+      if (c.contains("skipped") || c["truth"]["twin_difference"].get<std::string>().rfind(kind_of_twin, 0) != 0) continue;
+      if (c["kind"] == "effect") { ++ne; ok += c["correct"].get<bool>(); }
+      if (c["kind"] == "null") { ++nn; na += !c["correct"].get<bool>(); }
+    }
+    by_twin[kind_of_twin] = {{"effect_cases", ne}, {"top1_accuracy", ne ? json(double(ok) / ne) : json(nullptr)},
+                             {"null_cases", nn}, {"null_false_alarm_rate", nn ? json(double(na) / nn) : json(nullptr)}};
+  }
   std::sort(shrinks.begin(), shrinks.end());
   const double med = shrinks.empty() ? 0.0 : (shrinks.size() % 2 ? shrinks[shrinks.size() / 2] : 0.5 * (shrinks[shrinks.size() / 2 - 1] + shrinks[shrinks.size() / 2]));
   auto rate = [](int a, int b) { return b > 0 ? json(static_cast<double>(a) / b) : json(nullptr); };
@@ -225,6 +239,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
           {"top1_accuracy", rate(n_eff_ok, n_eff)}, {"null_false_alarm_rate", rate(n_null_alarm, n_null)},
           {"median_heldout_shrink", shrinks.empty() ? json(nullptr) : json(med)},
           {"unexplained_detection_rate", rate(n_ool_ok, n_ool)}, {"noise_sigma_m", opt.noise}, {"seed", opt.seed},
+          {"twin", opt.twin}, {"by_twin", by_twin},
           {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count()},
           {"targets", {{"top1_accuracy", ">= 0.85"}, {"null_false_alarm_rate", "<= 0.05"}, {"median_heldout_shrink", ">= 0.6"}}}};
 }

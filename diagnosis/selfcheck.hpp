@@ -33,6 +33,7 @@ struct SelfcheckOptions {
   double noise = 1e-4;                 // m
   std::vector<std::string> effects;    // library given to the diagnosis (empty: all)
   std::vector<std::string> truths;     // effects the cases draw from (empty: the library)
+  std::string twin = "alternate";      // how reality differs from the model: seed | dt | alternate
   DiagnoseOptions diagnose;
   std::function<void(int k, int n, const std::string& what)> progress;
 };
