@@ -556,7 +556,7 @@ int cmd_export_data(const DataOpts& o) {
 }
 
 struct DiagOpts {
-  std::string model, data, out, effects, calibrate = "material.k,material.mu";
+  std::string model, data, out, effects, truths, calibrate = "material.k,material.mu";
   std::vector<std::string> sets;
   bool selfcheck = false, quiet = false, no_plot = false;
   int cases = 10, workers = 0, iterations = 5;
@@ -599,6 +599,9 @@ int cmd_diagnose(const DiagOpts& o) {
     so.noise = o.noise;
     so.twin = o.twin;
     so.effects = dopt.effects;
+    so.truths = split_list(o.truths, ',');
+    for (const auto& e : so.truths)
+      if (!find_effect(e)) throw InputError("--truths '" + e + "': unknown effect");
     so.diagnose = dopt;
     if (root && !o.quiet) so.progress = [t0](int k, int n, const std::string& what) { std::fprintf(stderr, "case %d / %d: %s  (%.0f s)\n", k + 1, n, what.c_str(), seconds_since(t0)); };
     const json s = dg::selfcheck(model, dg::selfcheck_conditions(), so);
@@ -778,6 +781,7 @@ int main(int argc, char** argv) {
   diag->add_option("--workers", diag_o.workers, "concurrent model runs (0 = all cores)")->check(CLI::Range(0, 256));
   diag->add_option("--out", diag_o.out, "output directory")->required();
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
+  diag->add_option("--truths", diag_o.truths, "self-check: effects the hidden truths are drawn from, comma separated (default: the library)");
   diag->add_option("--cases", diag_o.cases, "self-check cases")->check(CLI::Range(1, 10000));
   diag->add_option("--seed", diag_o.seed, "self-check seed");
   diag->add_option("--twin", diag_o.twin, "self-check: reality differs from the model by another bed seed, another dt, or alternately")

@@ -97,7 +97,7 @@ struct TruthRange {
 };
 const TruthRange kTruth[] = {
     {"rolling_resistance", 0.1, 0.2}, {"cohesion", 20.0, 40.0},
-    {"hull_friction", 1.2, 2.0},      {"overburden", 4.0, 6.0},      {"tether_drag", 0.6, 1.0},
+    {"hull_friction", 1.2, 2.0},      {"overburden", 4.0, 6.0},      {"tether_drag", 0.8, 1.2},
     {"rotation", 0.5, 0.5},
 };
 

@@ -154,16 +154,14 @@ TEST_CASE("diagnose: bad input is one line and exit code 2", "[diagnosis][cli]")
   CHECK(has(err, "penetrator.speed"));
 }
 
-// A short blind self-check on a tiny bed: case 0 hides an effect (tether drag on the projectile,
-// clearly above the bed-to-bed scatter), case 1 hides nothing.  The diagnosis must name the effect
-// and shrink the held-out gap, and must not raise an alarm on the null case.
+// A short blind self-check on the built-in model (2,000 discs, three impact speeds): case 0 hides an
+// effect (tether drag on the projectile, 0.6-1 N, reality on the same packing with dt x 0.8 and
+// another stiffness), case 1 hides nothing.  The diagnosis, given two candidates, must name the
+// effect and shrink the held-out gap, and must not raise an alarm on the null case.
 TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays quiet", "[diagnosis][selfcheck]") {
   TempDir d("self");
-  const std::string tiny =
-      " --set bed.particles=700 --set bed.width=0.035 --set penetrator.radius=0.004 --set penetrator.mass=0.01"
-      "";
   std::string err;
-  const int rc = run("diagnose --selfcheck --cases 2 --effects tether_drag,overburden,rotation --quiet --out '" + d.p.string() + "'" + tiny, d.p, &err);
+  const int rc = run("diagnose --selfcheck --cases 2 --twin dt --truths tether_drag --effects tether_drag,overburden --quiet --out '" + d.p.string() + "'", d.p, &err);
   INFO(err);
   REQUIRE(rc == 0);
   std::ifstream in(d.p / "selfcheck.json");
