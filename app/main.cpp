@@ -15,6 +15,7 @@
 
 #include "scenarios/bed_io.hpp"
 #include "scenarios/bench.hpp"
+#include "scenarios/checkpoint.hpp"
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/h5.hpp"
 #include "scenarios/hammer.hpp"
@@ -178,18 +179,46 @@ json penetration_fit(const ImpactResult& r) {
   return {{"from_s", t0}, {"to_s", t1}, {"deceleration_mps2", -slope}, {"r_squared", vv > 0 ? cov * cov / (vt * vv) : 1.0}};
 }
 
-// What every run command does first: load and validate the scenario, create DIR, build or load the bed.
+// What every run command does first: load and validate the scenario, create DIR, build or load the
+// bed, and (run.checkpoint_every > 0) start the checkpoints; or, for `molesim resume DIR`, all of it
+// from DIR's checkpoint manifest.
 struct Prepared {
   Scenario sc;
   molesim::granular::BedState bed;
   BedInfo bed_info;
   std::chrono::steady_clock::time_point t0;
+  std::unique_ptr<Checkpoints> ck;  // null: checkpoints off
 };
 
-Prepared prepare(const Common& o) {
-  Prepared p{Scenario::load_file(o.scenario, o.sets), {}, {}, std::chrono::steady_clock::now()};
+Prepared prepare(const Common& o, const std::string& command) {
+  Prepared p{Scenario::load_file(o.scenario, o.sets), {}, {}, std::chrono::steady_clock::now(), nullptr};
   prepare_out(o.out);
+  h5::remove_stale_temporaries(o.out);
+  // summary.json marks a finished run (see `molesim resume`): an earlier run's must not outlive this start
+  std::error_code ec;
+  fs::remove(o.out + "/summary.json", ec);
+  h5::write_text_atomic(o.out + "/scenario.toml", p.sc.to_toml());
   p.bed = make_bed(p.sc, &p.bed_info, !o.quiet);
+  if (p.sc.f("run.checkpoint_every") > 0.0)
+    p.ck = Checkpoints::start(o.out, p.sc.f("run.checkpoint_every"),
+                              Manifest{command, p.sc.to_toml(), p.sc.origin, threads(p.sc), p.bed_info, p.bed});
+  return p;
+}
+
+Prepared prepare_resume(const std::string& dir, std::string& command) {
+  Prepared p{Scenario::defaults(), {}, {}, std::chrono::steady_clock::now(), Checkpoints::open(dir)};
+  h5::remove_stale_temporaries(dir);
+  h5::remove_stale_temporaries(Checkpoints::dir_of(dir));
+  const Manifest& m = p.ck->manifest();
+  p.sc = Scenario::from_string(m.scenario, {}, m.origin);
+  p.bed = m.bed;
+  p.bed_info = m.bed_info;
+  command = m.command;
+  // bit-for-bit continuation needs the original thread count (the force sums are per-thread partial sums)
+  set_default_threads(m.threads);
+  if (threads(p.sc) != m.threads)
+    throw InputError("resume '" + dir + "': run.threads = " + std::to_string(p.sc.i("run.threads")) + " gives " +
+                     std::to_string(threads(p.sc)) + " threads; allowed: the original run's " + std::to_string(m.threads));
   return p;
 }
 
@@ -218,8 +247,8 @@ void write_outputs(const Common& o, const Scenario& sc, const std::string& comma
     std::error_code ec;
     fs::remove(o.out + "/results.xmf", ec);
   }
-  h5::write_text_atomic(o.out + "/summary.json", summary.dump(2) + "\n");
   h5::write_text_atomic(o.out + "/scenario.toml", sc.to_toml());
+  h5::write_text_atomic(o.out + "/summary.json", summary.dump(2) + "\n");  // last: it marks the run finished
 }
 
 // Exit code of a run stopped by a blow-up (docs/hdf5.md, README): its results are written, marked.
@@ -230,11 +259,10 @@ int blow_up_exit(const Common& o, const std::string& incomplete) {
   return kExitBlowUp;
 }
 
-int cmd_impact(const Common& o) {
-  Prepared p = prepare(o);
+int cmd_impact(const Common& o, Prepared p) {
   const Scenario& sc = p.sc;
   const ProgressHandle prog = progress_fn(o.quiet, "s");
-  ImpactResult r = run_impact(sc, p.bed, penetrator_body(sc), false, prog.fn);
+  ImpactResult r = run_impact(sc, p.bed, penetrator_body(sc), false, prog.fn, slot_of(p.ck.get(), 0));
   prog.finish();
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "impact", p.bed_info);
@@ -243,6 +271,7 @@ int cmd_impact(const Common& o) {
             {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps},
             {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});
   write_outputs(o, sc, "impact", [&](H5::Group& root) { write_impact(root, r); }, s, r.incomplete);
+  if (p.ck) p.ck->finish();  // also after a blow-up: a resume would only repeat it
   if (!r.incomplete.empty()) {
     if (sc.b("run.plot") && !o.no_plot) plot(o.out, "impact", true);
     return blow_up_exit(o, r.incomplete);
@@ -254,14 +283,13 @@ int cmd_impact(const Common& o) {
   return 0;
 }
 
-int cmd_tips(const Common& o) {
-  Prepared p = prepare(o);
+int cmd_tips(const Common& o, Prepared p) {
   const Scenario& sc = p.sc;
   std::vector<std::string> phases;
   for (const auto& [kind, angle] : tip_list(sc)) phases.push_back(kind == "cone" ? "cone" + std::to_string(std::lround(angle)) : kind);
   if (sc.b("tips.wall_contrast")) phases.insert(phases.end(), {"standard wall", "absorbing wall"});
   const ProgressHandle prog = progress_fn(o.quiet, "s", phases);
-  TipsResult tr = run_tips(sc, p.bed, prog.fn);
+  TipsResult tr = run_tips(sc, p.bed, prog.fn, p.ck.get());
   prog.finish();
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "tips", p.bed_info);
@@ -282,6 +310,7 @@ int cmd_tips(const Common& o) {
       }
     }
   }, s, tr.incomplete);
+  if (p.ck) p.ck->finish();
   if (!tr.incomplete.empty()) {
     if (sc.b("run.plot") && !o.no_plot) plot(o.out, "tips", true);
     return blow_up_exit(o, tr.incomplete);
@@ -328,8 +357,7 @@ json hammer_json(const HammerResult& r) {
   return j;
 }
 
-int cmd_hammer(const Common& o) {
-  Prepared p = prepare(o);
+int cmd_hammer(const Common& o, Prepared p) {
   const Scenario& sc = p.sc;
   std::vector<HammerResult> runs;
   std::vector<mole::TipSpec> tips;
@@ -348,8 +376,8 @@ int cmd_hammer(const Common& o) {
     for (const auto& t : tips) phases.push_back(t.name());
   const ProgressHandle prog = progress_fn(o.quiet, "stroke", phases);
   std::string incomplete;
-  for (const auto& t : tips) {
-    runs.push_back(run_hammer(sc, p.bed, t, prog.fn));
+  for (std::size_t k = 0; k < tips.size(); ++k) {
+    runs.push_back(run_hammer(sc, p.bed, tips[k], prog.fn, slot_of(p.ck.get(), k, tips.size() > 1)));
     incomplete = runs.back().incomplete;
     if (!incomplete.empty()) break;  // stop at once; the runs before it are kept
   }
@@ -408,6 +436,7 @@ int cmd_hammer(const Common& o) {
       write_hammer(g, r);
     }
   }, s, incomplete);
+  if (p.ck) p.ck->finish();
   if (!incomplete.empty()) {
     if (sc.b("run.plot") && !o.no_plot) plot(o.out, "hammer", true);
     return blow_up_exit(o, incomplete);
@@ -559,6 +588,12 @@ int main(int argc, char** argv) {
   exp->add_option("--scenario-out", export_o.scenario_out, "also write the resolved scenario (TOML) here");
   exp->add_flag("--with-penetrator", export_o.with_penetrator, "append the scenario's disc projectile, placed as for an impact, as one more atom type (LAMMPS only)");
   exp->add_flag("--quiet,-q", export_o.quiet);
+  auto* resume = app.add_subcommand("resume", "continue a killed impact/tips/hammer run from DIR's last checkpoint");
+  std::string resume_dir;
+  Common resume_o;
+  resume->add_option("dir", resume_dir, "the --out directory of the run")->required();
+  resume->add_flag("--quiet,-q", resume_o.quiet, "no progress on stderr");
+  resume->add_flag("--no-plot", resume_o.no_plot, "do not write PNG plots");
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
   auto* effects = app.add_subcommand("effects", "list the candidate physics effects and their parameters");
   bool effects_json_flag = false;
@@ -574,9 +609,20 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
-    if (app.got_subcommand("impact")) return cmd_impact(impact_o);
-    if (app.got_subcommand("tips")) return cmd_tips(tips_o);
-    if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o);
+    if (app.got_subcommand("impact")) return cmd_impact(impact_o, prepare(impact_o, "impact"));
+    if (app.got_subcommand("tips")) return cmd_tips(tips_o, prepare(tips_o, "tips"));
+    if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o, prepare(hammer_o, "hammer"));
+    if (resume->parsed()) {
+      std::string command;
+      Prepared p = prepare_resume(resume_dir, command);
+      resume_o.out = resume_dir;
+      resume_o.scenario = p.sc.origin;
+      if (!resume_o.quiet) std::cerr << "molesim: resuming the " << command << " run in " << resume_dir << "\n";
+      if (command == "impact") return cmd_impact(resume_o, std::move(p));
+      if (command == "tips") return cmd_tips(resume_o, std::move(p));
+      if (command == "hammer") return cmd_hammer(resume_o, std::move(p));
+      throw InputError("resume '" + resume_dir + "': checkpoint of command '" + command + "'; allowed: impact, tips, hammer");
+    }
     if (bench->parsed()) return cmd_bench(bench_o);
     if (exp->parsed()) {
       export_o.particles_given = exp->count("--particles") > 0;

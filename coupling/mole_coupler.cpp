@@ -42,6 +42,9 @@ MoleCoupler::MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::Mo
   y_ref_ = bed_.state().body(casing_)[granular::BY];
 }
 
+MoleCoupler::MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole, double y_ref)
+    : bed_(bed), casing_(casing), mole_(mole), y_ref_(y_ref) {}
+
 void MoleCoupler::sync(const mole::MoleState& ms) {
   double* bq = bed_.state().body(casing_);
   bq[granular::BY] = y_ref_ - ms.z_c;

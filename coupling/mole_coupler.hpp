@@ -50,6 +50,8 @@ class MoleCoupler {
   // `casing` is the index of the casing body in the bed (motion must be Prescribed).  The current
   // casing position defines z_c = 0.
   MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole);
+  // The same with z_c = 0 at bed height y_ref (a resumed run: the casing has moved since the start).
+  MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole, double y_ref);
   // One coupled step of the bed's dt.  Returns the bed force on the casing along +z (N, slice).
   // f_extra (N, slice, +z) is a further external force on the casing held over the step with the
   // bed force (the tether_drag effect); the mole books its work with the bed's in W_ext.
@@ -59,6 +61,7 @@ class MoleCoupler {
   double last_force() const { return f_last_; }
   double bed_work() const;  // J, work of the grains on the casing so far (bed-side accumulator)
   double y_of(double z_c) const { return y_ref_ - z_c; }
+  double y_ref() const { return y_ref_; }
 
  private:
   granular::Simulation& bed_;

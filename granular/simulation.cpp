@@ -405,4 +405,24 @@ double Simulation::elastic_energy() {
   return granular::elastic_energy(model_, bodies_, s_, s_.q.data(), nl_, work_);
 }
 
+Simulation::Memory Simulation::memory() const {
+  Memory m{nl_, work_, acc_, last_mean_force_, surface_load_, need_rebuild_, primed_, steps_};
+  m.work.buf.clear();
+  return m;
+}
+
+void Simulation::restore(Memory m) {
+  const int threads = work_.threads;
+  nl_ = std::move(m.nl);
+  work_ = std::move(m.work);
+  work_.threads = threads;
+  work_.buf.assign(static_cast<std::size_t>(threads) * 3 * s_.n, 0.0);  // scratch, zeroed per evaluation
+  acc_ = std::move(m.acc);
+  last_mean_force_ = std::move(m.last_mean_force);
+  surface_load_ = std::move(m.surface_load);
+  need_rebuild_ = m.need_rebuild;
+  primed_ = m.primed;
+  steps_ = m.steps;
+}
+
 }  // namespace molesim::granular

@@ -60,6 +60,24 @@ class Simulation {
   // Overburden effect: (disc index, downward force N) of the current surface discs.
   const std::vector<std::pair<std::uint32_t, double>>& surface_load() const { return surface_load_; }
 
+  // The simulation's memory from one step to the next besides BedState: the neighbour list (its pair
+  // order fixes the order of the force sums), the force work arrays, Verlet's derivative of the last
+  // evaluation (taken with the half-step velocities, so it cannot be recomputed from the state) and
+  // the counters.  A checkpoint stores it with the BedState (scenarios/checkpoint.cpp) so that a
+  // resumed run continues bit for bit.  A new member that carries state across steps belongs here.
+  struct Memory {
+    NeighborList nl;
+    ForceWork work;  // work.buf is scratch and not kept
+    std::vector<double> acc;
+    std::vector<Vec2> last_mean_force;
+    std::vector<std::pair<std::uint32_t, double>> surface_load;  // overburden effect, from the last rebuild
+    bool need_rebuild = true, primed = false;
+    long steps = 0;
+  };
+  Memory memory() const;
+  // Restore after the BedState has been restored (same model, bodies and thread count).
+  void restore(Memory m);
+
  private:
   // max_disp: largest disc displacement since the last build when the caller already knows it
   // (the Verlet drift computes it on the fly), < 0 to compute it here.

@@ -3,6 +3,7 @@ add_library(molesim_scenarios
   scenario.cpp
   h5.cpp
   xdmf.cpp
+  checkpoint.cpp
   setup.cpp
   impact.cpp
   tips.cpp

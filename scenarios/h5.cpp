@@ -1,6 +1,9 @@
 #include "scenarios/h5.hpp"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <cstdio>
 #include <filesystem>
@@ -100,13 +103,36 @@ AtomicH5::~AtomicH5() {
 
 void write_text_atomic(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  bool ok = false;
   {
     std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
-    out << text;
-    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
+    if (out) {
+      out << text;
+      out.flush();
+      ok = static_cast<bool>(out);
+    }
+  }
+  if (!ok) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error("cannot write '" + tmp + "'");
   }
   std::filesystem::rename(tmp, path);
+}
+
+void remove_stale_temporaries(const std::string& dir) {
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    const auto at = name.rfind(".tmp-");
+    if (at == std::string::npos || at + 5 >= name.size()) continue;
+    const std::string pid = name.substr(at + 5);
+    if (pid.find_first_not_of("0123456789") != std::string::npos || pid.size() > 9) continue;
+    const pid_t p = static_cast<pid_t>(std::stol(pid));
+    if (p == ::getpid() || (::kill(p, 0) == 0 || errno == EPERM)) continue;  // its writer is alive
+    std::error_code ec2;
+    std::filesystem::remove(e.path(), ec2);
+  }
 }
 
 }  // namespace molesim::scenarios::h5

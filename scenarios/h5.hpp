@@ -36,5 +36,7 @@ class AtomicH5 {
 
 // Write a text file atomically (temporary + rename).
 void write_text_atomic(const std::string& path, const std::string& text);
+// Remove the temporaries ("<name>.tmp-<pid>") that killed processes left in `dir`.
+void remove_stale_temporaries(const std::string& dir);
 
 }  // namespace molesim::scenarios::h5

@@ -7,6 +7,7 @@
 #include "coupling/mole_coupler.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/deposition.hpp"
+#include "scenarios/checkpoint.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {
@@ -49,9 +50,11 @@ mole::TipSpec mole_tip(const Scenario& sc) {
   return tip_spec(sc, sc.s("mole.tip"), sc.f("mole.tip_angle_deg"), sc.f("mole.diameter"));
 }
 
-HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip, const Progress& progress) {
-  const auto wall0 = std::chrono::steady_clock::now();
+HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip, const Progress& progress,
+                        Slot* ck) {
+  auto wall0 = std::chrono::steady_clock::now();
   HammerResult res;
+  if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { io(a, res); })) return res;
   res.name = tip.name();
   res.angle_deg = tip.kind == mole::TipKind::Cone ? tip.angle_deg : std::numeric_limits<double>::quiet_NaN();
   try {
@@ -106,7 +109,33 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   mm /= static_cast<double>(s.n);
   mr /= static_cast<double>(s.n);
   const double ke_rest = sc.f("hammer.rest_tolerance") * mm * model.gravity * mr * static_cast<double>(s.n);
-  {
+  // Checkpoint at a stroke boundary: bed, simulation memory, mole state and the results so far.
+  mole::MoleState ms;
+  double depth_prev = sc.f("mole.initial_depth");
+  long step_count = 0, st_next = 1;
+  double y_ref = s.body(b)[granular::BY];  // z_c = 0 (the casing is held fixed while the grains settle)
+  auto state_io = [&](Archive& a) {
+    Archive st = a.sub("bed_state");
+    io(st, s);
+    granular::Simulation::Memory mem;
+    if (a.saving()) mem = sim.memory();
+    Archive ma = a.sub("memory");
+    io(ma, mem);
+    if (!a.saving()) sim.restore(std::move(mem));
+    Archive ra = a.sub("result");
+    io(ra, res);
+    Archive mo = a.sub("mole");
+    io(mo, ms);
+    a("depth_prev", depth_prev);
+    a("step_count", step_count);
+    a("next_stroke", st_next);
+    a("y_ref", y_ref);
+    double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    a("wall_s", wall);
+    if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
+  };
+  const bool resumed = ck && ck->load("state", state_io);
+  if (!resumed) {
     // settle with the standard wall's static reaction frozen into the absorbing wall
     if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
     const long nset = std::lround(sc.f("mole.settle_time") / sim.dt());
@@ -124,20 +153,18 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         if (quiet > sc.f("hammer.rest_window")) break;
       }
     }
+    y_ref = s.body(b)[granular::BY];
   }
 
   mole::MoleIntegrator mole(ps);
   const mole::MoleGeometry geom = mole::geometry(ps);
-  mole::MoleState ms;
-  coupling::MoleCoupler coupler(sim, b, mole);
+  coupling::MoleCoupler coupler(sim, b, mole, y_ref);
   res.initial_depth = sc.f("mole.initial_depth");
   const double dt = sim.dt();
   const long sample_every = std::max(1L, std::lround(sc.f("hammer.sample_every") / dt));
   const long nstrokes = sc.i("hammer.strokes");
   const double t_max = sc.f("hammer.stroke_max_time"), t_min = sc.f("hammer.min_stroke_time");
   const double v_rest = sc.f("hammer.rest_speed"), w_rest = sc.f("hammer.rest_window");
-  double depth_prev = res.initial_depth;
-  long step_count = 0;
   // tether_drag effect: F_d = -F f tanh(v_c / v_reg) on the casing (+z down; f the slice factor, as
   // for mole.tether_force), from the casing velocity at the start of each coupled step and held over
   // it with the bed force (the coupling's zero-order hold; stable as dt F / (m_c v_reg) = 0.05 << 2).
@@ -149,8 +176,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
                      std::to_string(sim.dt() * drag_f / (2.0 * ps.m_casing)) + " m/s");
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
   const long snap_every = sc.i("hammer.snapshot_every");
-  if (snap_every > 0) res.snapshots.push_back(take_snapshot(sim, b));
-  for (long st = 1; st <= nstrokes; ++st) {
+  if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(sim, b));
+  for (long st = st_next; st <= nstrokes; ++st) {
+    if (ck && ck->due()) {
+      st_next = st;
+      ck->save(state_io);
+    }
     ms.t = 0.0;
     mole.start_stroke(ms);
     coupler.sync(ms);
@@ -234,6 +265,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   res.mean_progress = res.strokes.empty() ? 0.0 : (res.final_depth - res.initial_depth) / static_cast<double>(res.strokes.size());
   res.steps = step_count;
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (ck) ck->save_result([&](Archive& a) { io(a, res); });
   return res;
 }
 

@@ -52,8 +52,10 @@ struct HammerResult {
 
 // The bed for the mole (same cache as the impact beds).  A blow-up stops the run at once: the strokes
 // completed before it and the series up to it are kept, `incomplete` says why.
+// With a checkpoint slot: continues from its state (or returns its stored result); checkpoints at
+// stroke boundaries when due (there CVODE restarts anyway, so the mole's state is the MoleState).
 HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
-                        const Progress& progress = {});
+                        const Progress& progress = {}, Slot* ck = nullptr);
 mole::TipSpec mole_tip(const Scenario& sc);
 void write_hammer(H5::Group& g, const HammerResult& r);
 

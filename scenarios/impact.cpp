@@ -6,6 +6,7 @@
 
 #include "granular/simulation.hpp"
 #include "mole/tip.hpp"
+#include "scenarios/checkpoint.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {
@@ -43,9 +44,10 @@ Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
 }
 
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
-                        bool with_probes, const Progress& progress) {
-  const auto wall0 = std::chrono::steady_clock::now();
+                        bool with_probes, const Progress& progress, Slot* ck) {
+  auto wall0 = std::chrono::steady_clock::now();
   ImpactResult res;
+  if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { io(a, res); })) return res;
   res.name = body.name;
   res.particles = bed.n;
   res.angle_deg = std::numeric_limits<double>::quiet_NaN();
@@ -117,6 +119,27 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   };
   record();
   long k = 0;
+  // Checkpoint: everything the loop below continues from (scenarios/checkpoint.hpp).  The set-up
+  // above is repeated on resume (it is cheap and deterministic); its results are then overwritten.
+  auto state_io = [&](Archive& a) {
+    Archive st = a.sub("bed_state");
+    io(st, s);
+    granular::Simulation::Memory mem;
+    if (a.saving()) mem = sim.memory();
+    Archive ma = a.sub("memory");
+    io(ma, mem);
+    if (!a.saving()) sim.restore(std::move(mem));
+    Archive ra = a.sub("result");
+    io(ra, res);
+    a("probe_ids", probe_ids);
+    a("k", k);
+    a("next_snap", next_snap);
+    a("rest_since", rest_since);
+    double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    a("wall_s", wall);
+    if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
+  };
+  if (ck) ck->load("state", state_io);
   while (s.t < t_end - 0.5 * dt) {
     if (s.t >= next_snap - 0.5 * dt) {
       res.snapshots.push_back(take_snapshot(sim, b));
@@ -144,6 +167,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
       rest_since = -1.0;
     }
     if (progress && k % 200 == 0) progress(s.t, t_end, k);
+    if (ck && k % 64 == 0 && ck->due()) ck->save(state_io);
   }
   if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
     if (k % sample_every != 0) record();
@@ -166,6 +190,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   res.max_depth = *std::max_element(res.depth.begin(), res.depth.end());
   res.steps = sim.steps();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (ck) ck->save_result([&](Archive& a) { io(a, res); });
   return res;
 }
 

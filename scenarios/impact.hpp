@@ -45,10 +45,14 @@ struct ImpactResult {
 };
 
 
+class Slot;  // scenarios/checkpoint.hpp
+
 // Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
 // A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
+// With a checkpoint slot: continues from its state (or returns its stored result) and checkpoints
+// when due.  A new member of ImpactResult must also go into io(ImpactResult) (checkpoint.cpp).
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
-                        bool with_probes, const Progress& progress = {});
+                        bool with_probes, const Progress& progress = {}, Slot* ck = nullptr);
 
 // HDF5: /<prefix>trajectory/{t,depth,velocity,force,tip_depth}, /<prefix>snapshots/<k>/..., attrs.
 void write_impact(H5::Group& g, const ImpactResult& r);

@@ -86,6 +86,10 @@ granular::Integrator integrator(const Scenario& sc) {
   return sc.s("run.integrator") == "verlet" ? granular::Integrator::Verlet : granular::Integrator::RK4;
 }
 
+void set_default_threads(int n) {
+  if (n > 0) omp_set_num_threads(n);
+}
+
 int threads(const Scenario& sc) {
   const long t = sc.i("run.threads");
   return t > 0 ? static_cast<int>(t) : omp_get_max_threads();

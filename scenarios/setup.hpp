@@ -19,6 +19,8 @@ double mean_disc_mass(const Scenario& sc);  // kg, number-weighted over the two 
 granular::DepositionParams deposition_params(const Scenario& sc);
 granular::Integrator integrator(const Scenario& sc);
 int threads(const Scenario& sc);
+// The thread count run.threads = 0 stands for (a resumed run keeps its original count).
+void set_default_threads(int n);
 mole::TipSpec tip_spec(const Scenario& sc);  // of [penetrator]
 // A tip of the given shape/angle/width with the [penetrator] ogive parameters.
 mole::TipSpec tip_spec(const Scenario& sc, const std::string& shape, double angle_deg, double base_width);

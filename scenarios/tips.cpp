@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "scenarios/checkpoint.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {
@@ -40,14 +41,15 @@ double late_rms(const ImpactResult& r, double t0) {
 }
 }  // namespace
 
-TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress) {
+TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress, Checkpoints* ck) {
   TipsResult out;
+  std::size_t run_index = 0;
   nlohmann::json tips = nlohmann::json::array();
   for (const auto& [kind, angle] : tip_list(sc)) {
     Scenario one = sc;
     one.set("penetrator.shape=" + kind);
     if (kind == "cone") one.set_value("penetrator.angle_deg", angle, "tips");
-    ImpactResult r = run_impact(one, bed, penetrator_body(one), false, progress);
+    ImpactResult r = run_impact(one, bed, penetrator_body(one), false, progress, slot_of(ck, run_index++, true));
     nlohmann::json j = {{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
                         {"tip_length_m", r.tip_length}, {"mass_kg", penetrator_body(one).mass}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped},
                         {"steps", r.steps}, {"wall_s", r.wall_s}};
@@ -89,7 +91,7 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
     for (const char* bottom : {"standard", "absorbing"}) {
       Scenario one = sc;
       one.set(std::string("bed.bottom=") + bottom);
-      ImpactResult r = run_impact(one, bed, penetrator_body(one), true, progress);
+      ImpactResult r = run_impact(one, bed, penetrator_body(one), true, progress, slot_of(ck, run_index++, true));
       // after the penetrator has stopped the probes should be quiet; a reflecting bottom keeps them ringing
       wc[bottom] = {{"final_depth_m", r.final_depth}, {"probe_rms_velocity_after_20ms_mps", late_rms(r, 0.02)}};
       const bool stop = !r.incomplete.empty();

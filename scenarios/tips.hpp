@@ -19,6 +19,8 @@ struct TipsResult {
 
 // The tip list of the study: cones of tips.angles_deg, plus (tips.ogive) the 25 deg cone and the ogive.
 std::vector<std::pair<std::string, double>> tip_list(const Scenario& sc);
-TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress = {});
+class Checkpoints;  // scenarios/checkpoint.hpp: run k of the study (tips, then wall contrast) is slot k
+TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress = {},
+                    Checkpoints* ck = nullptr);
 
 }  // namespace molesim::scenarios

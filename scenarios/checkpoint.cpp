@@ -1,0 +1,423 @@
+#include "scenarios/checkpoint.hpp"
+
+#include <filesystem>
+
+#include "scenarios/h5.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace fs = std::filesystem;
+
+namespace molesim::scenarios {
+
+namespace {
+
+// The HDF5 library is not necessarily built thread safe; sub-runs of a study may checkpoint from
+// concurrent threads, so every checkpoint file operation is serialised.
+std::mutex& h5_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+constexpr int kFormat = 1;  // layout version of the checkpoint files
+
+template <class T>
+void write_vec(H5::Group& g, const std::string& name, const std::vector<T>& v, const H5::PredType& t) {
+  hsize_t dims[1] = {v.size()};
+  H5::DataSpace sp(1, dims);
+  H5::DataSet ds = g.createDataSet(name, t, sp);
+  if (!v.empty()) ds.write(v.data(), t);
+}
+
+template <class T>
+void read_vec(const H5::Group& g, const std::string& name, std::vector<T>& v, const H5::PredType& t) {
+  H5::DataSet ds = g.openDataSet(name);
+  const hssize_t n = ds.getSpace().getSimpleExtentNpoints();
+  v.assign(static_cast<std::size_t>(n), T{});
+  if (n > 0) ds.read(v.data(), t);
+}
+
+void attr_i64(H5::Group& g, const std::string& name, std::int64_t v) {
+  H5::Attribute a = g.createAttribute(name, H5::PredType::NATIVE_INT64, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_INT64, &v);
+}
+std::int64_t read_i64(const H5::Group& g, const std::string& name) {
+  std::int64_t v = 0;
+  g.openAttribute(name).read(H5::PredType::NATIVE_INT64, &v);
+  return v;
+}
+
+}  // namespace
+
+Archive Archive::sub(const std::string& name) {
+  return Archive(saving_ ? g_.createGroup(name) : g_.openGroup(name), saving_);
+}
+
+void Archive::operator()(const std::string& name, double& v) {
+  if (saving_) h5::attr(g_, name, v);
+  else v = h5::attr_double(g_, name);
+}
+void Archive::operator()(const std::string& name, long& v) {
+  if (saving_) attr_i64(g_, name, v);
+  else v = static_cast<long>(read_i64(g_, name));
+}
+void Archive::operator()(const std::string& name, int& v) {
+  if (saving_) attr_i64(g_, name, v);
+  else v = static_cast<int>(read_i64(g_, name));
+}
+void Archive::operator()(const std::string& name, std::size_t& v) {
+  if (saving_) attr_i64(g_, name, static_cast<std::int64_t>(v));
+  else v = static_cast<std::size_t>(read_i64(g_, name));
+}
+void Archive::operator()(const std::string& name, bool& v) {
+  if (saving_) attr_i64(g_, name, v ? 1 : 0);
+  else v = read_i64(g_, name) != 0;
+}
+void Archive::operator()(const std::string& name, std::string& v) {
+  if (saving_) h5::attr(g_, name, v);
+  else v = h5::attr_str(g_, name);
+}
+void Archive::operator()(const std::string& name, std::vector<double>& v) {
+  if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_DOUBLE);
+  else read_vec(g_, name, v, H5::PredType::NATIVE_DOUBLE);
+}
+void Archive::operator()(const std::string& name, std::vector<int>& v) {
+  if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_INT);
+  else read_vec(g_, name, v, H5::PredType::NATIVE_INT);
+}
+void Archive::operator()(const std::string& name, std::vector<std::uint32_t>& v) {
+  if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_UINT32);
+  else read_vec(g_, name, v, H5::PredType::NATIVE_UINT32);
+}
+void Archive::operator()(const std::string& name, std::vector<std::uint8_t>& v) {
+  if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_UINT8);
+  else read_vec(g_, name, v, H5::PredType::NATIVE_UINT8);
+}
+void Archive::operator()(const std::string& name, std::vector<std::int8_t>& v) {
+  if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_INT8);
+  else read_vec(g_, name, v, H5::PredType::NATIVE_INT8);
+}
+void Archive::operator()(const std::string& name, std::vector<granular::Vec2>& v) {
+  std::vector<double> flat;
+  if (saving_)
+    for (const auto& p : v) { flat.push_back(p.x); flat.push_back(p.y); }
+  (*this)(name, flat);
+  if (!saving_) {
+    v.assign(flat.size() / 2, {});
+    for (std::size_t k = 0; k < v.size(); ++k) v[k] = {flat[2 * k], flat[2 * k + 1]};
+  }
+}
+void Archive::operator()(const std::string& name, std::vector<std::vector<std::uint32_t>>& v) {
+  // CSR: offsets + items
+  std::vector<std::uint32_t> items;
+  std::vector<std::uint32_t> start{0};
+  if (saving_)
+    for (const auto& e : v) {
+      items.insert(items.end(), e.begin(), e.end());
+      start.push_back(static_cast<std::uint32_t>(items.size()));
+    }
+  (*this)(name + ".start", start);
+  (*this)(name + ".items", items);
+  if (!saving_) {
+    v.assign(start.empty() ? 0 : start.size() - 1, {});
+    for (std::size_t k = 0; k < v.size(); ++k) v[k].assign(items.begin() + start[k], items.begin() + start[k + 1]);
+  }
+}
+
+void io(Archive& a, granular::BedState& s) {
+  a("n", s.n);
+  a("n_bodies", s.n_bodies);
+  a("t", s.t);
+  a("q", s.q);
+  a("r", s.r);
+  a("m", s.m);
+  a("inv_m", s.inv_m);
+  a("inv_I", s.inv_I);
+  a("wall_preload", s.wall_preload);
+  a("id", s.id);
+  a("species", s.species);
+  a("body_force_ext", s.body_force_ext);
+  a("surface_y", s.surface_y);
+}
+
+void io(Archive& a, granular::Simulation::Memory& m) {
+  Archive nl = a.sub("neighbours");
+  nl("start", m.nl.start);
+  nl("j", m.nl.j);
+  nl("shift", m.nl.shift);
+  nl("near_bottom", m.nl.near_bottom);
+  nl("x_ref", m.nl.x_ref);
+  nl("y_ref", m.nl.y_ref);
+  nl("builds", m.nl.builds);
+  Archive g = nl.sub("grid");
+  g("y0", m.nl.grid.y0);
+  g("cell_w", m.nl.grid.cell_w);
+  g("cell_h", m.nl.grid.cell_h);
+  g("nx", m.nl.grid.nx);
+  g("ny", m.nl.grid.ny);
+  g("start", m.nl.grid.start);
+  g("items", m.nl.grid.items);
+  Archive w = a.sub("force_work");
+  w("threads", m.work.threads);
+  w("fx", m.work.fx);
+  w("fy", m.work.fy);
+  w("tq", m.work.tq);
+  w("evaluations", m.work.evaluations);
+  w("body_candidates", m.work.body_candidates);
+  w("body_ref", m.work.body_ref);
+  w("body_ref_th", m.work.body_ref_th);
+  w.list("body", m.work.body, [](Archive& e, granular::BodyLoad& L) {
+    e("fx", L.fx);
+    e("fy", L.fy);
+    e("tq", L.tq);
+    e("contacts", L.contacts);
+  });
+  a("acc", m.acc);
+  a("last_mean_force", m.last_mean_force);
+  {
+    std::vector<std::uint32_t> idx;
+    std::vector<double> f;
+    for (const auto& [i, v] : m.surface_load) { idx.push_back(i); f.push_back(v); }
+    a("surface_load.index", idx);
+    a("surface_load.force", f);
+    if (!a.saving()) {
+      m.surface_load.clear();
+      for (std::size_t k = 0; k < idx.size(); ++k) m.surface_load.emplace_back(idx[k], f[k]);
+    }
+  }
+  a("need_rebuild", m.need_rebuild);
+  a("primed", m.primed);
+  a("steps", m.steps);
+}
+
+void io(Archive& a, mole::MoleState& s) {
+  a("t", s.t);
+  a("z_h", s.z_h);
+  a("v_h", s.v_h);
+  a("z_c", s.z_c);
+  a("v_c", s.v_c);
+  a("z_s", s.z_s);
+  a("v_s", s.v_s);
+  a("hammer_on_anvil", s.hammer_on_anvil);
+  a("suppressor_on_stop", s.suppressor_on_stop);
+  a("e_drive_ref", s.e_drive_ref);
+  a("e_kin_ref", s.e_kin_ref);
+  a("e_brake_ref", s.e_brake_ref);
+  a("w_damper", s.w_damper);
+  a("w_impact", s.w_impact);
+  a("w_gravity", s.w_gravity);
+  a("w_external", s.w_external);
+  a("w_tether", s.w_tether);
+  a("n_hammer_impacts", s.n_hammer_impacts);
+  a("n_return_impacts", s.n_return_impacts);
+}
+
+void io(Archive& a, Snapshot& s) {
+  a("t", s.t);
+  a("x", s.x);
+  a("y", s.y);
+  a("r", s.r);
+  a("vx", s.vx);
+  a("vy", s.vy);
+  a("force", s.force);
+  a("id", s.id);
+  a("outline_x", s.outline_x);
+  a("outline_y", s.outline_y);
+}
+
+void io(Archive& a, ImpactResult& r) {
+  a("name", r.name);
+  a("angle_deg", r.angle_deg);
+  a("tip_length", r.tip_length);
+  a("surface_y", r.surface_y);
+  a("t", r.t);
+  a("depth", r.depth);
+  a("velocity", r.velocity);
+  a("force", r.force);
+  a("tip_depth", r.tip_depth);
+  a("probe_depth", r.probe_depth);
+  a("probe_vy", r.probe_vy);
+  a("final_depth", r.final_depth);
+  a("max_depth", r.max_depth);
+  a("stop_time", r.stop_time);
+  a("stopped", r.stopped);
+  a("passed_through", r.passed_through);
+  a("settled", r.settled);
+  a("settle_time", r.settle_time);
+  a("incomplete", r.incomplete);
+  a("steps", r.steps);
+  a("wall_s", r.wall_s);
+  a("particles", r.particles);
+  a("bottom", r.bottom);
+  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { io(e, s); });
+}
+
+void io(Archive& a, HammerResult& r) {
+  a("name", r.name);
+  a("angle_deg", r.angle_deg);
+  a("initial_depth", r.initial_depth);
+  a("final_depth", r.final_depth);
+  a("mean_progress", r.mean_progress);
+  a("slice_fraction", r.slice_fraction);
+  a("particles", r.particles);
+  a("steps", r.steps);
+  a("wall_s", r.wall_s);
+  a("incomplete", r.incomplete);
+  a("settled", r.settled);
+  a("settle_time", r.settle_time);
+  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { io(e, s); });
+  a.list("strokes", r.strokes, [](Archive& e, StrokeRecord& s) {
+    e("index", s.index);
+    e("depth", s.depth);
+    e("progress", s.progress);
+    e("recoil", s.recoil);
+    e("v_peak", s.v_peak);
+    e("duration", s.duration);
+    e("at_rest", s.at_rest);
+    e("released", s.released);
+    e("d_kinetic", s.d_kinetic);
+    e("d_brake", s.d_brake);
+    e("damper", s.damper);
+    e("impacts", s.impacts);
+    e("work_gravity", s.work_gravity);
+    e("work_bed", s.work_bed);
+    e("work_bed_bedside", s.work_bed_bedside);
+    e("closure", s.closure);
+    e("closure_J", s.closure_J);
+    e("max_overlap_fraction", s.max_overlap_fraction);
+    e("work_tether_drag", s.work_tether_drag);
+  });
+  for (const auto& [name, v] : std::initializer_list<std::pair<const char*, std::vector<double>*>>{
+           {"t", &r.t}, {"z_h", &r.z_h}, {"z_c", &r.z_c}, {"z_s", &r.z_s}, {"v_h", &r.v_h}, {"v_c", &r.v_c},
+           {"v_s", &r.v_s}, {"a_h", &r.a_h}, {"a_c", &r.a_c}, {"a_s", &r.a_s}, {"f_bed", &r.f_bed},
+           {"f_drive", &r.f_drive}, {"f_brake", &r.f_brake}, {"stroke", &r.stroke}})
+    a(name, *v);
+}
+
+void io(Archive& a, BedInfo& b) {
+  a("cache_file", b.cache_file);
+  a("bed_file", b.bed_file);
+  a("from_cache", b.from_cache);
+  a("relax_time", b.relax.time);
+  a("relax_converged", b.relax.converged);
+  a("build_wall_s", b.build_wall_s);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Slot::Slot(std::string path, double every_s, bool keep_result)
+    : path_(std::move(path)), every_(every_s), keep_(keep_result), last_(std::chrono::steady_clock::now()) {}
+
+bool Slot::due() const {
+  return every_ > 0.0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count() >= every_;
+}
+
+void Slot::write(const std::string& kind, const std::function<void(Archive&)>& fill) {
+  {
+    std::lock_guard<std::mutex> lock(h5_mutex());
+    h5::AtomicH5 f(path_);
+    H5::Group root = f.root();
+    h5::attr(root, "kind", kind);
+    h5::attr(root, "format", static_cast<double>(kFormat));
+    Archive a(root, true);
+    fill(a);
+    f.commit();
+  }
+  last_ = std::chrono::steady_clock::now();
+}
+
+void Slot::save(const std::function<void(Archive&)>& fill) { write("state", fill); }
+
+void Slot::save_result(const std::function<void(Archive&)>& fill) {
+  if (keep_) write("result", fill);
+}
+
+bool Slot::load(const std::string& kind, const std::function<void(Archive&)>& read) {
+  std::lock_guard<std::mutex> lock(h5_mutex());
+  if (!fs::exists(path_)) return false;
+  try {
+    H5::H5File f(path_, H5F_ACC_RDONLY);
+    H5::Group root = f.openGroup("/");
+    if (h5::attr_str(root, "kind") != kind) return false;
+    Archive a(root, false);
+    read(a);
+  } catch (const H5::Exception& e) {
+    throw InputError("checkpoint '" + path_ + "' cannot be read (" + e.getDetailMsg() + "); allowed: a checkpoint written by this molesim");
+  }
+  last_ = std::chrono::steady_clock::now();
+  return true;
+}
+
+std::unique_ptr<Checkpoints> Checkpoints::start(const std::string& dir, double every_s, const Manifest& m) {
+  auto ck = std::unique_ptr<Checkpoints>(new Checkpoints());
+  ck->dir_ = dir_of(dir);
+  ck->every_ = every_s;
+  ck->manifest_ = m;
+  std::error_code ec;
+  fs::remove_all(ck->dir_, ec);  // an earlier run's checkpoints in the same directory
+  fs::create_directories(ck->dir_, ec);
+  if (ec) throw InputError("--out '" + dir + "': cannot create " + ck->dir_ + " (" + ec.message() + ")");
+  std::lock_guard<std::mutex> lock(h5_mutex());
+  h5::AtomicH5 f(ck->dir_ + "/manifest.h5");
+  H5::Group root = f.root();
+  h5::attr(root, "format", static_cast<double>(kFormat));
+  Archive a(root, true);
+  Manifest& mm = ck->manifest_;
+  a("command", mm.command);
+  a("scenario", mm.scenario);
+  a("origin", mm.origin);
+  a("threads", mm.threads);
+  Archive bi = a.sub("bed_info");
+  io(bi, mm.bed_info);
+  Archive bed = a.sub("bed");
+  io(bed, mm.bed);
+  f.commit();
+  return ck;
+}
+
+std::unique_ptr<Checkpoints> Checkpoints::open(const std::string& dir) {
+  const std::string cdir = dir_of(dir), man = cdir + "/manifest.h5";
+  if (!fs::is_directory(dir)) throw InputError("resume '" + dir + "': no such directory; allowed: the --out directory of a run");
+  if (!fs::exists(man)) {
+    if (fs::exists(dir + "/summary.json"))
+      throw InputError("resume '" + dir + "': the run has finished (summary.json is written, no checkpoint left); nothing to resume");
+    throw InputError("resume '" + dir + "': no checkpoint (" + man + " missing); allowed: the directory of a run started with run.checkpoint_every > 0");
+  }
+  auto ck = std::unique_ptr<Checkpoints>(new Checkpoints());
+  ck->dir_ = cdir;
+  std::lock_guard<std::mutex> lock(h5_mutex());
+  try {
+    H5::H5File f(man, H5F_ACC_RDONLY);
+    H5::Group root = f.openGroup("/");
+    if (h5::attr_double(root, "format") != kFormat)
+      throw InputError("resume '" + dir + "': checkpoint format " + std::to_string(h5::attr_double(root, "format")) +
+                       "; allowed: format " + std::to_string(kFormat));
+    Archive a(root, false);
+    Manifest& m = ck->manifest_;
+    a("command", m.command);
+    a("scenario", m.scenario);
+    a("origin", m.origin);
+    a("threads", m.threads);
+    Archive bi = a.sub("bed_info");
+    io(bi, m.bed_info);
+    Archive bed = a.sub("bed");
+    io(bed, m.bed);
+  } catch (const H5::Exception& e) {
+    throw InputError("resume '" + dir + "': " + man + " cannot be read (" + e.getDetailMsg() + ")");
+  }
+  ck->every_ = Scenario::from_string(ck->manifest_.scenario, {}, man).f("run.checkpoint_every");
+  return ck;
+}
+
+Slot* Checkpoints::slot(std::size_t k, bool keep_result) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto& s = slots_[k];
+  if (!s) s = std::make_unique<Slot>(dir_ + "/" + std::to_string(k) + ".h5", every_, keep_result);
+  return s.get();
+}
+
+void Checkpoints::finish() {
+  std::error_code ec;
+  fs::remove_all(dir_, ec);
+}
+
+}  // namespace molesim::scenarios
