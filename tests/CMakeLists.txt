@@ -31,3 +31,4 @@ add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapsh
 set_tests_properties("XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored" PROPERTIES
                      LABELS viz SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 molesim_test(test_bed_io SOURCES test_bed_io.cpp LABEL granular)
+molesim_test(test_resume SOURCES test_resume.cpp LABEL resume)
