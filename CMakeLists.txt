@@ -12,7 +12,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 option(MOLESIM_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(MOLESIM_NATIVE "Tune for the build machine (-march=native)" OFF)
-option(MOLESIM_FUZZ "Build the libFuzzer targets (clang only; tests/fuzz, docs/interchange.md)" OFF)
+option(MOLESIM_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; implies ASan + UBSan; docs/fuzzing.md, docs/interchange.md)" OFF)
 
 # Dependencies: Debian 12 packages only (see README and docs/dependencies.md).
 find_package(Eigen3 3.4 REQUIRED CONFIG)

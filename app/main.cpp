@@ -192,6 +192,7 @@ struct Prepared {
 
 Prepared prepare(const Common& o, const std::string& command) {
   Prepared p{Scenario::load_file(o.scenario, o.sets), {}, {}, std::chrono::steady_clock::now(), nullptr};
+  preflight(p.sc);
   prepare_out(o.out);
   h5::remove_stale_temporaries(o.out);
   // summary.json marks a finished run (see `molesim resume`): an earlier run's must not outlive this start
@@ -630,12 +631,17 @@ int main(int argc, char** argv) {
     }
     if (keys->parsed()) { std::cout << schema_markdown(); return 0; }
     if (effects->parsed()) return cmd_effects(effects_json_flag);
-    if (check->parsed()) { std::cout << Scenario::load_file(check_file, check_sets).to_toml(); return 0; }
+    if (check->parsed()) {
+      const Scenario sc = Scenario::load_file(check_file, check_sets);
+      preflight(sc);
+      std::cout << sc.to_toml();
+      return 0;
+    }
   } catch (const InputError& e) {
     std::cerr << "molesim: error: " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "molesim: error: " << e.what() << "\n";
+    std::cerr << "molesim: error: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const molesim::granular::BlowUp& e) {  // outside a runner (bed relaxation, bench): nothing to keep
     std::cerr << "molesim: " << e.what() << " (before any result: nothing written)\n";
@@ -644,7 +650,7 @@ int main(int argc, char** argv) {
     std::cerr << "molesim: HDF5 error: " << e.getDetailMsg() << "\n";
     return 1;
   } catch (const std::exception& e) {
-    std::cerr << "molesim: failed: " << e.what() << "\n";
+    std::cerr << "molesim: failed: " << one_line(e.what()) << "\n";
     return 1;
   }
   return 0;

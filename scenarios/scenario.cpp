@@ -1,12 +1,46 @@
 #include "scenarios/scenario.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <toml++/toml.h>
 
 namespace molesim::scenarios {
+
+std::string one_line(const std::string& t) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  out.reserve(t.size());
+  auto esc = [&](unsigned char c) { out += "\\x"; out += hex[c >> 4]; out += hex[c & 15]; };
+  for (std::size_t i = 0; i < t.size();) {
+    const auto c = static_cast<unsigned char>(t[i]);
+    if (c == '\n') { out += "\\n"; ++i; continue; }
+    if (c == '\r') { out += "\\r"; ++i; continue; }
+    if (c == '\t') { out += "\\t"; ++i; continue; }
+    if (c < 0x20 || c == 0x7f) { esc(c); ++i; continue; }
+    if (c < 0x80) { out += static_cast<char>(c); ++i; continue; }
+    // a well-formed UTF-8 sequence (no overlongs, no surrogates, <= U+10FFFF) is kept as it is
+    std::size_t len = c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3 : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+    bool ok = len > 0 && i + len <= t.size();
+    for (std::size_t k = 1; ok && k < len; ++k) ok = (static_cast<unsigned char>(t[i + k]) & 0xc0) == 0x80;
+    if (ok && len == 3) {
+      const auto c1 = static_cast<unsigned char>(t[i + 1]);
+      ok = !(c == 0xe0 && c1 < 0xa0) && !(c == 0xed && c1 >= 0xa0);
+    }
+    if (ok && len == 4) {
+      const auto c1 = static_cast<unsigned char>(t[i + 1]);
+      ok = !(c == 0xf0 && c1 < 0x90) && !(c == 0xf4 && c1 >= 0x90);
+    }
+    if (!ok) { esc(c); ++i; continue; }
+    out.append(t, i, len);
+    i += len;
+  }
+  return out;
+}
 
 namespace {
 
@@ -199,10 +233,15 @@ Scenario Scenario::from_string(const std::string& text, const std::vector<std::s
 }
 
 Scenario Scenario::load_file(const std::string& path, const std::vector<std::string>& sets) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw InputError("scenario file '" + path + "' does not exist; allowed: a TOML file");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError("scenario file '" + path + "' is not a regular file; allowed: a TOML file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("scenario file '" + path + "' cannot be read");
+  if (!in) throw InputError("scenario file '" + path + "' cannot be read (" + std::strerror(errno) + ")");
   std::ostringstream ss;
   ss << in.rdbuf();
+  if (in.bad()) throw InputError("scenario file '" + path + "' cannot be read (" + std::strerror(errno) + ")");
   return from_string(ss.str(), sets, path);
 }
 

@@ -10,9 +10,13 @@
 
 namespace molesim::scenarios {
 
+// The text as one printable line: control characters (a newline in a quoted TOML key or a --set
+// value) and bytes that are not UTF-8 are written as escapes (\n, \xff).
+std::string one_line(const std::string& text);
+
 // Bad input: the app prints the message on one line and exits with code 2.
 struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit InputError(const std::string& what) : std::runtime_error(one_line(what)) {}
 };
 
 enum class KType { Float, Int, Bool, String, FloatList };

@@ -166,6 +166,16 @@ mole::MoleParams mole_params(const Scenario& sc) {
   return p;
 }
 
+void preflight(const Scenario& sc) {
+  const granular::Body body = penetrator_body(sc);
+  const auto lim = granular::time_step_limits(bed_model(sc), deposition_params(sc).species, {body});
+  try {
+    granular::check_time_step(integrator(sc), sc.f("run.dt"), lim);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
+  }
+}
+
 granular::Body penetrator_body(const Scenario& sc) {
   granular::Body b = penetrator_shape(sc);
   if (sc.b("effects.tether_drag.enabled")) {

@@ -55,6 +55,11 @@ struct BedInfo {
 granular::BedState make_bed(const Scenario& sc, BedInfo* info = nullptr, bool verbose = false);
 std::string bed_cache_key(const Scenario& sc);
 
+// Checks that need no bed, done before the (possibly minutes long) bed build: run.dt against Eq. 9
+// and the integrator's stability limit for the scenario's grains and penetrator, and the penetrator's
+// shape.  InputError naming the key, value and allowed range.
+void preflight(const Scenario& sc);
+
 // Place a body with its lowest point `gap` above the highest disc under it, centred at x_frac*width,
 // moving down at `speed`; returns the body index.  Also returns the local free surface (for depths).
 std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
