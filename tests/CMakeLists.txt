@@ -1,11 +1,21 @@
 include(Catch)
+# The tests labelled "sanitize" are the short subset that CI also runs under ASan + UBSan
+# (tools/bootstrap.sh test, build-asan/); this target builds just them and the binary they call.
+add_custom_target(molesim_sanitize_subset)
+add_dependencies(molesim_sanitize_subset molesim)
 function(molesim_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LABEL" ${ARGN})  # LABEL: one or more labels
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE molesim_scenarios Catch2::Catch2WithMain)
   target_compile_definitions(${name} PRIVATE MOLESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MOLESIM_BINARY="$<TARGET_FILE:molesim>")
+  if("sanitize" IN_LIST T_LABEL)
+    add_dependencies(molesim_sanitize_subset ${name})
+  endif()
   if(T_LABEL)
-    catch_discover_tests(${name} PROPERTIES LABELS "${T_LABEL}" ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+    # one label joined by '-' ("granular-sanitize"): Catch's discovery flattens lists, and ctest -L is
+    # a regular expression, so `ctest -L granular` and `ctest -L sanitize` both select it
+    list(JOIN T_LABEL "-" _label)
+    catch_discover_tests(${name} PROPERTIES LABELS ${_label} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
   else()
     catch_discover_tests(${name} PROPERTIES ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
   endif()

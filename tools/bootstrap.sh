@@ -31,7 +31,17 @@ case "$what" in
       ./build/molesim hammer scenarios/hammering.toml --out out/hammering
     fi ;;
   test)
-    cd build && ctest --output-on-failure -j 2 --timeout 1500 ;;
+    (cd build && ctest --output-on-failure -j 2 --timeout 1500)
+    # The short "sanitize" subset again under AddressSanitizer + UndefinedBehaviorSanitizer
+    # (docs/fuzzing.md; MOLESIM_CI_SANITIZE=0 skips it): any report fails the step.
+    if [ "${MOLESIM_CI_SANITIZE:-1}" != 0 ]; then
+      echo "== building with ASan + UBSan (RelWithDebInfo) in build-asan/"
+      cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMOLESIM_SANITIZE=ON >/dev/null
+      cmake --build build-asan -j "$(nproc)" --target molesim_sanitize_subset
+      (cd build-asan && ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1 \
+         UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+         ctest -L sanitize --output-on-failure -j 2 --timeout 900)
+    fi ;;
   build) ;;
   *) echo "usage: bash tools/bootstrap.sh run|test|build" >&2; exit 2 ;;
 esac

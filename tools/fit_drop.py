@@ -32,5 +32,8 @@ for k, en, et in itertools.product(a.k.split(","), a.eta_n.split(","), a.eta_t.s
     rows.append(row)
     print(json.dumps(row), flush=True)
 rows.sort(key=lambda r: r["miss_m"])
-json.dump({"target_m": a.target, "points": rows, "best": rows[0]}, open(os.path.join(a.out, "fit.json"), "w"), indent=2)
+fit = os.path.join(a.out, "fit.json")
+with open(fit + ".tmp", "w") as f:  # temporary + rename: never a half-written fit.json
+    json.dump({"target_m": a.target, "points": rows, "best": rows[0]}, f, indent=2)
+os.replace(fit + ".tmp", fit)
 print("best:", json.dumps(rows[0]))
