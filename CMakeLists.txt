@@ -46,11 +46,8 @@ add_subdirectory(coupling)
 add_subdirectory(scenarios)
 add_subdirectory(app)
 
-if(MOLESIM_FUZZ)
-  add_subdirectory(tests/fuzz)
-endif()
-
 include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
+add_subdirectory(tests/fuzz)  # libFuzzer targets (MOLESIM_FUZZ) and their regression replays (tests)

@@ -80,6 +80,14 @@ std::string allowed(const KeySpec& k) {
   return "";
 }
 
+// A user's key or value in a message: long ones shortened, so the message stays a readable line.
+std::string clip(const std::string& v) {
+  if (v.size() <= 120) return v;
+  std::size_t cut = 100;
+  while (cut > 0 && (static_cast<unsigned char>(v[cut]) & 0xc0) == 0x80) --cut;  // not inside a UTF-8 sequence
+  return v.substr(0, cut) + "...(" + std::to_string(v.size()) + " bytes)";
+}
+
 std::string show(const toml::node& n) {
   std::ostringstream os;
   if (n.is_string()) os << '"' << *n.value<std::string>() << '"';
@@ -89,7 +97,7 @@ std::string show(const toml::node& n) {
   else if (auto* vi = n.as_integer()) os << vi->get();
   else if (auto* vb = n.as_boolean()) os << (vb->get() ? "true" : "false");
   else os << "a value";
-  return os.str();
+  return clip(os.str());
 }
 
 // Convert and range-check one TOML node against its spec.
@@ -153,14 +161,21 @@ std::size_t index_of(const std::string& key) {
 }
 
 void unknown(const std::string& key, const std::string& where) {
-  throw InputError(where + ": unknown key '" + key + "' (did you mean '" + closest_key(key) + "'?)");
+  throw InputError(where + ": unknown key '" + clip(key) + "' (did you mean '" + closest_key(key.substr(0, 200)) + "'?)");
 }
 
 void apply_table(Scenario& sc, const toml::table& t, const std::string& prefix, const std::string& where) {
   for (auto&& [k, node] : t) {
     const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-    if (node.is_table()) {
-      apply_table(sc, *node.as_table(), key, where);
+    if (node.is_table() && !find_key(key)) {  // a table given for a key is a type error (below)
+      // only a prefix of a schema key can be a table: this also bounds the recursion (a dotted header
+      // of 100,000 parts is an unknown key here, not 100,000 stack frames)
+      const std::string dotted = key + ".";
+      const bool known = std::any_of(schema().begin(), schema().end(),
+                                      [&](const KeySpec& spec) { return spec.key.compare(0, dotted.size(), dotted) == 0; });
+      const toml::table& sub = *node.as_table();
+      if (!known) unknown(sub.empty() ? key : dotted + std::string(sub.begin()->first.str()), where);
+      apply_table(sc, sub, key, where);
       continue;
     }
     const KeySpec* spec = find_key(key);
@@ -216,9 +231,41 @@ Scenario Scenario::defaults() {
   return s;
 }
 
+namespace {
+// toml++ builds, and later destroys, one nested table per part of a dotted key, recursively: a key
+// of ~100,000 parts (a 200 kB line) overflows the stack (found by tests/fuzz/fuzz_scenario's
+// regressions; under ASan 20,000 parts suffice).  Scenario keys have at most 3 parts, so a line
+// whose key part - a [table] header, the text before '=', and any inline table - has more than 64
+// dots is refused before parsing.  Dots in plain values (floats, strings) are not counted.
+void check_key_depth(const std::string& text, const std::string& origin) {
+  std::size_t pos = 0, line = 1;
+  while (pos < text.size()) {
+    std::size_t e = text.find('\n', pos);
+    if (e == std::string::npos) e = text.size();
+    const std::string_view l(text.data() + pos, e - pos);
+    const std::size_t first = l.find_first_not_of(" \t");
+    std::size_t dots = 0;
+    if (first != std::string_view::npos && l[first] == '[') {
+      dots = static_cast<std::size_t>(std::count(l.begin(), l.end(), '.'));
+    } else {
+      const std::size_t eq = l.find('=');
+      const std::string_view key = l.substr(0, eq), value = eq == std::string_view::npos ? std::string_view{} : l.substr(eq);
+      dots = static_cast<std::size_t>(std::count(key.begin(), key.end(), '.'));
+      if (value.find('{') != std::string_view::npos) dots += static_cast<std::size_t>(std::count(value.begin(), value.end(), '.'));
+    }
+    if (dots > 64)
+      throw InputError(origin + ":" + std::to_string(line) + ": a key of " + std::to_string(dots + 1) +
+                       " dotted parts; allowed: the scenario keys (docs/scenarios.md), at most 3 parts");
+    pos = e + 1;
+    ++line;
+  }
+}
+}  // namespace
+
 Scenario Scenario::from_string(const std::string& text, const std::vector<std::string>& sets, const std::string& origin) {
   Scenario sc = defaults();
   sc.origin = origin;
+  check_key_depth(text, origin);
   toml::table t;
   try {
     t = toml::parse(text, origin);
@@ -248,11 +295,12 @@ Scenario Scenario::load_file(const std::string& path, const std::vector<std::str
 void Scenario::set(const std::string& assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw InputError("--set '" + assignment + "': expected key=value");
+    throw InputError("--set '" + clip(assignment) + "': expected key=value");
   const std::string key = assignment.substr(0, eq);
   const std::string val = assignment.substr(eq + 1);
   const KeySpec* spec = find_key(key);
   if (!spec) unknown(key, "--set");
+  check_key_depth("v = " + val, "--set " + key);
   toml::table t;
   try {
     t = toml::parse("v = " + val);
