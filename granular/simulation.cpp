@@ -416,7 +416,7 @@ void Simulation::restore(Memory m) {
   nl_ = std::move(m.nl);
   work_ = std::move(m.work);
   work_.threads = threads;
-  work_.buf.assign(static_cast<std::size_t>(threads) * 3 * s_.n, 0.0);  // scratch, zeroed per evaluation
+  work_.buf.clear();  // per-thread scratch: compute_forces sizes it
   acc_ = std::move(m.acc);
   last_mean_force_ = std::move(m.last_mean_force);
   surface_load_ = std::move(m.surface_load);

@@ -143,6 +143,7 @@ void io(Archive& a, granular::Simulation::Memory& m) {
   Archive nl = a.sub("neighbours");
   nl("start", m.nl.start);
   nl("j", m.nl.j);
+  nl("i", m.nl.i);
   nl("shift", m.nl.shift);
   nl("near_bottom", m.nl.near_bottom);
   nl("x_ref", m.nl.x_ref);
@@ -156,6 +157,8 @@ void io(Archive& a, granular::Simulation::Memory& m) {
   g("ny", m.nl.grid.ny);
   g("start", m.nl.grid.start);
   g("items", m.nl.grid.items);
+  g("cell_of", m.nl.grid.cell_of);
+  g("sorted", m.nl.grid.sorted);
   Archive w = a.sub("force_work");
   w("threads", m.work.threads);
   w("fx", m.work.fx);
