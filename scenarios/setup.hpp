@@ -19,6 +19,8 @@ double mean_disc_mass(const Scenario& sc);  // kg, number-weighted over the two 
 granular::DepositionParams deposition_params(const Scenario& sc);
 granular::Integrator integrator(const Scenario& sc);
 int threads(const Scenario& sc);
+// The thread count run.threads = 0 stands for (a resumed run keeps its original count).
+void set_default_threads(int n);
 mole::TipSpec tip_spec(const Scenario& sc);  // of [penetrator]
 // A tip of the given shape/angle/width with the [penetrator] ogive parameters.
 mole::TipSpec tip_spec(const Scenario& sc, const std::string& shape, double angle_deg, double base_width);
@@ -52,6 +54,11 @@ struct BedInfo {
 // ~/.cache/molesim.
 granular::BedState make_bed(const Scenario& sc, BedInfo* info = nullptr, bool verbose = false);
 std::string bed_cache_key(const Scenario& sc);
+
+// Checks that need no bed, done before the (possibly minutes long) bed build: run.dt against Eq. 9
+// and the integrator's stability limit for the scenario's grains and penetrator, and the penetrator's
+// shape.  InputError naming the key, value and allowed range.
+void preflight(const Scenario& sc);
 
 // Place a body with its lowest point `gap` above the highest disc under it, centred at x_frac*width,
 // moving down at `speed`; returns the body index.  Also returns the local free surface (for depths).

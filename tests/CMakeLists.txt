@@ -1,22 +1,32 @@
 include(Catch)
+# The tests labelled "sanitize" are the short subset that CI also runs under ASan + UBSan
+# (tools/bootstrap.sh test, build-asan/); this target builds just them and the binary they call.
+add_custom_target(molesim_sanitize_subset)
+add_dependencies(molesim_sanitize_subset molesim)
 function(molesim_test name)
-  cmake_parse_arguments(T "" "LABEL" "SOURCES" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LABEL" ${ARGN})  # LABEL: one or more labels
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE molesim_scenarios Catch2::Catch2WithMain)
   target_compile_definitions(${name} PRIVATE MOLESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MOLESIM_BINARY="$<TARGET_FILE:molesim>")
+  if("sanitize" IN_LIST T_LABEL)
+    add_dependencies(molesim_sanitize_subset ${name})
+  endif()
   if(T_LABEL)
-    catch_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+    # one label joined by '-' ("granular-sanitize"): Catch's discovery flattens lists, and ctest -L is
+    # a regular expression, so `ctest -L granular` and `ctest -L sanitize` both select it
+    list(JOIN T_LABEL "-" _label)
+    catch_discover_tests(${name} PROPERTIES LABELS ${_label} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
   else()
     catch_discover_tests(${name} PROPERTIES ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
   endif()
 endfunction()
 
-molesim_test(test_contact SOURCES test_contact.cpp LABEL granular)
-molesim_test(test_three_mass SOURCES test_three_mass.cpp LABEL coupled)
+molesim_test(test_contact SOURCES test_contact.cpp LABEL granular sanitize)
+molesim_test(test_three_mass SOURCES test_three_mass.cpp LABEL coupled sanitize)
 molesim_test(test_integrators SOURCES test_integrators.cpp LABEL granular)
 molesim_test(test_boundaries SOURCES test_boundaries.cpp LABEL granular)
-molesim_test(test_geometry SOURCES test_geometry.cpp LABEL granular)
-molesim_test(test_scenario_cli SOURCES test_scenario_cli.cpp LABEL granular)
+molesim_test(test_geometry SOURCES test_geometry.cpp LABEL granular sanitize)
+molesim_test(test_scenario_cli SOURCES test_scenario_cli.cpp LABEL granular sanitize)
 molesim_test(test_coupled SOURCES test_coupled.cpp LABEL coupled)
 molesim_test(test_tip_trend SOURCES test_tip_trend.cpp LABEL granular)
 molesim_test(test_effects SOURCES test_effects.cpp LABEL granular)
@@ -31,6 +41,8 @@ add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapsh
 set_tests_properties("XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored" PROPERTIES
                      LABELS viz SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 molesim_test(test_bed_io SOURCES test_bed_io.cpp LABEL granular)
+molesim_test(test_resume SOURCES test_resume.cpp LABEL resume sanitize)
+molesim_test(test_bad_scenarios SOURCES test_bad_scenarios.cpp LABEL scenario sanitize)
 
 # MPI (scenarios/spread.hpp): the API on 1 rank and on 2, and serial vs `mpirun -np 2` runs of the
 # tip study and of hammer.compare_tips, compared bit for bit.  Skipped only if mpirun is missing.
