@@ -86,6 +86,10 @@ granular::Integrator integrator(const Scenario& sc) {
   return sc.s("run.integrator") == "verlet" ? granular::Integrator::Verlet : granular::Integrator::RK4;
 }
 
+void set_default_threads(int n) {
+  if (n > 0) omp_set_num_threads(n);
+}
+
 int threads(const Scenario& sc) {
   const long t = sc.i("run.threads");
   return t > 0 ? static_cast<int>(t) : omp_get_max_threads();
@@ -160,6 +164,16 @@ mole::MoleParams mole_params(const Scenario& sc) {
     throw InputError(std::string("mole: ") + e.what());
   }
   return p;
+}
+
+void preflight(const Scenario& sc) {
+  const granular::Body body = penetrator_body(sc);
+  const auto lim = granular::time_step_limits(bed_model(sc), deposition_params(sc).species, {body});
+  try {
+    granular::check_time_step(integrator(sc), sc.f("run.dt"), lim);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
+  }
 }
 
 granular::Body penetrator_body(const Scenario& sc) {

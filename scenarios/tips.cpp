@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "scenarios/codec.hpp"
+#include "scenarios/checkpoint.hpp"
 #include "scenarios/setup.hpp"
 #include "scenarios/spread.hpp"
 
@@ -42,7 +43,7 @@ double late_rms(const ImpactResult& r, double t0) {
 }
 }  // namespace
 
-TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress) {
+TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress, Checkpoints* ck) {
   TipsResult out;
   // Every run of the study (the tips, then the wall contrast's two bottoms) is independent: one
   // spread() task each, over the MPI ranks if any (scenarios/spread.hpp), rebuilt here in order.
@@ -65,7 +66,7 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
     }
   std::vector<ImpactResult> results = spread_map<ImpactResult>(
       runs.size(),
-      [&](std::size_t i) { return run_impact(runs[i], bed, penetrator_body(runs[i]), i >= n_tips, progress); },
+      [&](std::size_t i) { return run_impact(runs[i], bed, penetrator_body(runs[i]), i >= n_tips, progress, slot_of(ck, i, true)); },
       [](const ImpactResult& r) { return codec::encode(r); }, codec::decode_impact);
 
   nlohmann::json tips = nlohmann::json::array();
