@@ -225,18 +225,35 @@ VectorXd lsq(const MatrixXd& X, const VectorXd& r) {
   return A.ldlt().solve(X.transpose() * r);
 }
 
-// A recalibration step around the joint fit (columns of J: log-parameters): least squares with a
-// Gaussian prior of 0.2 (20 %) on each step and the step capped at +-0.3, so that a fold whose
-// conditions barely constrain a parameter cannot extrapolate it to values the model refuses.
-// Columns beyond the first `nprior` (a fingerprint's amplitude) are free.
+// A recalibration step b around the joint fit theta* (columns of J: log-parameters), with the same
+// Gaussian prior as the calibration, centred on the MODEL's values: minimise
+// |r - J b|^2 + |theta* + b - theta_0|^2 / sigma_p^2.  A fold or a candidate effect can therefore move the
+// parameters back from where the calibration put them to absorb the gap.  Bounds as the calibration's.
+// Columns beyond the first np (a fingerprint's amplitude) are free.
+struct Prior {
+  VectorXd offset;  // theta* - theta_0
+  VectorXd lo, hi;  // bounds of b: [lo - theta*, hi - theta*]
+  double sigma = 0.25;
+};
+Prior g_prior;  // set once per diagnose() call (the diagnosis runs one at a time per process)
+
 VectorXd recal(const MatrixXd& J, const VectorXd& r, long nprior = -1) {
   if (J.cols() == 0) return VectorXd();
   if (nprior < 0) nprior = J.cols();
   MatrixXd A = J.transpose() * J;
   const double ridge = 1e-8 * std::max(1e-300, A.trace() / static_cast<double>(A.cols()));
-  for (long j = 0; j < A.cols(); ++j) A(j, j) += j < nprior ? 1.0 / (0.2 * 0.2) : ridge;
-  VectorXd b = A.ldlt().solve(J.transpose() * r);
-  for (long j = 0; j < nprior; ++j) b(j) = std::clamp(b(j), -0.3, 0.3);
+  VectorXd rhs = J.transpose() * r;
+  const double ip = 1.0 / (g_prior.sigma * g_prior.sigma);
+  for (long j = 0; j < A.cols(); ++j) {
+    if (j < nprior) {
+      A(j, j) += ip;
+      if (g_prior.offset.size() > j) rhs(j) -= ip * g_prior.offset(j);
+    } else {
+      A(j, j) += ridge;
+    }
+  }
+  VectorXd b = A.ldlt().solve(rhs);
+  for (long j = 0; j < nprior && j < g_prior.lo.size(); ++j) b(j) = std::clamp(b(j), g_prior.lo(j), g_prior.hi(j));
   return b;
 }
 
@@ -525,6 +542,14 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     for (std::size_t j = 0; j < np; ++j) theta(static_cast<long>(j)) = std::clamp(theta(static_cast<long>(j)), lo[j], hi[j]);
   }
   const std::vector<std::string> calib_sets = theta_sets(best_theta);
+  g_prior.sigma = opt.prior_sigma;
+  g_prior.offset = best_theta - theta0;
+  g_prior.lo.resize(static_cast<long>(np));
+  g_prior.hi.resize(static_cast<long>(np));
+  for (std::size_t j = 0; j < np; ++j) {
+    g_prior.lo(static_cast<long>(j)) = lo[j] - best_theta(static_cast<long>(j));
+    g_prior.hi(static_cast<long>(j)) = hi[j] - best_theta(static_cast<long>(j));
+  }
   const VectorXd y0 = y_best;
 
   const VectorXd r0_si = value - y0;
@@ -674,6 +699,49 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         ys.push_back(predict(P, std::vector<Trace>(tr2.begin() + C * static_cast<long>(g), tr2.begin() + C * static_cast<long>(g + 1))));
       }
       if (gsv.empty()) continue;
+      // the grid is centred on the linear estimate, which the recalibration can bias: while the best
+      // grid point (all conditions, plain weighted misfit) is the strongest one, extend the grid
+      // outwards (x1.5 and x2.25 of the distance from the null), at most twice
+      if (!std::isnan(e.null_value))
+        for (int ext = 0; ext < 2; ++ext) {
+          std::size_t jb = 0;
+          std::vector<double> m(gsv.size());
+          for (std::size_t g = 0; g < gsv.size(); ++g) {
+            m[g] = (w.asDiagonal() * (value - ys[g])).squaredNorm();
+            if (m[g] < m[jb]) jb = g;
+          }
+          const double far = std::abs(gsv.back() - e.null_value) >= std::abs(gsv.front() - e.null_value) ? gsv.back() : gsv.front();
+          const std::size_t jfar = far == gsv.back() ? gsv.size() - 1 : 0;
+          if (jb != jfar) break;
+          std::vector<double> more;
+          for (double f : {1.5, 2.25}) {
+            const double v = std::clamp(e.null_value + f * (far - e.null_value), e.lo, e.hi);
+            if (std::abs(v - far) > 1e-12 * (1 + std::abs(far))) more.push_back(v);
+          }
+          if (more.empty()) break;
+          std::vector<RunSpec> ms;
+          for (double v : more) {
+            auto sv = specs_for(concat(calib_sets, effect_sets(e, v)));
+            ms.insert(ms.end(), sv.begin(), sv.end());
+          }
+          const auto tr3 = batch("refit " + e.info->name + " (wider)", ms, true);
+          bool added = false;
+          for (std::size_t g = 0; g < more.size(); ++g) {
+            if (!refused(tr3, static_cast<std::size_t>(C) * g, static_cast<std::size_t>(C)).empty()) continue;
+            gsv.push_back(more[g]);
+            ys.push_back(predict(P, std::vector<Trace>(tr3.begin() + C * static_cast<long>(g), tr3.begin() + C * static_cast<long>(g + 1))));
+            added = true;
+          }
+          if (!added) break;
+          std::vector<std::size_t> o(gsv.size());
+          std::iota(o.begin(), o.end(), 0);
+          std::sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return gsv[a] < gsv[b]; });
+          std::vector<double> g2;
+          std::vector<VectorXd> y2;
+          for (auto i : o) { g2.push_back(gsv[i]); y2.push_back(ys[i]); }
+          gsv = g2;
+          ys = y2;
+        }
       if (!std::isnan(e.null_value)) {  // the null strength is the baseline itself (no run needed)
         gsv.insert(gsv.begin(), e.null_value);
         ys.insert(ys.begin(), y0);
