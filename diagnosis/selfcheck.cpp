@@ -164,7 +164,9 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     ks << "material.k=" << model.f("material.k") * kfac;
     truth.push_back(ks.str());
     std::string twin;
-    const bool other_bed = opt.twin == "seed" || (opt.twin == "alternate" && k % 2 == 0);
+    // alternate: seed, dt, seed, dt, dt, seed, dt, seed, seed, dt, ... ((k + k/4) even), so that the
+    // null cases (1, 5, 9, ...) meet both kinds of twin and so do the effect cases
+    const bool other_bed = opt.twin == "seed" || (opt.twin == "alternate" && (k + k / 4) % 2 == 0);
     if (other_bed) {
       twin = "bed.seed=" + std::to_string(model.i("bed.seed") + 100 + k);
     } else {
@@ -176,7 +178,14 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     truth.push_back(twin);
     tj["material_k_factor"] = kfac;
     tj["twin_difference"] = twin;
-    if (opt.progress) opt.progress(k, opt.cases, kind + (tj["effect"].is_string() ? " " + tj["effect"].get<std::string>() : ""));
+    if (opt.progress) {
+      std::string what = kind;
+      if (tj["effect"].is_string()) {
+        what.push_back(' ');
+        what.append(tj["effect"].get_ref<const std::string&>());
+      }
+      opt.progress(k, opt.cases, what);
+    }
     const bool store_sigma = k % 3 != 2;
     const auto t0 = std::chrono::steady_clock::now();
     Dataset data;
