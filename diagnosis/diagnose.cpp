@@ -887,7 +887,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       if (refitted.count(sc.k)) continue;
       const Effect& e = cands[sc.k];
       ranking.push_back({{"effect", e.info->name},
-                         {"params", {{e.key.substr(e.key.rfind('.') + 1), std::isnan(e.null_value) ? e.def : e.null_value + sc.beta * (e.def - e.null_value)}}},
+                         {"params", {{e.key.substr(e.key.rfind('.') + 1), std::isnan(e.null_value) ? e.def : std::clamp(e.null_value + sc.beta * (e.def - e.null_value), e.lo, e.hi)}}},
                          {"heldout_gap_before", base_gap}, {"heldout_gap_after", sc.gap_after}, {"shrink", sc.shrink},
                          {"heldout_gap_before_region", base_gap_region}, {"heldout_gap_after_region", sc.gap_after_region},
                          {"fingerprint_rms", sc.fp_norm},
