@@ -301,6 +301,21 @@ double rms(const VectorXd& e, const std::vector<long>& idx) {
   return std::sqrt(s / static_cast<double>(idx.size()));
 }
 
+// Grid strengths in increasing order, their predictions alongside.
+void sort_grid(std::vector<double>& s, std::vector<VectorXd>& y) {
+  std::vector<std::size_t> o(s.size());
+  std::iota(o.begin(), o.end(), 0);
+  std::sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return s[a] < s[b]; });
+  std::vector<double> s2;
+  std::vector<VectorXd> y2;
+  for (auto i : o) {
+    s2.push_back(s[i]);
+    y2.push_back(y[i]);
+  }
+  s = std::move(s2);
+  y = std::move(y2);
+}
+
 std::vector<long> all_rows(const Problem& p) {
   std::vector<long> v(p.rows.size());
   std::iota(v.begin(), v.end(), 0L);
@@ -733,26 +748,12 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
             added = true;
           }
           if (!added) break;
-          std::vector<std::size_t> o(gsv.size());
-          std::iota(o.begin(), o.end(), 0);
-          std::sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return gsv[a] < gsv[b]; });
-          std::vector<double> g2;
-          std::vector<VectorXd> y2;
-          for (auto i : o) { g2.push_back(gsv[i]); y2.push_back(ys[i]); }
-          gsv = g2;
-          ys = y2;
+          sort_grid(gsv, ys);
         }
       if (!std::isnan(e.null_value)) {  // the null strength is the baseline itself (no run needed)
         gsv.insert(gsv.begin(), e.null_value);
         ys.insert(ys.begin(), y0);
-        std::vector<std::size_t> o(gsv.size());
-        std::iota(o.begin(), o.end(), 0);
-        std::sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return gsv[a] < gsv[b]; });
-        std::vector<double> g2;
-        std::vector<VectorXd> y2;
-        for (auto i : o) { g2.push_back(gsv[i]); y2.push_back(ys[i]); }
-        gsv = g2;
-        ys = y2;
+        sort_grid(gsv, ys);
       }
       // misfit of a strength on the rows `fit` after the linear recalibration; strength between grid
       // points: prediction interpolated linearly, minimum by a parabola through the best three
