@@ -315,6 +315,7 @@ int cmd_tips(const Common& o, Prepared p) {
   std::vector<std::string> phases;
   for (const auto& [kind, angle] : tip_list(sc)) phases.push_back(kind == "cone" ? "cone" + std::to_string(std::lround(angle)) : kind);
   if (sc.b("tips.wall_contrast")) phases.insert(phases.end(), {"standard wall", "absorbing wall"});
+  if (concurrent_workers(sc, phases.size()) > 1) phases.clear();  // side by side: one summed progress
   const ProgressHandle prog = progress_fn(o.quiet, "s", phases);
   TipsResult tr = run_tips(sc, p.bed, prog.fn, p.ck.get());
   prog.finish();
@@ -400,15 +401,21 @@ int cmd_hammer(const Common& o, Prepared p) {
     tips.push_back(mole_tip(sc));
   }
   std::vector<std::string> phases;
-  if (tips.size() > 1)
+  const int workers = concurrent_workers(sc, tips.size());  // run.concurrent_runs (setup.hpp)
+  if (tips.size() > 1 && workers == 1)
     for (const auto& t : tips) phases.push_back(t.name());
   const ProgressHandle prog = progress_fn(o.quiet, "stroke", phases);
+  ConcurrentProgress together(prog.fn, tips.size());
+  const Scenario run_sc = tips.size() > 1 ? study_run(sc) : sc;
   std::string incomplete;
   // the per-tip runs are independent: spread over the MPI ranks, if any (all run; the serial
   // semantics - stop at the first blow-up, keep the runs before it - are applied to the results)
   runs = spread_map<HammerResult>(
-      tips.size(), [&](std::size_t i) { return run_hammer(sc, p.bed, tips[i], prog.fn, slot_of(p.ck.get(), i, tips.size() > 1)); },
-      [](const HammerResult& x) { return codec::encode(x); }, codec::decode_hammer);
+      tips.size(),
+      [&](std::size_t i) {
+        return run_hammer(run_sc, p.bed, tips[i], workers > 1 ? together.of(i) : prog.fn, slot_of(p.ck.get(), i, tips.size() > 1));
+      },
+      [](const HammerResult& x) { return codec::encode(x); }, codec::decode_hammer, workers);
   for (std::size_t i = 0; i < runs.size(); ++i)
     if (!runs[i].incomplete.empty()) {
       incomplete = runs[i].incomplete;
@@ -760,11 +767,15 @@ struct MpiSession {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // libgomp's default active (spinning) wait collapses throughput when the two cores are shared
-  // with other processes (measured: >100 s instead of 14 s for the same run).  The policy is read when
-  // the runtime loads, so set it and re-execute once unless the user chose one.
-  if (!std::getenv("OMP_WAIT_POLICY")) {
-    ::setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+  // How long an idle OpenMP thread spins before it sleeps decides both-core throughput.  Measured on
+  // this 2-core machine (bench, 15,000 discs, 2 threads, docs/performance.md): quiet, PASSIVE (no spin)
+  // 19.6 M particle-steps/s, GOMP_SPINCOUNT 3e3 39.9 M, 1e4 42.0 M, 3e5 (libgomp's default) 41.4 M;
+  // with six CPU hogs beside it, PASSIVE 5.2 M, 1e4 5.2 M, 3e4 2.1 M, ACTIVE 1.5 M.  A spin of 1e4
+  // (a few microseconds, longer than the gaps between the regions of one step, far shorter than a
+  // time slice) keeps the quiet-machine speed without the collapse of long spins on a shared machine.
+  // libgomp reads the settings when it loads, so set them and re-execute once unless the user chose.
+  if (!std::getenv("OMP_WAIT_POLICY") && !std::getenv("GOMP_SPINCOUNT")) {
+    ::setenv("GOMP_SPINCOUNT", "10000", 1);
     // by its real path, so that ps/top (and mpirun's reports) show "molesim", not "exe"
     std::error_code ec;
     const fs::path self = fs::read_symlink("/proc/self/exe", ec);

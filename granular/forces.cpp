@@ -34,7 +34,6 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const double* vy = q + 3 * n;
   const double* om = q + 5 * n;
   const double* r = s.r.data();
-  const double* im = s.inv_m.data();
   const double width = model.width;
   // effect hooks (granular/effect_*.hpp); loop-invariant switches, the plain law when all are off
   const Effects& fxs = model.effects;
@@ -44,6 +43,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const std::uint32_t* nj = nl.j.data();
   const std::uint32_t* ni = nl.i.data();
   const std::int8_t* nsh = nl.shift.data();
+  const double* nmr = nl.mr.data();
   const int T = w.threads;
   double* buf = w.buf.data();
 
@@ -65,10 +65,16 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     // non-touching entry is computed and multiplied by touch = 0 (then fn = 0 and ft = 0: the entry
     // adds exactly zero).  d > 0 always: two disc centres never coincide.  With effect hooks
     // (Fx = true: Hertz, cohesion, rolling resistance) the loop branches as the effects need.
+    // The split is by pair entries, not by discs: the cost is per entry, and the entry count per disc
+    // varies with depth (loose surface, dense bottom), so an even disc split left one thread ~10 %
+    // more work (perf, 2 threads).  Boundaries fall on disc boundaries (first disc whose entries start
+    // at or after tid/nt of all entries), so the fixed-order reduction below stays deterministic.
     const int nt = omp_get_num_threads();
-    const std::size_t i0 = n * static_cast<std::size_t>(tid) / static_cast<std::size_t>(nt);
-    const std::size_t i1 = n * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(nt);
-    const std::uint32_t k0 = start[i0], k1 = start[i1];
+    const auto split = [&](int t) {
+      const std::uint64_t want = static_cast<std::uint64_t>(start[n]) * static_cast<std::uint64_t>(t) / static_cast<std::uint64_t>(nt);
+      return static_cast<std::size_t>(std::lower_bound(start, start + n + 1, want) - start);
+    };
+    const std::uint32_t k0 = start[split(tid)], k1 = start[split(tid + 1)];
     for (std::uint32_t k = k0; k < k1; ++k) {
       const std::uint32_t i = ni[k], j = nj[k];
       const double ri = r[i], rj = r[j];
@@ -98,7 +104,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
       const double vn = dvx * nx + dvy * ny;  // > 0 loading
       double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
       if (Rot) vt += om[i] * ri + om[j] * rj;
-      const double mr = 1.0 / (im[i] + im[j]);
+      const double mr = nmr[k];
       double fn, fnet;
       if (Fx) {
         fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, rj)) : normal_force(c, c.k, mr, delta, vn);

@@ -25,15 +25,51 @@ std::string pct(double f) {
   return os.str();
 }
 
+// One parallel pass over the discs for the disc tests of find_blow_up (non-finite values, runaway
+// speed, runaway grain-grain and wall overlaps): true when none fails.  The serial passes that name
+// the culprit then run only when something is wrong; serial, the whole check was the largest serial
+// stage of a 2-thread step (perf: 2.5 % of the samples, all on thread 0).
+bool discs_clean(const BedModel& model, const BedState& s, const NeighborList& nl, const HealthLimits& lim,
+                 double vlim, bool pairs, int threads) {
+  const std::size_t n = s.n;
+  const double* q = s.q.data();
+  const double* r = s.r.data();
+  const double W = model.width, yb = model.bottom.y, fmax = lim.max_overlap_fraction, vl2 = vlim * vlim;
+  const bool with_pairs = pairs && nl.start.size() == n + 1;
+  bool bad = false;
+#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static) reduction(|| : bad)
+  for (std::size_t i = 0; i < n; ++i) {
+    bool b = false;
+    for (std::size_t blk = 0; blk < 6; ++blk) b = b || !std::isfinite(q[blk * n + i]);
+    const double vx = q[2 * n + i], vy = q[3 * n + i];
+    b = b || !(vx * vx + vy * vy <= vl2);
+    b = b || (r[i] - (q[n + i] - yb)) > fmax * r[i];
+    if (with_pairs)
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const std::uint32_t j = nl.j[k];
+        const double dx = q[j] + nl.shift[k] * W - q[i], dy = q[n + j] - q[n + i];
+        const double rs = r[i] + r[j], d2 = dx * dx + dy * dy;
+        b = b || (d2 < rs * rs && rs - std::sqrt(d2) > fmax * std::min(r[i], r[j]));
+      }
+    bad = bad || b;
+  }
+  return !bad;
+}
+
 }  // namespace
 
 std::optional<std::string> find_blow_up(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                                         const NeighborList& nl, const ForceWork& w, double dt,
                                         const HealthLimits& lim, bool pairs) {
-  const std::size_t n = s.n;
   const double* q = s.q.data();
+  double rmin = 1e300;
+  for (double r : s.r) rmin = std::min(rmin, r);
+  const double vlim = lim.max_step_travel * rmin / dt;
+  // the disc passes below run only when the parallel scan finds something (then they name it)
+  const std::size_t n = s.n;
+  const std::size_t nscan = discs_clean(model, s, nl, lim, vlim, pairs, w.threads) ? 0 : n;
   // 1. non-finite values (the six per-disc blocks, then the bodies)
-  for (std::size_t k = 0; k < 6 * n; ++k)
+  for (std::size_t k = 0; k < 6 * nscan; ++k)
     if (!std::isfinite(q[k])) {
       static const char* what[] = {"x", "y", "vx", "vy", "angle", "spin"};
       return disc_name(s, k % n) + " has a non-finite " + what[k / n];
@@ -42,13 +78,10 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
     for (std::size_t k = 0; k < kBodyBlock; ++k)
       if (!std::isfinite(s.body(b)[k])) return "body '" + bodies[b].name + "' has a non-finite state";
   // 2. runaway speed: |v| dt > max_step_travel * r_min
-  double rmin = 1e300;
-  for (double r : s.r) rmin = std::min(rmin, r);
-  const double vlim = lim.max_step_travel * rmin / dt;
   {
     double v2max = 0.0;
     std::size_t worst = 0;
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = 0; i < nscan; ++i) {
       const double v2 = q[2 * n + i] * q[2 * n + i] + q[3 * n + i] * q[3 * n + i];
       if (v2 > v2max) { v2max = v2; worst = i; }
     }
@@ -71,7 +104,7 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
   }
   // 3. runaway overlaps: grain-grain over the Verlet list (valid while the list is: it is rebuilt
   // before any pair can close its skin gap), the bottom wall, and each body's candidate discs
-  if (pairs && nl.start.size() == n + 1) {
+  if (nscan > 0 && pairs && nl.start.size() == n + 1) {
     const double W = model.width;
     double worst = 0.0;
     std::size_t wi = 0, wj = 0;
@@ -88,7 +121,7 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
     if (worst > lim.max_overlap_fraction)
       return disc_name(s, wi) + " overlaps disc " + std::to_string(s.id[wj]) + " by " + pct(worst) + " of the smaller radius";
   }
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < nscan; ++i) {
     const double f = (s.r[i] - (q[n + i] - model.bottom.y)) / s.r[i];
     if (f > lim.max_overlap_fraction) return disc_name(s, i) + " overlaps the bottom wall by " + pct(f) + " of its radius";
   }

@@ -20,16 +20,16 @@ int CellGrid::cell_y(double y) const {
   return std::clamp(c, 0, ny - 1);
 }
 
-void build_grid(CellGrid& g, const BedState& s, double width, double cell) {
+void build_grid(CellGrid& g, const BedState& s, double width, double cell, int threads) {
   const std::size_t n = s.n;
   const double* y = s.y();
-  double ymin = 0.0, ymax = 0.0;
-  if (n > 0) {
-    ymin = ymax = y[0];
-    for (std::size_t i = 1; i < n; ++i) {
-      ymin = std::min(ymin, y[i]);
-      ymax = std::max(ymax, y[i]);
-    }
+  double ymin = n > 0 ? y[0] : 0.0, ymax = ymin;
+  // the two per-disc passes (extent, cell of each disc) in parallel: serial, they were the largest
+  // serial part of a rebuild on 2 threads; the counting sort itself stays serial (one add per disc)
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(min : ymin) reduction(max : ymax)
+  for (std::size_t i = 0; i < n; ++i) {
+    ymin = std::min(ymin, y[i]);
+    ymax = std::max(ymax, y[i]);
   }
   g.nx = std::max(1, static_cast<int>(std::floor(width / cell)));
   if (g.nx < 3) throw std::invalid_argument("bed width must be at least 3 neighbour cells");
@@ -44,10 +44,12 @@ void build_grid(CellGrid& g, const BedState& s, double width, double cell) {
   g.cell_of.resize(n);
   const double* x = s.x();
   bool sorted = true;
+  std::uint32_t* cell_of = g.cell_of.data();
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) cell_of[i] = static_cast<std::uint32_t>(g.cell_y(y[i]) * g.nx + g.cell_x(x[i]));
   std::uint32_t prev = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const auto c = static_cast<std::uint32_t>(g.cell_y(y[i]) * g.nx + g.cell_x(x[i]));
-    g.cell_of[i] = c;
+    const std::uint32_t c = cell_of[i];
     sorted = sorted && c >= prev;
     prev = c;
     ++g.start[c + 1];
@@ -174,6 +176,7 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
       nl.j.resize(offset[static_cast<std::size_t>(nt)]);
       nl.i.resize(offset[static_cast<std::size_t>(nt)]);
       nl.shift.resize(offset[static_cast<std::size_t>(nt)]);
+      nl.mr.resize(offset[static_cast<std::size_t>(nt)]);
       nl.near_bottom.resize(offset_b[static_cast<std::size_t>(nt)]);
       nl.x_ref.resize(n);
       nl.y_ref.resize(n);
@@ -185,6 +188,10 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
       std::fill(nl.i.begin() + nl.start[i], nl.i.begin() + nl.start[i + 1], static_cast<std::uint32_t>(i));
     std::copy(sc.j.begin(), sc.j.begin() + static_cast<std::ptrdiff_t>(cnt), nl.j.begin() + static_cast<std::ptrdiff_t>(o));
     std::copy(sc.shift.begin(), sc.shift.begin() + static_cast<std::ptrdiff_t>(cnt), nl.shift.begin() + static_cast<std::ptrdiff_t>(o));
+    {
+      const double* im = s.inv_m.data();
+      for (std::size_t k = o; k < o + cnt; ++k) nl.mr[k] = 1.0 / (im[nl.i[k]] + im[nl.j[k]]);
+    }
     std::copy(sc.near_bottom.begin(), sc.near_bottom.end(),
               nl.near_bottom.begin() + static_cast<std::ptrdiff_t>(offset_b[static_cast<std::size_t>(tid)]));
     std::copy(x + i0, x + i1, nl.x_ref.begin() + static_cast<std::ptrdiff_t>(i0));

@@ -42,6 +42,7 @@ struct NeighborList {
   std::vector<std::uint32_t> j;      // partner index (each pair once: a half list; j may be < i)
   std::vector<std::uint32_t> i;      // the disc whose list holds entry k (i[k] = i for start[i] <= k < start[i+1])
   std::vector<std::int8_t> shift;    // x image of j: x_j + shift*width
+  std::vector<double> mr;            // reduced mass m_i m_j / (m_i + m_j) of entry k (Eq. 3/4), set at build: saves the force loop a division per pair
   std::vector<std::uint32_t> near_bottom;  // discs that may touch the bottom wall
   std::vector<double> x_ref, y_ref;  // positions at build
   CellGrid grid;
@@ -55,7 +56,7 @@ struct NeighborList {
 };
 
 // Bin discs into a grid covering their current y range; cells at least `cell` wide and high.
-void build_grid(CellGrid& g, const BedState& s, double width, double cell);
+void build_grid(CellGrid& g, const BedState& s, double width, double cell, int threads = 1);
 // Permutation that orders discs cell by cell (for cache locality of the force loop).
 std::vector<std::uint32_t> cell_order(const CellGrid& g);
 // Re-order the discs cell by cell (permute_discs with the grid's order; the grid stays valid).

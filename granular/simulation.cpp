@@ -81,7 +81,7 @@ void Simulation::rebuild() {
   // effects acting beyond contact (cohesion) widen the list; reach = 0 otherwise
   const double reach = model_.effects.reach(rmax);
   const double cell = 2.0 * rmax + model_.skin + reach;
-  build_grid(nl_.grid, s_, model_.width, cell);
+  build_grid(nl_.grid, s_, model_.width, cell, work_.threads);
   sort_by_cell(nl_.grid, s_, work_.threads, &nl_.permute_scratch);  // every build: discs move little, so this is nearly a no-op copy
   build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y, work_.threads);
   refresh_surface_load();

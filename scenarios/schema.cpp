@@ -32,6 +32,7 @@ std::vector<KeySpec> make_schema() {
       F("run.sample_every", 2e-4, 1e-6, 1.0, "s", "interval of the stored trajectory samples"),
       I("run.snapshots", 6, 0, 1000, "", "bed snapshots stored in the HDF5 file (for plots and ParaView)"),
       I("run.threads", 0, 0, 256, "", "OpenMP threads (0 = all cores)"),
+      B("run.concurrent_runs", true, "studies of independent runs (tips, hammer.compare_tips) run them side by side, one thread each, run.threads at a time (results then do not depend on the core count); false: one after another, each on run.threads threads"),
       F("run.checkpoint_every", 120.0, 0.0, 1e6, "s", "wall-clock time between checkpoints (0 = off) in DIR/checkpoint/, from which `molesim resume DIR` continues a killed run with bit-identical results (docs/checkpoints.md); impacts checkpoint at any step, the hammer at stroke boundaries"),
       B("run.plot", true, "write PNG plots next to the results (needs /usr/bin/python3 with matplotlib and h5py)"),
       // ---- bed

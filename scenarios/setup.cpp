@@ -95,6 +95,17 @@ int threads(const Scenario& sc) {
   return t > 0 ? static_cast<int>(t) : omp_get_max_threads();
 }
 
+int concurrent_workers(const Scenario& sc, std::size_t runs) {
+  if (!sc.b("run.concurrent_runs") || runs < 2) return 1;
+  return static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads(sc)), runs));
+}
+
+Scenario study_run(const Scenario& sc) {
+  Scenario one = sc;
+  if (sc.b("run.concurrent_runs")) one.set("run.threads=1");
+  return one;
+}
+
 mole::TipSpec tip_spec(const Scenario& sc, const std::string& shape, double angle_deg, double base_width) {
   mole::TipSpec t;
   t.kind = shape == "ogive" ? mole::TipKind::Ogive : mole::TipKind::Cone;

@@ -52,7 +52,7 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
   const auto list = tip_list(sc);
   std::vector<Scenario> runs;
   for (const auto& [kind, angle] : list) {
-    Scenario one = sc;
+    Scenario one = study_run(sc);
     one.set("penetrator.shape=" + kind);
     if (kind == "cone") one.set_value("penetrator.angle_deg", angle, "tips");
     runs.push_back(std::move(one));
@@ -60,14 +60,20 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
   const std::size_t n_tips = runs.size();
   if (sc.b("tips.wall_contrast"))
     for (const char* bottom : {"standard", "absorbing"}) {
-      Scenario one = sc;
+      Scenario one = study_run(sc);
       one.set(std::string("bed.bottom=") + bottom);
       runs.push_back(std::move(one));
     }
+  // run.concurrent_runs: the runs of this rank side by side, one thread each (setup.hpp)
+  const int workers = concurrent_workers(sc, runs.size());
+  ConcurrentProgress together(progress, runs.size());
   std::vector<ImpactResult> results = spread_map<ImpactResult>(
       runs.size(),
-      [&](std::size_t i) { return run_impact(runs[i], bed, penetrator_body(runs[i]), i >= n_tips, progress, slot_of(ck, i, true)); },
-      [](const ImpactResult& r) { return codec::encode(r); }, codec::decode_impact);
+      [&](std::size_t i) {
+        return run_impact(runs[i], bed, penetrator_body(runs[i]), i >= n_tips, workers > 1 ? together.of(i) : progress,
+                          slot_of(ck, i, true));
+      },
+      [](const ImpactResult& r) { return codec::encode(r); }, codec::decode_impact, workers);
 
   nlohmann::json tips = nlohmann::json::array();
   for (std::size_t i = 0; i < n_tips; ++i) {
