@@ -34,6 +34,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const double* vy = q + 3 * n;
   const double* om = q + 5 * n;
   const double* r = s.r.data();
+  const double* im = s.inv_m.data();
   const double width = model.width;
   // effect hooks (granular/effect_*.hpp); loop-invariant switches, the plain law when all are off
   const Effects& fxs = model.effects;
@@ -43,7 +44,6 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const std::uint32_t* nj = nl.j.data();
   const std::uint32_t* ni = nl.i.data();
   const std::int8_t* nsh = nl.shift.data();
-  const double* nmr = nl.mr.data();
   const int T = w.threads;
   double* buf = w.buf.data();
 
@@ -104,7 +104,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
       const double vn = dvx * nx + dvy * ny;  // > 0 loading
       double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
       if (Rot) vt += om[i] * ri + om[j] * rj;
-      const double mr = nmr[k];
+      const double mr = 1.0 / (im[i] + im[j]);
       double fn, fnet;
       if (Fx) {
         fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, rj)) : normal_force(c, c.k, mr, delta, vn);

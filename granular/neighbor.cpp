@@ -176,7 +176,6 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
       nl.j.resize(offset[static_cast<std::size_t>(nt)]);
       nl.i.resize(offset[static_cast<std::size_t>(nt)]);
       nl.shift.resize(offset[static_cast<std::size_t>(nt)]);
-      nl.mr.resize(offset[static_cast<std::size_t>(nt)]);
       nl.near_bottom.resize(offset_b[static_cast<std::size_t>(nt)]);
       nl.x_ref.resize(n);
       nl.y_ref.resize(n);
@@ -188,10 +187,6 @@ void build_pairs(NeighborList& nl, const BedState& s, double width, double skin,
       std::fill(nl.i.begin() + nl.start[i], nl.i.begin() + nl.start[i + 1], static_cast<std::uint32_t>(i));
     std::copy(sc.j.begin(), sc.j.begin() + static_cast<std::ptrdiff_t>(cnt), nl.j.begin() + static_cast<std::ptrdiff_t>(o));
     std::copy(sc.shift.begin(), sc.shift.begin() + static_cast<std::ptrdiff_t>(cnt), nl.shift.begin() + static_cast<std::ptrdiff_t>(o));
-    {
-      const double* im = s.inv_m.data();
-      for (std::size_t k = o; k < o + cnt; ++k) nl.mr[k] = 1.0 / (im[nl.i[k]] + im[nl.j[k]]);
-    }
     std::copy(sc.near_bottom.begin(), sc.near_bottom.end(),
               nl.near_bottom.begin() + static_cast<std::ptrdiff_t>(offset_b[static_cast<std::size_t>(tid)]));
     std::copy(x + i0, x + i1, nl.x_ref.begin() + static_cast<std::ptrdiff_t>(i0));

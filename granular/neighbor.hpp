@@ -42,7 +42,6 @@ struct NeighborList {
   std::vector<std::uint32_t> j;      // partner index (each pair once: a half list; j may be < i)
   std::vector<std::uint32_t> i;      // the disc whose list holds entry k (i[k] = i for start[i] <= k < start[i+1])
   std::vector<std::int8_t> shift;    // x image of j: x_j + shift*width
-  std::vector<double> mr;            // reduced mass m_i m_j / (m_i + m_j) of entry k (Eq. 3/4), set at build: saves the force loop a division per pair
   std::vector<std::uint32_t> near_bottom;  // discs that may touch the bottom wall
   std::vector<double> x_ref, y_ref;  // positions at build
   CellGrid grid;

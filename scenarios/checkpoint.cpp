@@ -145,7 +145,6 @@ void io(Archive& a, granular::Simulation::Memory& m) {
   nl("j", m.nl.j);
   nl("i", m.nl.i);
   nl("shift", m.nl.shift);
-  nl("mr", m.nl.mr);
   nl("near_bottom", m.nl.near_bottom);
   nl("x_ref", m.nl.x_ref);
   nl("y_ref", m.nl.y_ref);
