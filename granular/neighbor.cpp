@@ -71,9 +71,18 @@ void sort_by_cell(CellGrid& g, BedState& s, int threads, PermuteScratch* scratch
   permute_discs(s, g.items, threads, scratch);
   // the cells of the sorted discs: non-decreasing, cell c holding indices [start[c], start[c+1])
   const std::size_t ncell = g.start.size() - 1;
-  for (std::size_t c = 0; c < ncell; ++c)
-    std::fill(g.cell_of.begin() + g.start[c], g.cell_of.begin() + g.start[c + 1], static_cast<std::uint32_t>(c));
-  for (std::size_t k = 0; k < g.items.size(); ++k) g.items[k] = static_cast<std::uint32_t>(k);
+  std::uint32_t* cell_of = g.cell_of.data();
+  std::uint32_t* items = g.items.data();
+  const std::uint32_t* cs = g.start.data();
+  const std::size_t m = g.items.size();
+#pragma omp parallel num_threads(std::max(1, threads))
+  {
+#pragma omp for schedule(static) nowait
+    for (std::size_t c = 0; c < ncell; ++c)
+      for (std::uint32_t k = cs[c]; k < cs[c + 1]; ++k) cell_of[k] = static_cast<std::uint32_t>(c);
+#pragma omp for schedule(static) nowait
+    for (std::size_t k = 0; k < m; ++k) items[k] = static_cast<std::uint32_t>(k);
+  }
   g.sorted = true;
 }
 

@@ -217,21 +217,41 @@ void Simulation::step_verlet() {
   const double* xr = have_ref ? nl_.x_ref.data() : q;
   const double* yr = have_ref ? nl_.y_ref.data() : q + n;
   double m2 = 0.0;
-#pragma omp parallel for num_threads(T) schedule(static) reduction(max : m2)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double vx = q[2 * n + i] + hh * a[2 * n + i];
-    const double vy = q[3 * n + i] + hh * a[3 * n + i];
-    q[2 * n + i] = vx;
-    q[3 * n + i] = vy;
-    const double x = q[i] + h * vx, y = q[n + i] + h * vy;
-    q[i] = x;
-    q[n + i] = y;
-    if (rot) {
-      q[5 * n + i] += hh * a[5 * n + i];
-      q[4 * n + i] += h * q[5 * n + i];
+  // `omp for simd`: the blocks of q, a and the reference positions never overlap, and the loop
+  // bodies are branch-free, so each thread's range runs in vector lanes (element-wise the same
+  // arithmetic, so the same numbers; the max reduction is exact in any order)
+  {
+    double* qx = q;
+    double* qy = q + n;
+    double* qvx = q + 2 * n;
+    double* qvy = q + 3 * n;
+    const double* ax = a + 2 * n;
+    const double* ay = a + 3 * n;
+#pragma omp parallel num_threads(T)
+    {
+#pragma omp for simd schedule(static) reduction(max : m2) nowait
+      for (std::size_t i = 0; i < n; ++i) {
+        const double vx = qvx[i] + hh * ax[i];
+        const double vy = qvy[i] + hh * ay[i];
+        qvx[i] = vx;
+        qvy[i] = vy;
+        const double x = qx[i] + h * vx, y = qy[i] + h * vy;
+        qx[i] = x;
+        qy[i] = y;
+        const double dx = x - xr[i], dy = y - yr[i];
+        m2 = std::max(m2, dx * dx + dy * dy);
+      }
+      if (rot) {
+        double* th = q + 4 * n;
+        double* om = q + 5 * n;
+        const double* aw = a + 5 * n;
+#pragma omp for simd schedule(static) nowait
+        for (std::size_t i = 0; i < n; ++i) {
+          om[i] += hh * aw[i];
+          th[i] += h * om[i];
+        }
+      }
     }
-    const double dx = x - xr[i], dy = y - yr[i];
-    m2 = std::max(m2, dx * dx + dy * dy);
   }
   acc_old_.assign(a + 6 * n, a + nq);
   for (std::size_t k = 6 * n; k < nq; k += kBodyBlock) {
@@ -256,24 +276,36 @@ void Simulation::step_verlet() {
     // the health check's speed test (velocities_sane) comes for free here: any |v| above the limit, or
     // a NaN, sets `fast` (the overburden correction below is far too small to matter for it)
     const double vlim = health_.max_step_travel * r_min_ / dt_, vlim2 = vlim * vlim;
-    bool fast = false;
-#pragma omp parallel for num_threads(T) schedule(static) reduction(|| : fast)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double ax = fx[i] * im[i], ay = fy[i] * im[i] - g;
-      a[2 * n + i] = ax;
-      a[3 * n + i] = ay;
-      const double vx = q[2 * n + i] + hh * ax, vy = q[3 * n + i] + hh * ay;
-      q[2 * n + i] = vx;
-      q[3 * n + i] = vy;
-      fast = fast || !(vx * vx + vy * vy <= vlim2);
+    int fast = 0;
+    double* qvx = q + 2 * n;
+    double* qvy = q + 3 * n;
+    double* ax = a + 2 * n;
+    double* ay = a + 3 * n;
+#pragma omp parallel num_threads(T)
+    {
+#pragma omp for simd schedule(static) reduction(| : fast) nowait
+      for (std::size_t i = 0; i < n; ++i) {
+        const double axi = fx[i] * im[i], ayi = fy[i] * im[i] - g;
+        ax[i] = axi;
+        ay[i] = ayi;
+        const double vx = qvx[i] + hh * axi, vy = qvy[i] + hh * ayi;
+        qvx[i] = vx;
+        qvy[i] = vy;
+        fast |= !(vx * vx + vy * vy <= vlim2) ? 1 : 0;
+      }
       if (rot) {
-        const double aw = tq[i] * iI[i];
-        a[5 * n + i] = aw;
-        q[5 * n + i] += hh * aw;
+        double* om = q + 5 * n;
+        double* aw = a + 5 * n;
+#pragma omp for simd schedule(static) nowait
+        for (std::size_t i = 0; i < n; ++i) {
+          const double awi = tq[i] * iI[i];
+          aw[i] = awi;
+          om[i] += hh * awi;
+        }
       }
     }
     speeds_checked_ = true;
-    speeds_sane_ = !fast;
+    speeds_sane_ = fast == 0;
     for (const auto& [i, f] : surface_load_) {  // overburden effect (empty when off), as in evaluate()
       a[3 * n + i] -= f * im[i];
       q[3 * n + i] -= hh * f * im[i];
