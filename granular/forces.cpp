@@ -21,9 +21,15 @@ namespace {
 // Rot is a template parameter so that the common case (rotation off, as in the paper) carries no
 // per-pair test and no torque traffic.
 //
-// Threads: each thread owns a static range of i and accumulates into its own force arrays (thread 0
-// directly into w.fx/fy/tq, the others into w.buf); stage 2 adds the buffers in thread order, so the
-// result is deterministic at a fixed thread count.  With one thread there is no buffer and no reduction.
+// Threads: thread t owns a contiguous range of discs [b_t, b_t+1) (a split by pair entries, below)
+// and computes the entries of its discs.  The force on a disc of its own range goes straight into
+// w.fx/fy/tq (only t writes there); the reaction on a partner j of another thread's range goes into
+// t's buffer (w.buf + 3nt), and t records the window [lo, hi) of such j.  The discs are ordered cell
+// by cell, so the windows are a couple of cell rows at the range boundaries.  Stage 2: each thread adds
+// into its own range the buffers of the other threads, in thread order, over their windows only, and
+// zeroes what it read: the buffers are all zero between calls, so nothing is cleared in full.  The
+// result is deterministic at a fixed thread count; with two threads each sum has two terms, so it is
+// the same whichever thread adds them.  With one thread every write is direct and stage 2 is empty.
 template <bool Rot, bool Fx>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
                    ForceWork& w) {
@@ -46,18 +52,13 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const std::int8_t* nsh = nl.shift.data();
   const int T = w.threads;
   double* buf = w.buf.data();
+  std::uint32_t* win = w.window.data();  // per thread: lo, hi of the partners written to its buffer
 
 #pragma omp parallel num_threads(T)
   {
     // the law's parameters as thread-local values, so that they live in registers in the loop
     const ContactLaw c = model.grain;
     const int tid = omp_get_thread_num();
-    double* fx = tid == 0 ? w.fx.data() : buf + static_cast<std::size_t>(tid - 1) * 3 * n;
-    double* fy = tid == 0 ? w.fy.data() : fx + n;
-    double* tq = tid == 0 ? w.tq.data() : fy + n;
-    std::fill(fx, fx + n, 0.0);
-    std::fill(fy, fy + n, 0.0);
-    if (Rot) std::fill(tq, tq + n, 0.0);
     // One flat loop over the pair entries of this thread's discs (a static split of the disc range,
     // as omp for would make it), with the first partner read from nl.i: no inner loop whose varying
     // trip count (0..6 partners) the branch predictor keeps missing.  Plain law (Fx = false): no
@@ -74,9 +75,31 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
       const std::uint64_t want = static_cast<std::uint64_t>(start[n]) * static_cast<std::uint64_t>(t) / static_cast<std::uint64_t>(nt);
       return static_cast<std::size_t>(std::lower_bound(start, start + n + 1, want) - start);
     };
-    const std::uint32_t k0 = start[split(tid)], k1 = start[split(tid + 1)];
+    const std::size_t b0 = split(tid), b1 = tid + 1 == nt ? n : split(tid + 1);
+    const std::uint32_t k0 = start[b0], k1 = start[b1];
+    double* const ofx = w.fx.data();  // own range: direct
+    double* const ofy = w.fy.data();
+    double* const otq = w.tq.data();
+    double* const bfx = T > 1 ? buf + static_cast<std::size_t>(tid) * 3 * n : ofx;  // other ranges: buffer
+    double* const bfy = T > 1 ? bfx + n : ofy;
+    double* const btq = T > 1 ? bfy + n : otq;
+    std::fill(ofx + b0, ofx + b1, 0.0);
+    std::fill(ofy + b0, ofy + b1, 0.0);
+    if (Rot) std::fill(otq + b0, otq + b1, 0.0);
+    std::uint32_t lo = static_cast<std::uint32_t>(n), hi = 0;
+    const std::size_t own_len = b1 - b0;
     for (std::uint32_t k = k0; k < k1; ++k) {
       const std::uint32_t i = ni[k], j = nj[k];
+      // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
+      const bool own_j = static_cast<std::size_t>(j) - b0 < own_len;
+      double* const fx = ofx;
+      double* const fy = ofy;
+      double* const tq = otq;
+      double* const fxj = own_j ? ofx : bfx;
+      double* const fyj = own_j ? ofy : bfy;
+      double* const tqj = own_j ? otq : btq;
+      lo = std::min(lo, own_j ? lo : j);
+      hi = std::max(hi, own_j ? hi : j + 1);
       const double ri = r[i], rj = r[j];
       const double dx = x[j] + nsh[k] * width - x[i];
       const double dy = y[j] - y[i];
@@ -89,8 +112,8 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
             const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
             fx[i] += fax;
             fy[i] += fay;
-            fx[j] -= fax;
-            fy[j] -= fay;
+            fxj[j] -= fax;
+            fyj[j] -= fay;
           }
         }
         continue;
@@ -118,33 +141,40 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
       const double fiy = -fnet * ny + ft * nx;
       fx[i] += fix;
       fy[i] += fiy;
-      fx[j] -= fix;
-      fy[j] -= fiy;
+      fxj[j] -= fix;
+      fyj[j] -= fiy;
       if (Rot) {
-        tq[i] += ri * ft;  // (r_i n) x (ft t) = r_i ft
-        tq[j] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
+        tq[i] += ri * ft;   // (r_i n) x (ft t) = r_i ft
+        tqj[j] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
         if (Fx && roll) {
           const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * rj / rs, fn, om[i] - om[j]);
           tq[i] += mroll;
-          tq[j] -= mroll;
+          tqj[j] -= mroll;
         }
       }
     }
-#pragma omp barrier
-    // Stage 2: reduction in fixed thread order (thread 0's part is already in w.fx/fy/tq).
     if (T > 1) {
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        double sx = w.fx[i], sy = w.fy[i], st = w.tq[i];
-        for (int t = 1; t < T; ++t) {
-          const double* b = buf + static_cast<std::size_t>(t - 1) * 3 * n;
-          sx += b[i];
-          sy += b[n + i];
-          if (Rot) st += b[2 * n + i];
+      win[2 * tid] = lo;
+      win[2 * tid + 1] = hi;
+    }
+#pragma omp barrier
+    // Stage 2: into the own range, the other threads' buffers in thread order, over their windows;
+    // the buffers are zeroed where read (they are all zero again at the end)
+    if (T > 1) {
+      for (int t = 0; t < nt; ++t) {
+        if (t == tid) continue;
+        const std::size_t a = std::max<std::size_t>(win[2 * t], b0), e = std::min<std::size_t>(win[2 * t + 1], b1);
+        double* sb = buf + static_cast<std::size_t>(t) * 3 * n;
+        for (std::size_t i = a; i < e; ++i) {
+          ofx[i] += sb[i];
+          ofy[i] += sb[n + i];
+          sb[i] = 0.0;
+          sb[n + i] = 0.0;
+          if (Rot) {
+            otq[i] += sb[2 * n + i];
+            sb[2 * n + i] = 0.0;
+          }
         }
-        w.fx[i] = sx;
-        w.fy[i] = sy;
-        w.tq[i] = st;
       }
     }
   }
@@ -248,8 +278,10 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
 void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                     const double* q, const NeighborList& nl, ForceWork& w) {
   const std::size_t n = s.n;
-  if (w.fx.size() != n || w.buf.size() != static_cast<std::size_t>(w.threads - 1) * 3 * n) {
-    w.buf.assign(static_cast<std::size_t>(w.threads - 1) * 3 * n, 0.0);
+  const std::size_t nbuf = w.threads > 1 ? static_cast<std::size_t>(w.threads) * 3 * n : 0;
+  if (w.fx.size() != n || w.buf.size() != nbuf) {
+    w.buf.assign(nbuf, 0.0);  // all zero; pair_contacts leaves it so
+    w.window.assign(2 * static_cast<std::size_t>(std::max(1, w.threads)), 0);
     w.fx.assign(n, 0.0);
     w.fy.assign(n, 0.0);
     w.tq.assign(n, 0.0);  // stays zero while the rotation effect is off

@@ -2,7 +2,7 @@
 // Force evaluation: a fixed pipeline of named stages, run for every force evaluation
 // (once per velocity-Verlet step, four times per RK4 step):
 //   1. pair_contacts   grain-grain Eq. 3/4 over the Verlet list (OpenMP, per-thread buffers)
-//   2. reduce          sum the per-thread buffers (fixed order: deterministic at a fixed thread count)
+//   2. reduce          add the per-thread buffers of the boundary discs (fixed order: deterministic at a fixed thread count)
 //   3. bottom_wall     standard wall (Eq. 3/4 against a plane) or absorbing wall (Eq. 10)
 //   4. body_contacts   tip/projectile vs grains, Eq. 3/4 with k scaled by Body::k_factor
 // Gravity and the accelerations are added when the derivative is assembled (simulation.cpp).
@@ -32,7 +32,8 @@ struct StageTimes {
 
 struct ForceWork {
   int threads = 1;
-  std::vector<double> buf;         // (threads - 1) * 3n: fx | fy | tq of threads 1.. (thread 0 writes fx, fy, tq)
+  std::vector<double> buf;         // threads * 3n (none on one thread): fx | fy | tq of the reactions on other threads' discs; all zero between calls
+  std::vector<std::uint32_t> window;  // per thread: [lo, hi) of the discs it wrote into its buffer
   std::vector<double> fx, fy, tq;  // reduced grain forces and torques
   std::vector<BodyLoad> body;      // per body
   std::vector<std::vector<std::uint32_t>> body_candidates;  // discs near each body

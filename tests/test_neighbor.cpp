@@ -79,7 +79,7 @@ TEST_CASE("Neighbour list holds every pair within the cut-off once, sorted or no
   }
 }
 
-TEST_CASE("Flat force loop equals the brute-force sum of Eq. 3/4 over all pairs, on 1 and 2 threads", "[granular][neighbor]") {
+TEST_CASE("Flat force loop equals the brute-force sum of Eq. 3/4 over all pairs, on 1 to 3 threads and on a second call", "[granular][neighbor]") {
   const double width = 0.03;
   BedModel m;
   m.width = width;
@@ -111,13 +111,16 @@ TEST_CASE("Flat force loop equals the brute-force sum of Eq. 3/4 over all pairs,
       fmax = std::max(fmax, std::hypot(fx, fy));
     }
   REQUIRE(contacts > 400);  // the jiggle makes about half of the resting contacts overlap
-  for (const int threads : {1, 2}) {
+  for (const int threads : {1, 2, 3}) {
     ForceWork w;
     w.threads = threads;
-    compute_forces(m, {}, s, s.q.data(), nl, w);
-    double worst = 0.0;
-    for (std::size_t i = 0; i < s.n; ++i) worst = std::max({worst, std::abs(w.fx[i] - bx[i]), std::abs(w.fy[i] - by[i])});
-    INFO("threads " << threads << ": worst difference " << worst << " N, largest contact force " << fmax << " N");
-    CHECK(worst <= 1e-13 * fmax);  // ~6 contacts per disc summed in another order: a few ulp (2.2e-16) of fmax
+    // twice with the same work arrays: the per-thread buffers must be left zero by the first call
+    for (int call = 1; call <= 2; ++call) {
+      compute_forces(m, {}, s, s.q.data(), nl, w);
+      double worst = 0.0;
+      for (std::size_t i = 0; i < s.n; ++i) worst = std::max({worst, std::abs(w.fx[i] - bx[i]), std::abs(w.fy[i] - by[i])});
+      INFO("threads " << threads << ", call " << call << ": worst difference " << worst << " N, largest contact force " << fmax << " N");
+      CHECK(worst <= 1e-13 * fmax);  // ~6 contacts per disc summed in another order: a few ulp (2.2e-16) of fmax
+    }
   }
 }
