@@ -30,7 +30,7 @@ namespace {
 // zeroes what it read: the buffers are all zero between calls, so nothing is cleared in full.  The
 // result is deterministic at a fixed thread count; with two threads each sum has two terms, so it is
 // the same whichever thread adds them.  With one thread every write is direct and stage 2 is empty.
-template <bool Rot, bool Fx>
+template <bool Rot, bool Fx, bool Par>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
                    ForceWork& w) {
   const std::size_t n = s.n;
@@ -91,15 +91,17 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     for (std::uint32_t k = k0; k < k1; ++k) {
       const std::uint32_t i = ni[k], j = nj[k];
       // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
-      const bool own_j = static_cast<std::size_t>(j) - b0 < own_len;
+      const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
       double* const fx = ofx;
       double* const fy = ofy;
       double* const tq = otq;
       double* const fxj = own_j ? ofx : bfx;
       double* const fyj = own_j ? ofy : bfy;
       double* const tqj = own_j ? otq : btq;
-      lo = std::min(lo, own_j ? lo : j);
-      hi = std::max(hi, own_j ? hi : j + 1);
+      if (Par) {
+        lo = std::min(lo, own_j ? lo : j);
+        hi = std::max(hi, own_j ? hi : j + 1);
+      }
       const double ri = r[i], rj = r[j];
       const double dx = x[j] + nsh[k] * width - x[i];
       const double dy = y[j] - y[i];
@@ -291,10 +293,18 @@ void compute_forces(const BedModel& model, const std::vector<Body>& bodies, cons
   const auto t0 = clk::now();
   const Effects& fx = model.effects;
   const bool hooks = fx.hertz.enabled || fx.cohesion.enabled || (fx.rotation.enabled && fx.rolling.enabled);
-  if (fx.rotation.enabled)
-    hooks ? pair_contacts<true, true>(model, s, q, nl, w) : pair_contacts<true, false>(model, s, q, nl, w);
-  else
-    hooks ? pair_contacts<false, true>(model, s, q, nl, w) : pair_contacts<false, false>(model, s, q, nl, w);
+  // Par: more than one thread (one thread writes everything directly, with no ownership test)
+  if (w.threads > 1) {
+    if (fx.rotation.enabled)
+      hooks ? pair_contacts<true, true, true>(model, s, q, nl, w) : pair_contacts<true, false, true>(model, s, q, nl, w);
+    else
+      hooks ? pair_contacts<false, true, true>(model, s, q, nl, w) : pair_contacts<false, false, true>(model, s, q, nl, w);
+  } else {
+    if (fx.rotation.enabled)
+      hooks ? pair_contacts<true, true, false>(model, s, q, nl, w) : pair_contacts<true, false, false>(model, s, q, nl, w);
+    else
+      hooks ? pair_contacts<false, true, false>(model, s, q, nl, w) : pair_contacts<false, false, false>(model, s, q, nl, w);
+  }
   const auto t1 = clk::now();
   bottom_wall(model, s, q, nl, w);
   body_contacts(model, bodies, s, q, w);
