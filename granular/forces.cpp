@@ -88,7 +88,26 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     if (Rot) std::fill(otq + b0, otq + b1, 0.0);
     std::uint32_t lo = static_cast<std::uint32_t>(n), hi = 0;
     const std::size_t own_len = b1 - b0;
-    for (std::uint32_t k = k0; k < k1; ++k) {
+    // Blocks of entries in two passes.  Pass 1: the geometry (separation, distance, 1/distance) of
+    // every entry of the block; its iterations are independent, so the sqrt and the division of many
+    // entries are in flight at once.  Pass 2: the forces.  In one pass the sqrt -> division -> normal
+    // -> force -> accumulate chain of each entry was long enough that the core overlapped only ~2
+    // entries (the loop body is ~90 instructions).
+    constexpr std::uint32_t kBlock = 64;
+    alignas(64) double gdx[kBlock], gdy[kBlock], gd[kBlock], ginv[kBlock];
+    for (std::uint32_t kb = k0; kb < k1; kb += kBlock) {
+    const std::uint32_t ke = std::min(kb + kBlock, k1);
+    for (std::uint32_t k = kb; k < ke; ++k) {
+      const std::uint32_t i = ni[k], j = nj[k];
+      const double dx = x[j] + nsh[k] * width - x[i];
+      const double dy = y[j] - y[i];
+      const double d = std::sqrt(dx * dx + dy * dy);
+      gdx[k - kb] = dx;
+      gdy[k - kb] = dy;
+      gd[k - kb] = d;
+      ginv[k - kb] = 1.0 / d;
+    }
+    for (std::uint32_t k = kb; k < ke; ++k) {
       const std::uint32_t i = ni[k], j = nj[k];
       // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
       const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
@@ -103,13 +122,12 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         hi = std::max(hi, own_j ? hi : j + 1);
       }
       const double ri = r[i], rj = r[j];
-      const double dx = x[j] + nsh[k] * width - x[i];
-      const double dy = y[j] - y[i];
+      const double dx = gdx[k - kb], dy = gdy[k - kb];
       const double rs = ri + rj;
       const double d2 = dx * dx + dy * dy;
+      const double d = gd[k - kb];
       if (Fx && d2 >= rs * rs) {
         if (coh) {  // cohesion across a small gap: attraction only, no friction
-          const double d = std::sqrt(d2);
           if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, rj)) > 0.0) {
             const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
             fx[i] += fax;
@@ -121,8 +139,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         continue;
       }
       const double touch = d2 < rs * rs ? 1.0 : 0.0;  // always 1 when Fx
-      const double d = std::sqrt(d2);
-      const double inv_d = 1.0 / d;
+      const double inv_d = ginv[k - kb];
       const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
       const double delta = rs - d;
       const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
@@ -154,6 +171,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           tqj[j] -= mroll;
         }
       }
+    }
     }
     if (T > 1) {
       win[2 * tid] = lo;
