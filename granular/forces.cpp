@@ -107,6 +107,50 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
       gd[k - kb] = d;
       ginv[k - kb] = 1.0 / d;
     }
+    if constexpr (!Fx) {
+      // Pass 2 (plain law): the force of every entry of the block, branch-free, so it vectorises too.
+      for (std::uint32_t k = kb; k < ke; ++k) {
+        const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
+        const double ri = r[i], rj = r[j];
+        const double dx = gdx[m], dy = gdy[m];
+        const double rs = ri + rj;
+        const double touch = dx * dx + dy * dy < rs * rs ? 1.0 : 0.0;
+        const double inv_d = ginv[m];
+        const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
+        const double delta = rs - gd[m];
+        const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+        const double vn = dvx * nx + dvy * ny;  // > 0 loading
+        double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
+        if (Rot) vt += om[i] * ri + om[j] * rj;
+        const double mr = 1.0 / (im[i] + im[j]);
+        const double fn = touch * normal_force(c, c.k, mr, delta, vn);
+        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+        gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
+        gdy[m] = -fn * ny + ft * nx;
+        gd[m] = ft;
+      }
+      // Pass 3: accumulate (the scatter, the only part that cannot run in vector lanes)
+      for (std::uint32_t k = kb; k < ke; ++k) {
+        const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
+        const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
+        double* const fxj = own_j ? ofx : bfx;
+        double* const fyj = own_j ? ofy : bfy;
+        if (Par) {
+          lo = std::min(lo, own_j ? lo : j);
+          hi = std::max(hi, own_j ? hi : j + 1);
+        }
+        ofx[i] += gdx[m];
+        ofy[i] += gdy[m];
+        fxj[j] -= gdx[m];
+        fyj[j] -= gdy[m];
+        if (Rot) {
+          double* const tqj = own_j ? otq : btq;
+          otq[i] += r[i] * gd[m];  // (r_i n) x (ft t) = r_i ft
+          tqj[j] += r[j] * gd[m];  // (-r_j n) x (-ft t) = r_j ft
+        }
+      }
+      continue;
+    }
     for (std::uint32_t k = kb; k < ke; ++k) {
       const std::uint32_t i = ni[k], j = nj[k];
       // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
