@@ -28,32 +28,43 @@ std::string pct(double f) {
 // One parallel pass over the discs for the disc tests of find_blow_up (non-finite values, runaway
 // speed, runaway grain-grain and wall overlaps): true when none fails.  The serial passes that name
 // the culprit then run only when something is wrong; serial, the whole check was the largest serial
-// stage of a 2-thread step (perf: 2.5 % of the samples, all on thread 0).
+// stage of a 2-thread step (perf: 2.5 % of the samples, all on thread 0), and with a sqrt and
+// branches per pair it was still 2.6 % of a 1-thread step.
 bool discs_clean(const BedModel& model, const BedState& s, const NeighborList& nl, const HealthLimits& lim,
                  double vlim, bool pairs, int threads) {
   const std::size_t n = s.n;
   const double* q = s.q.data();
   const double* r = s.r.data();
   const double W = model.width, yb = model.bottom.y, fmax = lim.max_overlap_fraction, vl2 = vlim * vlim;
-  const bool with_pairs = pairs && nl.start.size() == n + 1;
-  bool bad = false;
-#pragma omp parallel for num_threads(std::max(1, threads)) schedule(static) reduction(|| : bad)
-  for (std::size_t i = 0; i < n; ++i) {
-    bool b = false;
-    for (std::size_t blk = 0; blk < 6; ++blk) b = b || !std::isfinite(q[blk * n + i]);
-    const double vx = q[2 * n + i], vy = q[3 * n + i];
-    b = b || !(vx * vx + vy * vy <= vl2);
-    b = b || (r[i] - (q[n + i] - yb)) > fmax * r[i];
-    if (with_pairs)
-      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        const std::uint32_t j = nl.j[k];
-        const double dx = q[j] + nl.shift[k] * W - q[i], dy = q[n + j] - q[n + i];
-        const double rs = r[i] + r[j], d2 = dx * dx + dy * dy;
-        b = b || (d2 < rs * rs && rs - std::sqrt(d2) > fmax * std::min(r[i], r[j]));
-      }
-    bad = bad || b;
+  const bool with_pairs = pairs && nl.start.size() == n + 1 && nl.i.size() == nl.j.size();
+  const std::size_t m = with_pairs ? nl.j.size() : 0;
+  const std::uint32_t* ni = nl.i.data();
+  const std::uint32_t* nj = nl.j.data();
+  const std::int8_t* nsh = nl.shift.data();
+  int bad = 0;
+  // branch-free tests (vector lanes): |v| >= inf is false for finite v and for NaN, so "finite" is
+  // written as |v| < inf; an overlap above fmax * min(r_i, r_j) is a distance below rs - fmax * min
+#pragma omp parallel num_threads(std::max(1, threads))
+  {
+#pragma omp for simd schedule(static) reduction(| : bad) nowait
+    for (std::size_t i = 0; i < n; ++i) {
+      int b = 0;
+      for (std::size_t blk = 0; blk < 6; ++blk) b |= std::abs(q[blk * n + i]) < HUGE_VAL ? 0 : 1;
+      const double vx = q[2 * n + i], vy = q[3 * n + i];
+      b |= vx * vx + vy * vy <= vl2 ? 0 : 1;
+      b |= (r[i] - (q[n + i] - yb)) > fmax * r[i] ? 1 : 0;
+      bad |= b;
+    }
+#pragma omp for simd schedule(static) reduction(| : bad) nowait
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::uint32_t i = ni[k], j = nj[k];
+      const double dx = q[j] + nsh[k] * W - q[i], dy = q[n + j] - q[n + i];
+      // <= 0 when fmax * min >= r_i + r_j (the default fmax = 2 with equal radii): never reached
+      const double lim_d = r[i] + r[j] - fmax * std::min(r[i], r[j]);
+      bad |= (lim_d > 0.0 && dx * dx + dy * dy < lim_d * lim_d) ? 1 : 0;
+    }
   }
-  return !bad;
+  return bad == 0;
 }
 
 }  // namespace
