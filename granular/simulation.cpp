@@ -4,7 +4,9 @@
 #include <chrono>
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 #include <cmath>
+#include <set>
 #include <stdexcept>
+#include <utility>
 
 #include "granular/effect_hertz.hpp"
 #include "granular/effect_tether.hpp"
@@ -46,13 +48,12 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
 Simulation::~Simulation() = default;
 
 std::vector<Species> species_of(const BedState& s) {
+  // distinct (radius, mass) pairs in first-seen order; a set keeps this O(n log k) also for an
+  // imported, fully polydisperse bed (a linear search made it O(n k))
   std::vector<Species> out;
-  for (std::size_t i = 0; i < s.n; ++i) {
-    const bool seen = std::any_of(out.begin(), out.end(), [&](const Species& sp) {
-      return sp.radius == s.r[i] && sp.mass == s.m[i];
-    });
-    if (!seen) out.push_back({s.r[i], s.m[i]});
-  }
+  std::set<std::pair<double, double>> seen;
+  for (std::size_t i = 0; i < s.n; ++i)
+    if (seen.emplace(s.r[i], s.m[i]).second) out.push_back({s.r[i], s.m[i]});
   if (out.empty()) out.push_back({1e-3, 1e-3});
   return out;
 }
