@@ -649,9 +649,11 @@ int cmd_diagnose(const DiagOpts& o) {
     h5::write_text_atomic(o.out + "/selfcheck.json", s.dump(2) + "\n");
     h5::write_text_atomic(o.out + "/selfcheck.md", dg::selfcheck_markdown(s));
     if (!o.quiet)
-      std::printf("self-check, %d cases: top-1 %s, null false alarms %s, median held-out shrink %s, unexplained detected %s (%.0f s)\n", o.cases,
+      std::printf("self-check, %d cases: top-1 %s, null false alarms %s, median held-out shrink %s, unexplained detected %s; "
+                  "clearly detectable (%d): top-1 %s, median shrink %s (%.0f s)\n", o.cases,
                   s["top1_accuracy"].dump().c_str(), s["null_false_alarm_rate"].dump().c_str(), s["median_heldout_shrink"].dump().c_str(),
-                  s["unexplained_detection_rate"].dump().c_str(), seconds_since(t0));
+                  s["unexplained_detection_rate"].dump().c_str(), s["n_detectable"].get<int>(), s["top1_accuracy_detectable"].dump().c_str(),
+                  s["median_heldout_shrink_detectable"].dump().c_str(), seconds_since(t0));
     return 0;
   }
   if (o.data.empty()) throw InputError("diagnose: --data DATA.h5|manifest.toml is required (or --selfcheck)");

@@ -159,19 +159,19 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
   return p;
 }
 
+// The model's value of one observable at one time (or stroke) of a trace.
+double sample_obs(const Trace& t, int obs, double tq) {
+  if (obs == kDepth) return sample_at(t.t, t.depth, tq);
+  if (obs == kVelocity) return sample_at(t.t, t.velocity, tq);
+  const std::size_t k = static_cast<std::size_t>(tq);
+  return t.stroke_depth.empty() ? 0.0 : t.stroke_depth[std::min(k, t.stroke_depth.size() - 1)];
+}
+
 VectorXd predict(const Problem& p, const std::vector<Trace>& tr) {
   VectorXd y(static_cast<long>(p.rows.size()));
   for (std::size_t i = 0; i < p.rows.size(); ++i) {
     const Row& r = p.rows[i];
-    const Trace& t = tr[static_cast<std::size_t>(r.cond)];
-    double v = 0.0;
-    if (r.obs == kDepth) v = sample_at(t.t, t.depth, r.t);
-    else if (r.obs == kVelocity) v = sample_at(t.t, t.velocity, r.t);
-    else {
-      const std::size_t k = static_cast<std::size_t>(r.t);
-      v = t.stroke_depth.empty() ? 0.0 : t.stroke_depth[std::min(k, t.stroke_depth.size() - 1)];
-    }
-    y(static_cast<long>(i)) = v;
+    y(static_cast<long>(i)) = sample_obs(tr[static_cast<std::size_t>(r.cond)], r.obs, r.t);
   }
   return y;
 }
@@ -979,7 +979,47 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     out.series.push_back(s);
   }
   out.json = j;
+  RowBasis& B = out.basis;
+  for (long i = 0; i < N; ++i) {
+    const Row& r = P.rows[static_cast<std::size_t>(i)];
+    B.cond.push_back(r.cond);
+    B.obs.push_back(r.obs);
+    B.phase.push_back(r.phase);
+    B.band.push_back(r.band);
+    B.t.push_back(r.t);
+    B.weight.push_back(w(i));
+  }
+  for (long q = 0; q < Jw.cols(); ++q) B.J.emplace_back(Jw.col(q).data(), Jw.col(q).data() + N);
   return out;
+}
+
+Detectability detectability(const RowBasis& B, const std::vector<Trace>& with, const std::vector<Trace>& without) {
+  const long N = static_cast<long>(B.t.size());
+  Detectability D;
+  if (N == 0) return D;
+  VectorXd d(N);
+  for (long i = 0; i < N; ++i) {
+    const auto c = static_cast<std::size_t>(B.cond[static_cast<std::size_t>(i)]);
+    const int obs = B.obs[static_cast<std::size_t>(i)];
+    const double tq = B.t[static_cast<std::size_t>(i)];
+    d(i) = B.weight[static_cast<std::size_t>(i)] * (sample_obs(with.at(c), obs, tq) - sample_obs(without.at(c), obs, tq));
+  }
+  D.z_raw = d.norm() / std::sqrt(static_cast<double>(N));
+  if (!B.J.empty()) {
+    MatrixXd J(N, static_cast<long>(B.J.size()));
+    for (std::size_t q = 0; q < B.J.size(); ++q) J.col(static_cast<long>(q)) = Eigen::Map<const VectorXd>(B.J[q].data(), N);
+    d -= J * lsq(J, d);
+  }
+  D.z = d.norm() / std::sqrt(static_cast<double>(N));
+  std::map<std::tuple<int, int, int>, std::pair<double, int>> cells;
+  for (long i = 0; i < N; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    auto& e = cells[{B.obs[k], B.phase[k], B.band[k]}];
+    e.first += d(i) * d(i);
+    e.second += 1;
+  }
+  for (const auto& [k, e] : cells) D.z_cell_max = std::max(D.z_cell_max, std::sqrt(e.first / e.second));
+  return D;
 }
 
 }  // namespace molesim::diagnosis

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "diagnosis/data.hpp"
+#include "diagnosis/model_runs.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::diagnosis {
@@ -38,11 +39,32 @@ struct Series {           // one condition's curves on the data's time grid, for
   std::vector<double> t, data, baseline, best;  // depth (m)
 };
 
+// The compared rows and what the diagnosis judged them against: enough to ask, from outside, how far
+// a given change of the trajectories stands out of the noise after recalibration (the self-check's
+// detectability of its hidden truth).
+struct RowBasis {
+  std::vector<int> cond, obs, phase, band;    // obs: 0 depth, 1 velocity, 2 stroke depth
+  std::vector<double> t;                      // s (stroke index for stroke depth)
+  std::vector<double> weight;                 // 1 / sigma_tot (measurement noise and bed-to-bed scatter)
+  std::vector<std::vector<double>> J;         // weighted calibration directions w_i dy_i/dlog(theta_j), one per parameter
+};
+
 struct DiagnoseResult {
   nlohmann::json json;      // diagnosis.json
   std::vector<Series> series;
   std::string report_md;    // report.md (figures are added by tools/plot.py)
+  RowBasis basis;
 };
+
+// How far the change from `without` to `with` (one trace per condition, noise-free) stands out of what
+// the diagnosis of `basis` can see: d_i = w_i (y_with,i - y_without,i), made orthogonal to the
+// calibration directions (least squares, no prior: the most a recalibration could hide), RMS over the
+// rows in units of sigma_tot ("z", the unit of the held-out gap), the same before the projection
+// ("z_raw") and the largest RMS of one observable x phase x depth band cell ("z_cell_max").
+struct Detectability {
+  double z = 0, z_raw = 0, z_cell_max = 0;
+};
+Detectability detectability(const RowBasis& basis, const std::vector<Trace>& with, const std::vector<Trace>& without);
 
 DiagnoseResult diagnose(const scenarios::Scenario& model, const Dataset& data, const DiagnoseOptions& opt);
 

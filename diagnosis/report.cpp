@@ -86,6 +86,13 @@ std::string selfcheck_markdown(const json& s) {
   os << "| null false-alarm rate (" << s["n_null_cases"].get<int>() << " null cases) | " << f("null_false_alarm_rate") << " | <= 0.05 |\n";
   os << "| median held-out shrink | " << f("median_heldout_shrink") << " | >= 0.6 |\n";
   os << "| unexplained detection rate (" << s["n_out_of_library_cases"].get<int>() << " out-of-library cases) | " << f("unexplained_detection_rate") << " | |\n";
+  if (s.contains("n_detectable")) {
+    os << "| top-1 accuracy, clearly detectable (" << s["n_detectable"].get<int>() << " cases with z >= " << num(s["detectable_z_threshold"].get<double>(), "%.0f")
+       << ") | " << f("top1_accuracy_detectable") << " | >= 0.85 |\n";
+    os << "| median held-out shrink, clearly detectable | " << f("median_heldout_shrink_detectable") << " | >= 0.6 |\n";
+    os << "| unexplained detection rate, clearly detectable (" << s["n_out_of_library_detectable"].get<int>() << " cases) | "
+       << f("unexplained_detection_rate_detectable") << " | |\n";
+  }
   if (s.contains("by_twin"))
     for (auto it = s["by_twin"].begin(); it != s["by_twin"].end(); ++it) {
       const json& b = it.value();
@@ -94,15 +101,16 @@ std::string selfcheck_markdown(const json& s) {
          << " effect cases, null false alarms " << (b["null_false_alarm_rate"].is_null() ? std::string("-") : num(b["null_false_alarm_rate"].get<double>(), "%.2f"))
          << " of " << b["null_cases"].get<int>() << ".";
     }
-  os << "\n\nWall " << num(s["wall_s"].get<double>(), "%.0f") << " s.\n\n| case | kind | truth | verdict | top | correct | shrink of truth |\n|---|---|---|---|---|---|---|\n";
+  os << "\n\nWall " << num(s["wall_s"].get<double>(), "%.0f") << " s.\n\n| case | kind | truth | detectability z | verdict | top | correct | shrink of truth |\n|---|---|---|---|---|---|---|---|\n";
   for (const auto& c : s["cases"]) {
     const json& t = c["truth"]["effect"];
     if (c.contains("skipped")) {
       os << "| " << c["case"].get<int>() << " | " << c["kind"].get<std::string>() << " | " << (t.is_string() ? t.get<std::string>() : "-")
-         << " | skipped: " << c["skipped"].get<std::string>() << " | | | |\n";
+         << " | | skipped: " << c["skipped"].get<std::string>() << " | | | |\n";
       continue;
     }
     os << "| " << c["case"].get<int>() << " | " << c["kind"].get<std::string>() << " | " << (t.is_string() ? t.get<std::string>() : "-") << " | "
+       << (c.contains("detectability") ? num(c["detectability"]["z"].get<double>(), "%.1f") : std::string("-")) << " | "
        << c["verdict"].get<std::string>() << " | " << c["top"].get<std::string>() << " | " << (c["correct"].get<bool>() ? "yes" : "no") << " | "
        << num(c["heldout_shrink_of_truth"].get<double>(), "%.2f") << " |\n";
   }

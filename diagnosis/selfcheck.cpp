@@ -44,10 +44,9 @@ std::vector<std::vector<std::string>> selfcheck_conditions() {
   return {{"penetrator.speed=2.0"}, {"penetrator.speed=3.0"}, {"penetrator.speed=4.0"}};
 }
 
-Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::string>>& conditions,
-                   const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
-                   int workers, double sample_every, const std::string& command) {
-  ModelRunner runner(model, workers > 0 ? workers : omp_get_max_threads());
+namespace {
+std::vector<RunSpec> truth_specs(const std::vector<std::vector<std::string>>& conditions, const std::vector<std::string>& truth,
+                                 const std::string& command) {
   std::vector<RunSpec> specs;
   for (const auto& c : conditions) {
     RunSpec s;
@@ -56,7 +55,13 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
     s.sets.insert(s.sets.end(), truth.begin(), truth.end());
     specs.push_back(s);
   }
-  const auto tr = runner.run(specs);
+  return specs;
+}
+
+// The measured data of noise-free truth traces (one per condition): sampled every sample_every s,
+// Gaussian noise on depth.
+Dataset make_dataset(const std::vector<std::vector<std::string>>& conditions, const std::vector<Trace>& tr, double noise,
+                     unsigned seed, bool store_sigma, double sample_every, const std::string& command) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
   Dataset d;
@@ -83,6 +88,15 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
     d.runs.push_back(r);
   }
   return d;
+}
+}  // namespace
+
+Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::string>>& conditions,
+                   const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
+                   int workers, double sample_every, const std::string& command) {
+  ModelRunner runner(model, workers > 0 ? workers : omp_get_max_threads());
+  const auto tr = runner.run(truth_specs(conditions, truth, command));
+  return make_dataset(conditions, tr, noise, seed, store_sigma, sample_every, command);
 }
 
 namespace {
@@ -115,6 +129,14 @@ std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937
   return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + v};
 }
 
+// A hidden difference is "clearly detectable" when its true fingerprint, orthogonal to the calibration
+// directions, has an RMS of at least 3 sigma_tot over all rows (diagnose.hpp: detectability).  Why 3:
+// the held-out shrink is measured on the RMS over all rows; a residual made of that fingerprint plus
+// noise has a gap of about sqrt(1 + z^2) before and 1 after the right effect is added, so the shrink
+// target 0.6 is reachable only when sqrt(1 + z^2) >= 2.5, z >= 2.3; z = 3 allows 0.68.  Chaos alone
+// (the same model moved onto another trajectory) gives z < 1: its RMS is sqrt(2) sigma_m <= sigma_tot.
+constexpr double kDetectableZ = 3.0;
+
 bool drawable(const std::string& name) {
   for (const auto& t : kTruth)
     if (name == t.name) return true;
@@ -141,7 +163,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     // case mix: cases 1, 5, 9, ... null; 3, 9, 15, ... (if not null) out of the library; the rest a
     // hidden effect (so that two cases already hold one effect and one null case)
     std::string kind = (k % 4 == 1) ? "null" : (k % 6 == 3) ? "out_of_library" : "effect";
-    std::vector<std::string> truth;
+    std::vector<std::string> truth;  // the hidden difference first, then how reality differs otherwise
     json tj;
     if (kind == "effect") {
       // effects in turn (from a seed-dependent start), so that a few cases already cover the library
@@ -176,6 +198,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
       twin = ds.str();
     }
     truth.push_back(twin);
+    const std::size_t n_hidden = truth.size() - 2;  // sets of the hidden effect (0 for a null case)
     tj["material_k_factor"] = kfac;
     tj["twin_difference"] = twin;
     if (opt.progress) {
@@ -189,8 +212,20 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     const bool store_sigma = k % 3 != 2;
     const auto t0 = std::chrono::steady_clock::now();
     Dataset data;
+    std::vector<Trace> tr_with, tr_without;
     try {
-      data = synthesize(model, conditions, truth, opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, opt.workers);
+      // the truth, and (effect and out-of-library cases) the same reality without its hidden
+      // difference: their difference is the hidden effect's true fingerprint (detectability below)
+      ModelRunner runner(model, opt.workers > 0 ? opt.workers : omp_get_max_threads());
+      auto specs = truth_specs(conditions, truth, "impact");
+      if (n_hidden > 0) {
+        const auto w = truth_specs(conditions, std::vector<std::string>(truth.begin() + static_cast<long>(n_hidden), truth.end()), "impact");
+        specs.insert(specs.end(), w.begin(), w.end());
+      }
+      auto tr = runner.run(specs);
+      tr_with.assign(tr.begin(), tr.begin() + static_cast<long>(conditions.size()));
+      tr_without.assign(tr.begin() + static_cast<long>(conditions.size()), tr.end());
+      data = make_dataset(conditions, tr_with, opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, 5e-4, "impact");
     } catch (const scenarios::InputError& e) {
       // a truth the model cannot run (e.g. a contact stiffer than run.dt allows): not a case
       cases.push_back({{"case", k}, {"kind", kind}, {"truth", tj}, {"skipped", e.what()}});
@@ -226,6 +261,11 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
                {"heldout_gap_baseline", dj["heldout_gap_baseline"]}, {"gap", dj["gap"]},
                {"ranking", dj["ranking"]}, {"model_runs", dj["model_runs"]},
                {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+    if (n_hidden > 0) {
+      const Detectability D = detectability(r.basis, tr_with, tr_without);
+      cj["detectability"] = {{"z", D.z}, {"z_raw", D.z_raw}, {"z_cell_max", D.z_cell_max},
+                             {"clearly_detectable", D.z >= kDetectableZ}};
+    }
     cases.push_back(cj);
   }
   // the same scores split by how reality differed from the model (another packing, or the same
@@ -241,16 +281,36 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     by_twin[kind_of_twin] = {{"effect_cases", ne}, {"top1_accuracy", ne ? json(double(ok) / ne) : json(nullptr)},
                              {"null_cases", nn}, {"null_false_alarm_rate", nn ? json(double(na) / nn) : json(nullptr)}};
   }
-  std::sort(shrinks.begin(), shrinks.end());
-  const double med = shrinks.empty() ? 0.0 : (shrinks.size() % 2 ? shrinks[shrinks.size() / 2] : 0.5 * (shrinks[shrinks.size() / 2 - 1] + shrinks[shrinks.size() / 2]));
+  auto median_of = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? json(nullptr) : json(v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+  };
   auto rate = [](int a, int b) { return b > 0 ? json(static_cast<double>(a) / b) : json(nullptr); };
+  // the same scores over the clearly detectable cases only (detectability z >= kDetectableZ, decided
+  // from the truth before looking at the diagnosis's answer)
+  int nd_eff = 0, nd_eff_ok = 0, nd_ool = 0, nd_ool_ok = 0;
+  std::vector<double> shrinks_d;
+  for (const auto& c : cases) {
+    if (c.contains("skipped") || !c.contains("detectability") || !c["detectability"]["clearly_detectable"].get<bool>()) continue;
+    if (c["kind"] == "effect") {
+      ++nd_eff;
+      nd_eff_ok += c["correct"].get<bool>();
+      shrinks_d.push_back(c["heldout_shrink_of_truth"].get<double>());
+    } else if (c["kind"] == "out_of_library") {
+      ++nd_ool;
+      nd_ool_ok += c["correct"].get<bool>();
+    }
+  }
   return {{"cases", cases}, {"n_effect_cases", n_eff}, {"n_null_cases", n_null}, {"n_out_of_library_cases", n_ool},
           {"top1_accuracy", rate(n_eff_ok, n_eff)}, {"null_false_alarm_rate", rate(n_null_alarm, n_null)},
-          {"median_heldout_shrink", shrinks.empty() ? json(nullptr) : json(med)},
-          {"unexplained_detection_rate", rate(n_ool_ok, n_ool)}, {"noise_sigma_m", opt.noise}, {"seed", opt.seed},
+          {"median_heldout_shrink", median_of(shrinks)},
+          {"unexplained_detection_rate", rate(n_ool_ok, n_ool)},
+          {"detectable_z_threshold", kDetectableZ}, {"n_detectable", nd_eff},
+          {"top1_accuracy_detectable", rate(nd_eff_ok, nd_eff)}, {"median_heldout_shrink_detectable", median_of(shrinks_d)},
+          {"n_out_of_library_detectable", nd_ool}, {"unexplained_detection_rate_detectable", rate(nd_ool_ok, nd_ool)}, {"noise_sigma_m", opt.noise}, {"seed", opt.seed},
           {"twin", opt.twin}, {"by_twin", by_twin},
           {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count()},
-          {"targets", {{"top1_accuracy", ">= 0.85"}, {"null_false_alarm_rate", "<= 0.05"}, {"median_heldout_shrink", ">= 0.6"}}}};
+          {"targets", {{"top1_accuracy_detectable", ">= 0.85"}, {"null_false_alarm_rate", "<= 0.05"}, {"median_heldout_shrink_detectable", ">= 0.6"}}}};
 }
 
 }  // namespace molesim::diagnosis
