@@ -826,49 +826,60 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     }
     std::sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) { return a.shrink > b.shrink; });
 
-    // verify the best with real runs: each held-out condition at the parameters fitted without it
-    // (baseline: calibration refitted on the other conditions; effect: its strength and the
-    // recalibration fitted on the other conditions), no linearisation left in these numbers
+    // verify every refitted candidate with real runs: each held-out condition at the parameters fitted
+    // without it (baseline: calibration refitted on the other conditions; effect: its strength and the
+    // recalibration fitted on the other conditions), no linearisation left in these numbers; the
+    // ranking is then by these verified shrinks (the linearised held-out baseline is optimistic, so a
+    // verified entry and an unverified one are not comparable: verifying only the first let a candidate
+    // whose linear numbers were best win over a better one, e.g. hull friction over a hidden overburden)
     double verified_base = base_gap, verified_base_region = base_gap_region;
     if (!refits.empty()) {
-      Refit& best = refits.front();
-      const Effect& e = cands[best.k];
       std::vector<RunSpec> vs;
       for (int c = 0; c < C; ++c) {
         const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
         const VectorXd b0 = np ? recal(rows_of(Jw, trn), rows_of(r0, trn)) : VectorXd();
         vs.push_back(specs_for(theta_sets(np ? VectorXd(best_theta + b0) : best_theta), {c}).front());
       }
-      for (int c = 0; c < C; ++c) {
-        const VectorXd& b = best.b_fold[static_cast<std::size_t>(c)];
-        vs.push_back(specs_for(concat(theta_sets(np ? VectorXd(best_theta + b) : best_theta),
-                                      effect_sets(e, best.s_fold[static_cast<std::size_t>(c)])), {c}).front());
-      }
-      const auto trv = batch("held-out check", vs, true);
-      if (refused(trv, 0, trv.size()).empty()) {
-      VectorXd eb = r0, ea = r0;
-      for (int c = 0; c < C; ++c) {
-        std::vector<Trace> tb(static_cast<std::size_t>(C)), ta(static_cast<std::size_t>(C));
-        tb[static_cast<std::size_t>(c)] = trv[static_cast<std::size_t>(c)];
-        ta[static_cast<std::size_t>(c)] = trv[static_cast<std::size_t>(C + c)];
-        const VectorXd yb = predict(P, tb), ya = predict(P, ta);
-        for (long i : folds.test[static_cast<std::size_t>(c)]) {
-          eb(i) = w(i) * (value(i) - yb(i));
-          ea(i) = w(i) * (value(i) - ya(i));
+      for (const Refit& rf : refits)
+        for (int c = 0; c < C; ++c) {
+          const VectorXd& b = rf.b_fold[static_cast<std::size_t>(c)];
+          vs.push_back(specs_for(concat(theta_sets(np ? VectorXd(best_theta + b) : best_theta),
+                                        effect_sets(cands[rf.k], rf.s_fold[static_cast<std::size_t>(c)])), {c}).front());
         }
-      }
-      verified_base = rms(eb, every);
-      verified_base_region = rms(eb, region);
-      best.verified = true;
-      best.gap_after = rms(ea, every);
-      best.gap_after_region = rms(ea, region);
-      best.shrink = verified_base > 0 ? 1.0 - best.gap_after / verified_base : 0.0;
-      best.shrink_region = verified_base_region > 0 ? 1.0 - best.gap_after_region / verified_base_region : 0.0;
-      best.base = verified_base;
-      best.base_region = verified_base_region;
+      const auto trv = batch("held-out check", vs, true);
+      // held-out residuals of the runs [from, from + C), one per held-out condition
+      auto heldout_runs = [&](std::size_t from) {
+        VectorXd e = r0;
+        for (int c = 0; c < C; ++c) {
+          std::vector<Trace> t(static_cast<std::size_t>(C));
+          t[static_cast<std::size_t>(c)] = trv[from + static_cast<std::size_t>(c)];
+          const VectorXd y = predict(P, t);
+          for (long i : folds.test[static_cast<std::size_t>(c)]) e(i) = w(i) * (value(i) - y(i));
+        }
+        return e;
+      };
+      if (refused(trv, 0, static_cast<std::size_t>(C)).empty()) {
+        const VectorXd eb = heldout_runs(0);
+        verified_base = rms(eb, every);
+        verified_base_region = rms(eb, region);
+        for (std::size_t q = 0; q < refits.size(); ++q) {
+          const std::size_t from = static_cast<std::size_t>(C) * (q + 1);
+          if (!refused(trv, from, static_cast<std::size_t>(C)).empty()) continue;
+          Refit& rf = refits[q];
+          const VectorXd ea = heldout_runs(from);
+          rf.verified = true;
+          rf.gap_after = rms(ea, every);
+          rf.gap_after_region = rms(ea, region);
+          rf.shrink = verified_base > 0 ? 1.0 - rf.gap_after / verified_base : 0.0;
+          rf.shrink_region = verified_base_region > 0 ? 1.0 - rf.gap_after_region / verified_base_region : 0.0;
+          rf.base = verified_base;
+          rf.base_region = verified_base_region;
+        }
+        std::stable_sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) {
+          return a.verified != b.verified ? a.verified : a.shrink > b.shrink;
+        });
       }
     }
-
     for (const auto& rf : refits) {
       const Effect& e = cands[rf.k];
       json params = {{e.key.substr(e.key.rfind('.') + 1), rf.s_all}};

@@ -100,20 +100,40 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
 }
 
 namespace {
-// Clearly detectable strengths of a hidden effect in the self-check model (a 12 mm, 20 g disc at 2-4
-// m/s into 2,000 discs): ranges where the effect moves the trajectory by several times the bed-to-bed
-// scatter (docs/diagnosis.md).  Not drawn: reflecting_bottom (the projectile stops ~4 cm above the
+// Strengths of a hidden effect in the self-check model (a 12 mm, 20 g disc at 2-4 m/s into 2,000
+// discs): physically plausible where a source exists, as strong as plausible otherwise.  Whether a
+// case is clearly detectable is not assumed from the range but measured per case (detectability z
+// below; single-case z values quoted here are from one reality and scatter by about +-0.5).  Not drawn: reflecting_bottom (the projectile stops ~4 cm above the
 // bottom of this bed and the reflected wave is below the scatter) and hertz (at exponents up to 1.5 the
 // recalibrated stiffness absorbs it; stiffer ones need a smaller run.dt than the model's 2e-5 s).
 struct TruthRange {
   const char* name;
   double lo, hi;
 };
+// Ranges (the detectability z of each case is measured and reported, diagnose.hpp):
+//  rolling_resistance mu_r 0.2-0.5: inside the 0.2-0.68 of a DEM sensitivity table
+//    (../shared/reference/literature.md, "Rolling resistance, number", READ); measured z 0.5-0.9
+//    for mu_r 0.15-0.4 (the recalibrated mu absorbs it), so not clearly detectable here;
+//  cohesion Bond 20-40 (no verified number for this soil in literature.md); z 0.4-0.8;
+//  hull_friction mu 1.2-2.0; z 0.3-1.1 (0.46 at mu 0.25);
+//  overburden 10-20 N/m: 3 N/m is the weight of ~2 cm of this sand (schema), so 7-13 cm of burial,
+//    shallower than the ~20 cm back-cap depth literature.md quotes for the mole (READ); z 2.6 at 12,
+//    3.8 at 20 (4-6 N/m gave z 0.9-1.5);
+//  tether_drag 0.8-1.2 N: z 4.3; rotation (switch): z 1.4.
 const TruthRange kTruth[] = {
-    {"rolling_resistance", 0.1, 0.2}, {"cohesion", 20.0, 40.0},
-    {"hull_friction", 1.2, 2.0},      {"overburden", 4.0, 6.0},      {"tether_drag", 0.8, 1.2},
+    {"rolling_resistance", 0.2, 0.5}, {"cohesion", 20.0, 40.0},
+    {"hull_friction", 1.2, 2.0},      {"overburden", 10.0, 20.0},    {"tether_drag", 0.8, 1.2},
     {"rotation", 0.5, 0.5},
 };
+
+std::string fmt_float(double s) {
+  std::ostringstream os;
+  os.precision(8);
+  os << s;
+  std::string v = os.str();
+  if (v.find_first_of(".eE") == std::string::npos) v += ".0";
+  return v;
+}
 
 std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937_64& rng, double* strength) {
   double lo = 0, hi = 0;
@@ -121,12 +141,7 @@ std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937
     if (e.name == t.name) { lo = t.lo; hi = t.hi; }
   const double s = std::uniform_real_distribution<double>(lo, hi)(rng);
   *strength = s;
-  std::ostringstream os;
-  os.precision(8);
-  os << s;
-  std::string v = os.str();
-  if (v.find_first_of(".eE") == std::string::npos) v += ".0";
-  return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + v};
+  return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + fmt_float(s)};
 }
 
 // A hidden difference is "clearly detectable" when its true fingerprint, orthogonal to the calibration
@@ -172,9 +187,15 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
       truth = truth_sets(*e, rng, &s);
       tj = {{"effect", e->name}, {"strength", s}, {"key", e->params.front()}};
     } else if (kind == "out_of_library") {
-      // not in the library: damping on unloading too (theta of Eq. 3 switched off), or lower gravity
-      if (k % 12 == 3) { truth = {"material.damping=always"}; tj = {{"effect", "material.damping=always"}}; }
-      else { truth = {"bed.gravity=6.0"}; tj = {{"effect", "bed.gravity=6.0"}}; }
+      // not in the library: a grain material whose tangential contact saturates at a 3 or 4 times
+      // smaller slip speed (eta_t of Eq. 4 x3 or x4; no effect of the library and neither calibration
+      // parameter changes eta_t).  Measured detectability z 5.8 (x3) and 5.2 (x3.75) on case 0's
+      // reality; x2 gave z 3.4 and was taken for tether drag.  Tried and dropped because they are
+      // not detectable here: damping also on unloading (z 0.15), gravity 6 m/s^2 (z 0.4), large discs
+      // 1.2 mm (z 0.5), small discs 1.5 x heavier (z 0.8), eta_n x3 or /5 (z 0.2).
+      const std::string v = fmt_float(model.f("material.eta_t") * (k % 12 == 3 ? 3.0 : 4.0));
+      truth = {"material.eta_t=" + v};
+      tj = {{"effect", "material.eta_t=" + v}};
     } else {
       tj = {{"effect", nullptr}};
     }
