@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "diagnosis/data.hpp"
+#include "diagnosis/diagnose.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace fs = std::filesystem;
@@ -154,8 +155,48 @@ TEST_CASE("diagnose: bad input is one line and exit code 2", "[diagnosis][cli]")
   CHECK(has(err, "penetrator.speed"));
 }
 
+// The self-check's detectability of a hidden truth: a change along a calibration direction is what a
+// recalibration hides (z = 0 whatever its size), a change orthogonal to it keeps its full RMS in units
+// of sigma_tot = 1 / weight.  Two conditions, depth on a grid of 200 times, weight 1 / (2 mm).
+TEST_CASE("detectability: calibration directions are projected out, the rest is counted in sigma_tot", "[diagnosis]") {
+  using namespace molesim::diagnosis;
+  RowBasis B;
+  std::vector<Trace> base(2), along(2), across(2);
+  const double sig = 2e-3;
+  std::vector<double> col;
+  for (int c = 0; c < 2; ++c) {
+    for (int k = 0; k < 200; ++k) {
+      const double t = 1e-4 * k;
+      base[c].t.push_back(t);
+      base[c].depth.push_back(0.02 * std::sqrt(t / 0.02));
+      // along: 3 x the calibration direction (a linear ramp); across: a zero-mean square wave of 1.5 sigma,
+      // orthogonal to the ramp over each condition's rows by symmetry (+ on the first and last quarter)
+      along[c].t.push_back(t);
+      along[c].depth.push_back(base[c].depth.back() + 3.0 * sig * (t / 0.02));
+      across[c].t.push_back(t);
+      across[c].depth.push_back(base[c].depth.back() + ((k < 50 || k >= 150) ? 1.5 : -1.5) * sig);
+      B.cond.push_back(c);
+      B.obs.push_back(0);
+      B.phase.push_back(k < 100 ? 1 : 2);
+      B.band.push_back(0);
+      B.t.push_back(t);
+      B.weight.push_back(1.0 / sig);
+      col.push_back((t / 0.02));
+    }
+  }
+  B.J.push_back(col);
+  const Detectability a = detectability(B, along, base), x = detectability(B, across, base);
+  CHECK(a.z_raw > 1.0);
+  CHECK(a.z < 1e-6);
+  CHECK(x.z == Approx(1.5).epsilon(1e-6));
+  CHECK(x.z_cell_max == Approx(1.5).epsilon(1e-6));
+  RowBasis none = B;
+  none.J.clear();
+  CHECK(detectability(none, along, base).z == Approx(a.z_raw));
+}
+
 // A short blind self-check on the built-in model (2,000 discs, three impact speeds): case 0 hides an
-// effect (tether drag on the projectile, 0.6-1 N, reality on the same packing with dt x 0.8 and
+// effect (tether drag on the projectile, 0.8-1.2 N, reality on the same packing with dt x 0.8 and
 // another stiffness), case 1 hides nothing.  The diagnosis, given two candidates, must name the
 // effect and shrink the held-out gap, and must not raise an alarm on the null case.
 TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays quiet", "[diagnosis][selfcheck]") {
@@ -171,6 +212,15 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   CHECK(j["cases"][0]["kind"] == "effect");
   CHECK(j["cases"][0]["correct"] == true);
   CHECK(j["cases"][0]["heldout_shrink_of_truth"].get<double>() > 0.3);
+  // the hidden tether drag (0.85 N here) stands out of what chaos alone gives (z < 1) after
+  // recalibration: measured z 2.65 on this case, 2.6-4.3 over the 0.8-1.2 N of the self-check; the null
+  // case has no hidden difference to measure; the "clearly detectable" scores follow the threshold
+  const double z = j["cases"][0]["detectability"]["z"].get<double>();
+  CHECK(z > 1.5);
+  CHECK(j["cases"][0]["detectability"]["clearly_detectable"] == (z >= j["detectable_z_threshold"].get<double>()));
+  CHECK_FALSE(j["cases"][1].contains("detectability"));
+  CHECK(j["n_detectable"] == (z >= 3.0 ? 1 : 0));
+  CHECK(j["top1_accuracy_detectable"].is_null() == (z < 3.0));
   CHECK(j["cases"][1]["kind"] == "null");
   CHECK(j["cases"][1]["verdict"] == "none");
   CHECK(fs::exists(d.p / "selfcheck.md"));
