@@ -187,13 +187,13 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
       truth = truth_sets(*e, rng, &s);
       tj = {{"effect", e->name}, {"strength", s}, {"key", e->params.front()}};
     } else if (kind == "out_of_library") {
-      // not in the library: a grain material whose tangential contact saturates at a 3 or 4 times
-      // smaller slip speed (eta_t of Eq. 4 x3 or x4; no effect of the library and neither calibration
-      // parameter changes eta_t).  Measured detectability z 5.8 (x3) and 5.2 (x3.75) on case 0's
-      // reality; x2 gave z 3.4 and was taken for tether drag.  Tried and dropped because they are
-      // not detectable here: damping also on unloading (z 0.15), gravity 6 m/s^2 (z 0.4), large discs
+      // not in the library (cases 3, 27, ...: x3; 15, 39, ...: x4): a grain material whose tangential
+      // contact saturates at a 3 or 4 times smaller slip speed (eta_t of Eq. 4 x3 or x4; no effect of
+      // the library and neither calibration parameter changes eta_t).  Measured detectability z 5.8
+      // (x3) and 5.2 (x3.75) on case 0's reality, 6.9 and 4.5 in cases 3 and 15 (x3); x2 gave z 3.4 and
+      // was taken for tether drag.  Tried and dropped because they are not detectable here: damping also on unloading (z 0.15), gravity 6 m/s^2 (z 0.4), large discs
       // 1.2 mm (z 0.5), small discs 1.5 x heavier (z 0.8), eta_n x3 or /5 (z 0.2).
-      const std::string v = fmt_float(model.f("material.eta_t") * (k % 12 == 3 ? 3.0 : 4.0));
+      const std::string v = fmt_float(model.f("material.eta_t") * ((k / 12) % 2 == 0 ? 3.0 : 4.0));
       truth = {"material.eta_t=" + v};
       tj = {{"effect", "material.eta_t=" + v}};
     } else {
