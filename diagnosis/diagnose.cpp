@@ -617,7 +617,6 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   struct Screen {
     std::size_t k;
     double cos2 = 0, beta = 0, fp_norm = 0, shrink = 0, gap_after = 0, gap_after_region = 0;
-    double s_screen = 0;  // strength of the fingerprint
     std::string refused;  // the model refused the run (e.g. dt too large for this effect)
     VectorXd fp;  // weighted fingerprint
     VectorXd y;   // prediction at the default strength
@@ -631,47 +630,32 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   std::string verdict = "none";
 
   if (!verdict_none_early && !cands.empty()) {
-    // Each candidate is screened at its default strength and, if it has a strength scale, at 3 x the
-    // default's distance from the null: any change moves a chaotic DEM trajectory by about the
-    // bed-to-bed scatter, so a weak default (overburden 3 N/m) gives a fingerprint that is mostly chaos
-    // and its linear fit to the residual misses an effect that is strong in the data (a hidden
-    // overburden of 13 N/m screened last in case 14 of `--selfcheck --cases 16`).  The strength of the
-    // two that shrinks the held-out gap more is kept.
-    std::vector<std::pair<std::size_t, double>> trials;  // (candidate, strength)
-    for (std::size_t k = 0; k < cands.size(); ++k) {
-      const Effect& e = cands[k];
-      trials.emplace_back(k, e.def);
-      if (std::isnan(e.null_value)) continue;
-      const double s3 = std::clamp(e.null_value + 3.0 * (e.def - e.null_value), e.lo, e.hi);
-      if (std::abs(s3 - e.def) > 1e-9 * (1.0 + std::abs(e.def))) trials.emplace_back(k, s3);
-    }
     std::vector<RunSpec> specs;
-    for (const auto& [k, st] : trials) {
-      auto s = specs_for(concat(calib_sets, effect_sets(cands[k], st)));
+    for (const auto& e : cands) {
+      auto s = specs_for(concat(calib_sets, effect_sets(e, e.def)));
       specs.insert(specs.end(), s.begin(), s.end());
     }
     const auto tr = batch("fingerprints", specs, true);
     // residual after the calibration directions are projected out
-    VectorXd rperp = r0;
-    if (np > 0) rperp -= Jw * lsq(Jw, r0);
-    std::vector<Screen> tried;
-    for (std::size_t q = 0; q < trials.size(); ++q) {
+    for (std::size_t k = 0; k < cands.size(); ++k) {
       Screen sc;
-      sc.k = trials[q].first;
-      sc.s_screen = trials[q].second;
-      sc.refused = refused(tr, static_cast<std::size_t>(C) * q, static_cast<std::size_t>(C));
+      sc.k = k;
+      sc.refused = refused(tr, static_cast<std::size_t>(C) * k, static_cast<std::size_t>(C));
       if (!sc.refused.empty()) {
         sc.fp = VectorXd::Zero(N);
         sc.y = y0;
         sc.gap_after = base_gap;
         sc.gap_after_region = base_gap_region;
-        tried.push_back(sc);
+        screens.push_back(sc);
         continue;
       }
-      sc.y = predict(P, std::vector<Trace>(tr.begin() + C * static_cast<long>(q), tr.begin() + C * static_cast<long>(q + 1)));
+      sc.y = predict(P, std::vector<Trace>(tr.begin() + C * static_cast<long>(k), tr.begin() + C * static_cast<long>(k + 1)));
       sc.fp = w.asDiagonal() * (sc.y - y0);
-      VectorXd fperp = sc.fp;
-      if (np > 0) fperp -= Jw * lsq(Jw, sc.fp);
+      VectorXd fperp = sc.fp, rperp = r0;
+      if (np > 0) {
+        fperp -= Jw * lsq(Jw, sc.fp);
+        rperp -= Jw * lsq(Jw, r0);
+      }
       sc.fp_norm = fperp.norm() / std::sqrt(static_cast<double>(N));
       const double ff = fperp.squaredNorm(), rr = rperp.squaredNorm(), fr = fperp.dot(rperp);
       sc.cos2 = ff > 0 && rr > 0 ? fr * fr / (ff * rr) : 0.0;
@@ -682,18 +666,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       sc.gap_after = rms(e, every);
       sc.gap_after_region = rms(e, region);
       sc.shrink = base_gap > 0 ? 1.0 - sc.gap_after / base_gap : 0.0;
-      tried.push_back(sc);
-    }
-    // one screen per candidate (screens[k] is candidate k): the better of its strengths; a refused
-    // strength only when every strength was refused
-    for (std::size_t k = 0; k < cands.size(); ++k) {
-      const Screen* best = nullptr;
-      for (const auto& sc : tried) {
-        if (sc.k != k) continue;
-        const bool ok = sc.refused.empty(), best_ok = best && best->refused.empty();
-        if (!best || (ok && !best_ok) || (ok == best_ok && sc.shrink > best->shrink)) best = &sc;
-      }
-      screens.push_back(*best);
+      screens.push_back(sc);
     }
     std::vector<std::size_t> order(screens.size());
     std::iota(order.begin(), order.end(), 0);
@@ -722,7 +695,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         grid = {e.def, std::max(e.lo, 0.5 * e.def), std::min(e.hi, 2.0 * e.def)};
       } else {
         const double b = std::clamp(sc.beta, -3.0, 3.0);
-        const double est = e.null_value + (std::abs(b) < 0.05 ? 0.05 : b) * (sc.s_screen - e.null_value);
+        const double est = e.null_value + (std::abs(b) < 0.05 ? 0.05 : b) * (e.def - e.null_value);
         for (double f : {0.5, 0.75, 1.0, 1.35, 1.8}) grid.push_back(std::clamp(e.null_value + f * (est - e.null_value), e.lo, e.hi));
       }
       std::sort(grid.begin(), grid.end());
@@ -926,7 +899,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       if (refitted.count(sc.k)) continue;
       const Effect& e = cands[sc.k];
       ranking.push_back({{"effect", e.info->name},
-                         {"params", {{e.key.substr(e.key.rfind('.') + 1), std::isnan(e.null_value) ? e.def : std::clamp(e.null_value + sc.beta * (sc.s_screen - e.null_value), e.lo, e.hi)}}},
+                         {"params", {{e.key.substr(e.key.rfind('.') + 1), std::isnan(e.null_value) ? e.def : std::clamp(e.null_value + sc.beta * (e.def - e.null_value), e.lo, e.hi)}}},
                          {"heldout_gap_before", base_gap}, {"heldout_gap_after", sc.gap_after}, {"shrink", sc.shrink},
                          {"heldout_gap_before_region", base_gap_region}, {"heldout_gap_after_region", sc.gap_after_region},
                          {"fingerprint_rms", sc.fp_norm},
