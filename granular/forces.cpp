@@ -376,7 +376,7 @@ void compute_forces(const BedModel& model, const std::vector<Body>& bodies, cons
 }
 
 void build_body_candidates(const BedModel& model, const Body& body, std::size_t b,
-                           const BedState& s, const NeighborList& nl, ForceWork& w) {
+                           const BedState& s, const NeighborList& nl, ForceWork& w, double r_max) {
   if (w.body_candidates.size() <= b) {
     w.body_candidates.resize(b + 1);
     w.body_ref.resize(b + 1);
@@ -386,8 +386,9 @@ void build_body_candidates(const BedModel& model, const Body& body, std::size_t 
   cand.clear();
   const double* bq = s.body(b);
   const double X = bq[BX], Y = bq[BY];
-  double rmax = 0.0;
-  for (double r : s.r) rmax = std::max(rmax, r);
+  double rmax = r_max;  // < 0: not given by the caller
+  if (rmax < 0.0)
+    for (double r : s.r) rmax = std::max(rmax, r);
   const double brad = body.bounding_radius();
   const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
   const double reach = brad + rmax + model.body_skin;

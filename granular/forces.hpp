@@ -49,7 +49,7 @@ void compute_forces(const BedModel& model, const std::vector<Body>& bodies, cons
 
 // Rebuild the candidate list of body b from the grid in nl (grid must be current within skin/2).
 void build_body_candidates(const BedModel& model, const Body& body, std::size_t b,
-                           const BedState& s, const NeighborList& nl, ForceWork& w);
+                           const BedState& s, const NeighborList& nl, ForceWork& w, double r_max = -1.0);
 
 // Elastic energy stored in all contacts of configuration q (J), for energy balances.
 double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,

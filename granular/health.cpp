@@ -74,7 +74,9 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
                                         const HealthLimits& lim, bool pairs) {
   const double* q = s.q.data();
   double rmin = 1e300;
-  for (double r : s.r) rmin = std::min(rmin, r);
+  const double* rr = s.r.data();
+#pragma omp parallel for num_threads(std::max(1, w.threads)) schedule(static) reduction(min : rmin)
+  for (std::size_t i = 0; i < s.n; ++i) rmin = std::min(rmin, rr[i]);
   const double vlim = lim.max_step_travel * rmin / dt;
   // the disc passes below run only when the parallel scan finds something (then they name it)
   const std::size_t n = s.n;

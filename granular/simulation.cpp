@@ -42,6 +42,7 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
   }
   work_.threads = std::max(1, threads);
   r_min_ = s_.r.empty() ? 0.0 : *std::min_element(s_.r.begin(), s_.r.end());
+  r_max_ = s_.r.empty() ? 0.0 : *std::max_element(s_.r.begin(), s_.r.end());
   last_mean_force_.assign(bodies_.size(), Vec2{});
 }
 
@@ -77,8 +78,7 @@ void Simulation::rebuild() {
     bq[BX] = std::fmod(bq[BX], model_.width);
     if (bq[BX] < 0.0) bq[BX] += model_.width;
   }
-  double rmax = 0.0;
-  for (double r : s_.r) rmax = std::max(rmax, r);
+  const double rmax = r_max_;
   // effects acting beyond contact (cohesion) widen the list; reach = 0 otherwise
   const double reach = model_.effects.reach(rmax);
   const double cell = 2.0 * rmax + model_.skin + reach;
@@ -86,7 +86,7 @@ void Simulation::rebuild() {
   sort_by_cell(nl_.grid, s_, work_.threads, &nl_.permute_scratch);  // every build: discs move little, so this is nearly a no-op copy
   build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y, work_.threads);
   refresh_surface_load();
-  for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
+  for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_, r_max_);
   need_rebuild_ = false;
   primed_ = false;
 }
@@ -112,7 +112,7 @@ void Simulation::maybe_rebuild(double margin, double max_disp) {
     const double moved = std::sqrt(dx * dx + dy * dy) + std::abs(bq[BTH] - work_.body_ref_th[b]) * bodies_[b].bounding_radius();
     const double vb = std::hypot(bq[BVX], bq[BVY]) + std::abs(bq[BW]) * bodies_[b].bounding_radius();
     if (moved + vb * dt_ > 0.5 * model_.body_skin - 0.5 * model_.skin) {
-      build_body_candidates(model_, bodies_[b], b, s_, nl_, work_);
+      build_body_candidates(model_, bodies_[b], b, s_, nl_, work_, r_max_);
       primed_ = false;
     }
   }
@@ -384,8 +384,7 @@ void Simulation::freeze_wall_preload() {
 void Simulation::refresh_surface_load() {
   surface_load_.clear();
   if (!model_.effects.overburden.enabled || s_.n == 0) return;
-  double rmax = 0.0;
-  for (double r : s_.r) rmax = std::max(rmax, r);
+  const double rmax = r_max_;
   const int nc = std::max(1, static_cast<int>(std::floor(model_.width / (2.0 * rmax))));
   const double cw = model_.width / nc;
   std::vector<long> top(static_cast<std::size_t>(nc), -1);

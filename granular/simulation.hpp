@@ -106,6 +106,7 @@ class Simulation {
   int health_every_ = 10;
   HealthLimits health_;
   double r_min_ = 0.0;  // smallest disc radius (the per-step speed limit is max_step_travel r_min / dt)
+  double r_max_ = 0.0;  // largest disc radius (cell size, body reach): radii do not change during a run
   bool speeds_checked_ = false, speeds_sane_ = true;  // the Verlet kick did the per-step speed test
   struct Rk4;
   std::unique_ptr<Rk4> rk4_;
