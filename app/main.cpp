@@ -667,11 +667,11 @@ int cmd_diagnose(const DiagOpts& o) {
   j["wall_s"] = seconds_since(t0);
   {
     h5::AtomicH5 f(o.out + "/diagnosis.h5");
-    H5::Group root = f.root();
-    h5::attr(root, "command", "diagnose");
-    h5::attr(root, "scenario", model.to_toml());
+    H5::Group top = f.root();
+    h5::attr(top, "command", "diagnose");
+    h5::attr(top, "scenario", model.to_toml());
     for (const auto& s : r.series) {
-      H5::Group g = root.createGroup(s.name);
+      H5::Group g = top.createGroup(s.name);
       h5::write(g, "t", s.t);
       h5::write(g, "data", s.data);
       h5::write(g, "baseline", s.baseline);
