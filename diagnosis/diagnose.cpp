@@ -922,7 +922,12 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
                    {"better_than_best_single", g < refits[0].gap_after}};
       }
     }
-    verdict = (!refits.empty() && refits.front().shrink >= opt.min_shrink) ? "effect" : "unexplained";
+    // "effect" only when the best candidate closes the gap: it shrinks the held-out gap by min_shrink
+    // AND leaves at most max_gap_after (RMS / sigma; 2 is the RMS bar of a significant gap cell).  A
+    // candidate that only halves a large gap (an out-of-library cause partly mimicked, e.g. eta_t x4
+    // fitted by overburden 29 N/m, after 2.6) leaves the gap open: unexplained.
+    verdict = (!refits.empty() && refits.front().shrink >= opt.min_shrink && refits.front().gap_after <= opt.max_gap_after)
+                  ? "effect" : "unexplained";
   }
 
   // ---- 4. the answer ------------------------------------------------------------------------------

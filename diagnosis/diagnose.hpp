@@ -31,6 +31,7 @@ struct DiagnoseOptions {
   std::size_t max_samples = 240;                                    // per condition and observable
   double significance = 3.0;                                        // z threshold of a gap cell
   double min_shrink = 0.3;                                          // held-out shrink that makes a verdict "effect"
+  double max_gap_after = 2.0;                                       // ... and the held-out gap (RMS / sigma) it must leave at most: closed
   std::function<void(const std::string& stage, long done, long total)> progress;
 };
 

@@ -46,8 +46,9 @@ std::string report_markdown(const json& j, const std::string& data_origin, const
          << " (shrink " << num(100 * b["shrink"].get<double>(), "%.0f") << " %); in the gap region "
          << num(b["heldout_gap_before_region"].get<double>(), "%.2f") << " -> " << num(b["heldout_gap_after_region"].get<double>(), "%.2f") << ".\n\n";
     } else {
-      os << "No candidate of the library closes the held-out gap by the required fraction: the cause is outside the "
-            "library (or a combination it cannot express).\n\n";
+      os << "No candidate of the library closes the held-out gap (a shrink of at least 30 % that leaves at most 2 x the "
+            "noise on conditions it was not fitted to): the cause is outside the library (or a combination it cannot "
+            "express).  The ranking below shows how far each candidate got.\n\n";
     }
   }
   os << "![residual map](residual_map.png)\n\n![data, baseline and best candidate](overlays.png)\n\n";
