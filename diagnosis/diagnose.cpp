@@ -933,6 +933,9 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   // ---- 4. the answer ------------------------------------------------------------------------------
   json j;
   j["verdict"] = verdict;
+  // what the verdict was judged by (docs/diagnosis.md, step 5)
+  j["verdict_rule"] = {{"gap_cell_significance_z", opt.significance}, {"gap_cell_rms_over_noise", 2.0},
+                       {"effect_min_heldout_shrink", opt.min_shrink}, {"effect_max_heldout_gap_after", opt.max_gap_after}};
   if (worst) {
     j["gap"] = {{"observable", kObsName[worst->obs]}, {"phase", phase_name(P, worst->obs, worst->phase)},
                 {"time_window_s", {worst->t0, worst->t1}}, {"depth_band_m", band_json(P, worst->band)},
