@@ -1,6 +1,7 @@
 // The tip study's headline trend (paper Sec. 4, Figs. 9-10) on a small, fast bed: sharper cones go
 // deeper.  Three cones (120, 60, 30 deg) impact copies of ONE relaxed bed (scenarios/tips.hpp).
 #include <catch2/catch.hpp>
+#include <omp.h>
 
 #include <chrono>
 #include <cmath>
@@ -82,4 +83,66 @@ TEST_CASE("tip study: depth increases as the cone angle decreases (small bed)", 
     INFO(r.name << ": last tip depth " << r.tip_depth.back() << " m, window mean " << r.final_depth + r.tip_length);
     CHECK(std::abs(r.tip_depth.back() - (r.final_depth + r.tip_length)) < grain);
   }
+}
+
+// run.concurrent_runs: the runs of a study side by side, one thread each.  Each run's result must be
+// the one of that run alone on one thread, bit for bit, whatever run.threads (so whatever the cores),
+// and the same as the study run one after another with run.threads = 1.  (Bit-equality is the right
+// test: the same arithmetic in the same order; a shared buffer or a race between the concurrent runs
+// would show up as any difference at all.)
+TEST_CASE("tip study: concurrent runs equal the serial single-thread runs bit for bit, on any core count", "[granular][tips]") {
+  const std::string base = R"(
+[run]
+dt = 2e-5
+integrator = "verlet"
+duration = 0.02
+snapshots = 0
+plot = false
+[bed]
+width = 0.05
+particles = 1500
+bottom = "absorbing"
+relax_max_time = 0.5
+cache = false
+[penetrator]
+mass = 0.02
+speed = 3.6
+[tips]
+angles_deg = [90, 45]
+ogive = false
+wall_contrast = true
+)";
+  const Scenario sc = Scenario::from_string(base, {}, "test_tip_concurrent");
+  const auto bed = make_bed(sc);
+  auto study = [&](const char* concurrent, const char* threads) {
+    Scenario s = sc;
+    s.set(std::string("run.concurrent_runs=") + concurrent);
+    s.set(std::string("run.threads=") + threads);
+    return run_tips(s, bed);
+  };
+  const TipsResult serial = study("false", "1");
+  // nested parallel regions allowed: a concurrent run that kept run.threads = 2 would then really run
+  // on two threads (another summation order) instead of being flattened to one by the runtime
+  const int levels = omp_get_max_active_levels();
+  omp_set_max_active_levels(2);
+  const TipsResult side2 = study("true", "2");
+  omp_set_max_active_levels(levels);
+  const TipsResult side1 = study("true", "1");
+  REQUIRE(serial.tips.size() == 2);
+  REQUIRE(serial.wall_contrast.size() == 2);
+  auto same = [](const ImpactResult& a, const ImpactResult& b) {
+    INFO(a.name << ": final depth " << a.final_depth << " vs " << b.final_depth << " m");
+    CHECK(a.depth == b.depth);
+    CHECK(a.velocity == b.velocity);
+    CHECK(a.force == b.force);
+    CHECK(a.steps == b.steps);
+  };
+  for (const TipsResult* other : {&side2, &side1}) {
+    REQUIRE(other->tips.size() == serial.tips.size());
+    REQUIRE(other->wall_contrast.size() == serial.wall_contrast.size());
+    for (std::size_t i = 0; i < serial.tips.size(); ++i) same(serial.tips[i], other->tips[i]);
+    for (std::size_t i = 0; i < serial.wall_contrast.size(); ++i) same(serial.wall_contrast[i], other->wall_contrast[i]);
+  }
+  // and the runs did move: a study of frozen penetrators would pass the comparisons trivially
+  for (const auto& r : serial.tips) CHECK(r.max_depth > 0.005);
 }
