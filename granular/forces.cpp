@@ -59,9 +59,9 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     // the law's parameters as thread-local values, so that they live in registers in the loop
     const ContactLaw c = model.grain;
     const int tid = omp_get_thread_num();
-    // One flat loop over the pair entries of this thread's discs (a static split of the disc range,
-    // as omp for would make it), with the first partner read from nl.i: no inner loop whose varying
-    // trip count (0..6 partners) the branch predictor keeps missing.  Plain law (Fx = false): no
+    // One flat sequence over the pair entries of this thread's discs, with the first partner read from
+    // nl.i: no inner loop whose varying trip count (0..6 partners) the branch predictor keeps
+    // missing.  Plain law (Fx = false): no
     // branch on "touching" either: about three entries in four touch, at random, so the force of a
     // non-touching entry is computed and multiplied by touch = 0 (then fn = 0 and ft = 0: the entry
     // adds exactly zero).  d > 0 always: two disc centres never coincide.  With effect hooks
@@ -88,134 +88,136 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     if (Rot) std::fill(otq + b0, otq + b1, 0.0);
     std::uint32_t lo = static_cast<std::uint32_t>(n), hi = 0;
     const std::size_t own_len = b1 - b0;
-    // Blocks of entries in two passes.  Pass 1: the geometry (separation, distance, 1/distance) of
+    // Blocks of 64 entries in passes.  Pass 1: the geometry (separation, distance, 1/distance) of
     // every entry of the block; its iterations are independent, so the sqrt and the division of many
-    // entries are in flight at once.  Pass 2: the forces.  In one pass the sqrt -> division -> normal
-    // -> force -> accumulate chain of each entry was long enough that the core overlapped only ~2
-    // entries (the loop body is ~90 instructions).
+    // entries are in flight at once (and run two lanes wide).  Plain law: pass 2 the forces (branch-
+    // free, vectorised too), pass 3 the accumulation.  With effect hooks: one pass of forces and
+    // accumulation, branching as the effects need.  In a single pass per entry the sqrt -> division
+    // -> normal -> force -> accumulate chain was long enough that the core overlapped only ~2 entries
+    // (the loop body is ~90 instructions): 27.5 -> 36 M particle-steps/s on one thread.
     constexpr std::uint32_t kBlock = 64;
     alignas(64) double gdx[kBlock], gdy[kBlock], gd[kBlock], ginv[kBlock];
     for (std::uint32_t kb = k0; kb < k1; kb += kBlock) {
-    const std::uint32_t ke = std::min(kb + kBlock, k1);
-    for (std::uint32_t k = kb; k < ke; ++k) {
-      const std::uint32_t i = ni[k], j = nj[k];
-      const double dx = x[j] + nsh[k] * width - x[i];
-      const double dy = y[j] - y[i];
-      const double d = std::sqrt(dx * dx + dy * dy);
-      gdx[k - kb] = dx;
-      gdy[k - kb] = dy;
-      gd[k - kb] = d;
-      ginv[k - kb] = 1.0 / d;
-    }
-    if constexpr (!Fx) {
-      // Pass 2 (plain law): the force of every entry of the block, branch-free, so it vectorises too.
+      const std::uint32_t ke = std::min(kb + kBlock, k1);
       for (std::uint32_t k = kb; k < ke; ++k) {
-        const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
+        const std::uint32_t i = ni[k], j = nj[k];
+        const double dx = x[j] + nsh[k] * width - x[i];
+        const double dy = y[j] - y[i];
+        const double d = std::sqrt(dx * dx + dy * dy);
+        gdx[k - kb] = dx;
+        gdy[k - kb] = dy;
+        gd[k - kb] = d;
+        ginv[k - kb] = 1.0 / d;
+      }
+      if constexpr (!Fx) {
+        // Pass 2 (plain law): the force of every entry of the block, branch-free, so it vectorises too.
+        for (std::uint32_t k = kb; k < ke; ++k) {
+          const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
+          const double ri = r[i], rj = r[j];
+          const double dx = gdx[m], dy = gdy[m];
+          const double rs = ri + rj;
+          const double touch = dx * dx + dy * dy < rs * rs ? 1.0 : 0.0;
+          const double inv_d = ginv[m];
+          const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
+          const double delta = rs - gd[m];
+          const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
+          const double vn = dvx * nx + dvy * ny;  // > 0 loading
+          double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
+          if (Rot) vt += om[i] * ri + om[j] * rj;
+          const double mr = 1.0 / (im[i] + im[j]);
+          const double fn = touch * normal_force(c, c.k, mr, delta, vn);
+          const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+          gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
+          gdy[m] = -fn * ny + ft * nx;
+          gd[m] = ft;
+        }
+        // Pass 3: accumulate (the scatter, the only part that cannot run in vector lanes)
+        for (std::uint32_t k = kb; k < ke; ++k) {
+          const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
+          const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
+          double* const fxj = own_j ? ofx : bfx;
+          double* const fyj = own_j ? ofy : bfy;
+          if (Par) {
+            lo = std::min(lo, own_j ? lo : j);
+            hi = std::max(hi, own_j ? hi : j + 1);
+          }
+          ofx[i] += gdx[m];
+          ofy[i] += gdy[m];
+          fxj[j] -= gdx[m];
+          fyj[j] -= gdy[m];
+          if (Rot) {
+            double* const tqj = own_j ? otq : btq;
+            otq[i] += r[i] * gd[m];  // (r_i n) x (ft t) = r_i ft
+            tqj[j] += r[j] * gd[m];  // (-r_j n) x (-ft t) = r_j ft
+          }
+        }
+        continue;
+      }
+      for (std::uint32_t k = kb; k < ke; ++k) {
+        const std::uint32_t i = ni[k], j = nj[k];
+        // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
+        const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
+        double* const fx = ofx;
+        double* const fy = ofy;
+        double* const tq = otq;
+        double* const fxj = own_j ? ofx : bfx;
+        double* const fyj = own_j ? ofy : bfy;
+        double* const tqj = own_j ? otq : btq;
+        if (Par) {
+          lo = std::min(lo, own_j ? lo : j);
+          hi = std::max(hi, own_j ? hi : j + 1);
+        }
         const double ri = r[i], rj = r[j];
-        const double dx = gdx[m], dy = gdy[m];
+        const double dx = gdx[k - kb], dy = gdy[k - kb];
         const double rs = ri + rj;
-        const double touch = dx * dx + dy * dy < rs * rs ? 1.0 : 0.0;
-        const double inv_d = ginv[m];
+        const double d2 = dx * dx + dy * dy;
+        const double d = gd[k - kb];
+        if (Fx && d2 >= rs * rs) {
+          if (coh) {  // cohesion across a small gap: attraction only, no friction
+            if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, rj)) > 0.0) {
+              const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
+              fx[i] += fax;
+              fy[i] += fay;
+              fxj[j] -= fax;
+              fyj[j] -= fay;
+            }
+          }
+          continue;
+        }
+        const double touch = d2 < rs * rs ? 1.0 : 0.0;  // always 1 when Fx
+        const double inv_d = ginv[k - kb];
         const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
-        const double delta = rs - gd[m];
+        const double delta = rs - d;
         const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
         const double vn = dvx * nx + dvy * ny;  // > 0 loading
         double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
         if (Rot) vt += om[i] * ri + om[j] * rj;
         const double mr = 1.0 / (im[i] + im[j]);
-        const double fn = touch * normal_force(c, c.k, mr, delta, vn);
+        double fn, fnet;
+        if (Fx) {
+          fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, rj)) : normal_force(c, c.k, mr, delta, vn);
+          fnet = fn - fcoh;  // cohesion: constant attraction; the Coulomb cap uses the repulsive part fn
+        } else {
+          fn = touch * normal_force(c, c.k, mr, delta, vn);
+          fnet = fn;
+        }
         const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
-        gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
-        gdy[m] = -fn * ny + ft * nx;
-        gd[m] = ft;
-      }
-      // Pass 3: accumulate (the scatter, the only part that cannot run in vector lanes)
-      for (std::uint32_t k = kb; k < ke; ++k) {
-        const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
-        const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
-        double* const fxj = own_j ? ofx : bfx;
-        double* const fyj = own_j ? ofy : bfy;
-        if (Par) {
-          lo = std::min(lo, own_j ? lo : j);
-          hi = std::max(hi, own_j ? hi : j + 1);
-        }
-        ofx[i] += gdx[m];
-        ofy[i] += gdy[m];
-        fxj[j] -= gdx[m];
-        fyj[j] -= gdy[m];
+        const double fix = -fnet * nx - ft * ny;
+        const double fiy = -fnet * ny + ft * nx;
+        fx[i] += fix;
+        fy[i] += fiy;
+        fxj[j] -= fix;
+        fyj[j] -= fiy;
         if (Rot) {
-          double* const tqj = own_j ? otq : btq;
-          otq[i] += r[i] * gd[m];  // (r_i n) x (ft t) = r_i ft
-          tqj[j] += r[j] * gd[m];  // (-r_j n) x (-ft t) = r_j ft
-        }
-      }
-      continue;
-    }
-    for (std::uint32_t k = kb; k < ke; ++k) {
-      const std::uint32_t i = ni[k], j = nj[k];
-      // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
-      const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
-      double* const fx = ofx;
-      double* const fy = ofy;
-      double* const tq = otq;
-      double* const fxj = own_j ? ofx : bfx;
-      double* const fyj = own_j ? ofy : bfy;
-      double* const tqj = own_j ? otq : btq;
-      if (Par) {
-        lo = std::min(lo, own_j ? lo : j);
-        hi = std::max(hi, own_j ? hi : j + 1);
-      }
-      const double ri = r[i], rj = r[j];
-      const double dx = gdx[k - kb], dy = gdy[k - kb];
-      const double rs = ri + rj;
-      const double d2 = dx * dx + dy * dy;
-      const double d = gd[k - kb];
-      if (Fx && d2 >= rs * rs) {
-        if (coh) {  // cohesion across a small gap: attraction only, no friction
-          if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, rj)) > 0.0) {
-            const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
-            fx[i] += fax;
-            fy[i] += fay;
-            fxj[j] -= fax;
-            fyj[j] -= fay;
+          tq[i] += ri * ft;   // (r_i n) x (ft t) = r_i ft
+          tqj[j] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
+          if (Fx && roll) {
+            const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * rj / rs, fn, om[i] - om[j]);
+            tq[i] += mroll;
+            tqj[j] -= mroll;
           }
         }
-        continue;
       }
-      const double touch = d2 < rs * rs ? 1.0 : 0.0;  // always 1 when Fx
-      const double inv_d = ginv[k - kb];
-      const double nx = dx * inv_d, ny = dy * inv_d;  // i -> j
-      const double delta = rs - d;
-      const double dvx = vx[i] - vx[j], dvy = vy[i] - vy[j];
-      const double vn = dvx * nx + dvy * ny;  // > 0 loading
-      double vt = -dvx * ny + dvy * nx;       // slip of i relative to j along t = (-ny, nx)
-      if (Rot) vt += om[i] * ri + om[j] * rj;
-      const double mr = 1.0 / (im[i] + im[j]);
-      double fn, fnet;
-      if (Fx) {
-        fn = hz ? normal_force_hertz(c, fxs.hertz, c.k, mr, delta, vn, std::min(ri, rj)) : normal_force(c, c.k, mr, delta, vn);
-        fnet = fn - fcoh;  // cohesion: constant attraction; the Coulomb cap uses the repulsive part fn
-      } else {
-        fn = touch * normal_force(c, c.k, mr, delta, vn);
-        fnet = fn;
-      }
-      const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
-      const double fix = -fnet * nx - ft * ny;
-      const double fiy = -fnet * ny + ft * nx;
-      fx[i] += fix;
-      fy[i] += fiy;
-      fxj[j] -= fix;
-      fyj[j] -= fiy;
-      if (Rot) {
-        tq[i] += ri * ft;   // (r_i n) x (ft t) = r_i ft
-        tqj[j] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
-        if (Fx && roll) {
-          const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * rj / rs, fn, om[i] - om[j]);
-          tq[i] += mroll;
-          tqj[j] -= mroll;
-        }
-      }
-    }
     }
     if (T > 1) {
       win[2 * tid] = lo;
