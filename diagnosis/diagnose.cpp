@@ -464,7 +464,6 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   // condition x observable x phase; a residual (data - one model realisation) then has the variance
   // sigma_noise^2 + 2 sigma_model^2 (two realisations about the same mean).
   VectorXd sig_model = VectorXd::Zero(N);
-  std::vector<double> depth_offset(static_cast<std::size_t>(C), 0.0);  // data's depth zero vs the model's (m)
   {
     const long seed0 = runner.resolve(specs_for({}, {0}).front()).i("bed.seed");
     const int nbeds = 4;
@@ -496,29 +495,6 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       const Row& r = P.rows[static_cast<std::size_t>(i)];
       const auto& e = pool[{r.obs, r.phase}];
       sig_model(i) = std::sqrt(e.first / std::max(1, e.second));
-    }
-    // The depth zero of the data: before contact (impact phase "approach") the penetrator flies
-    // freely, so its depth there carries no bed physics, only where the data put the free surface.
-    // A packing of other height, or a lab's surface level read off to within a grain, shifts the whole
-    // depth record by a constant; it is taken out per condition as the mean approach residual against
-    // the bed-averaged model (measured: a null self-check case on another packing sat 0.80 mm off over
-    // the first 0.5 ms, z 8.8, a false alarm).  Conditions without approach samples keep their zero.
-    if (P.command == "impact") {
-      std::vector<double> sum(static_cast<std::size_t>(C), 0.0);
-      std::vector<int> cnt(static_cast<std::size_t>(C), 0);
-      for (long i = 0; i < N; ++i) {
-        const Row& r = P.rows[static_cast<std::size_t>(i)];
-        if (r.obs != kDepth || r.phase != 0) continue;
-        double m = 0;
-        for (int q = 0; q < nbeds; ++q) m += ys[static_cast<std::size_t>(q)](i) / nbeds;
-        sum[static_cast<std::size_t>(r.cond)] += value(i) - m;
-        ++cnt[static_cast<std::size_t>(r.cond)];
-      }
-      for (int c = 0; c < C; ++c) depth_offset[static_cast<std::size_t>(c)] = cnt[static_cast<std::size_t>(c)] ? sum[static_cast<std::size_t>(c)] / cnt[static_cast<std::size_t>(c)] : 0.0;
-      for (long i = 0; i < N; ++i) {
-        const Row& r = P.rows[static_cast<std::size_t>(i)];
-        if (r.obs == kDepth) value(i) -= depth_offset[static_cast<std::size_t>(r.cond)];
-      }
     }
   }
   const VectorXd sig_tot = (sigma.array().square() + 2.0 * sig_model.array().square()).sqrt();
@@ -985,7 +961,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     std::vector<long> idx = folds.test[static_cast<std::size_t>(c)];
     conds.push_back({{"name", P.cond_names[static_cast<std::size_t>(c)]}, {"set", P.cond_sets[static_cast<std::size_t>(c)]},
                      {"noise_sigma_m", P.noise[static_cast<std::size_t>(c)]}, {"noise_estimated", P.noise_estimated[static_cast<std::size_t>(c)]},
-                     {"phase_times_s", P.phase_times[static_cast<std::size_t>(c)]}, {"depth_offset_m", depth_offset[static_cast<std::size_t>(c)]}, {"heldout_gap_baseline", rms(e_base, idx)}});
+                     {"phase_times_s", P.phase_times[static_cast<std::size_t>(c)]}, {"heldout_gap_baseline", rms(e_base, idx)}});
   }
   j["conditions"] = conds;
   j["heldout_gap_baseline"] = base_gap;
