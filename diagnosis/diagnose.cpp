@@ -683,6 +683,15 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       bool verified = false;
       double base = 0, base_region = 0;  // held-out baseline gap this entry is compared with
       VectorXd y_all;
+      // held-out residuals e (weighted) against the baseline gaps b, br: the gaps after and the shrinks
+      void score(const VectorXd& e, const std::vector<long>& all, const std::vector<long>& reg, double b, double br) {
+        gap_after = rms(e, all);
+        gap_after_region = rms(e, reg);
+        shrink = b > 0 ? 1.0 - gap_after / b : 0.0;
+        shrink_region = br > 0 ? 1.0 - gap_after_region / br : 0.0;
+        base = b;
+        base_region = br;
+      }
     };
     std::vector<Refit> refits;
     const int ntop = std::min<int>(opt.refit_top, static_cast<int>(order.size()));
@@ -816,12 +825,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         rf.b_fold.push_back(b);
         for (long i : folds.test[static_cast<std::size_t>(c)]) eh(i) = r(i) - (np ? Jw.row(i).dot(b) : 0.0);
       }
-      rf.gap_after = rms(eh, every);
-      rf.gap_after_region = rms(eh, region);
-      rf.shrink = base_gap > 0 ? 1.0 - rf.gap_after / base_gap : 0.0;
-      rf.shrink_region = base_gap_region > 0 ? 1.0 - rf.gap_after_region / base_gap_region : 0.0;
-      rf.base = base_gap;
-      rf.base_region = base_gap_region;
+      rf.score(eh, every, region, base_gap, base_gap_region);
       refits.push_back(rf);
     }
     std::sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) { return a.shrink > b.shrink; });
@@ -868,12 +872,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
           Refit& rf = refits[q];
           const VectorXd ea = heldout_runs(from);
           rf.verified = true;
-          rf.gap_after = rms(ea, every);
-          rf.gap_after_region = rms(ea, region);
-          rf.shrink = verified_base > 0 ? 1.0 - rf.gap_after / verified_base : 0.0;
-          rf.shrink_region = verified_base_region > 0 ? 1.0 - rf.gap_after_region / verified_base_region : 0.0;
-          rf.base = verified_base;
-          rf.base_region = verified_base_region;
+          rf.score(ea, every, region, verified_base, verified_base_region);
         }
         std::stable_sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) {
           return a.verified != b.verified ? a.verified : a.shrink > b.shrink;
