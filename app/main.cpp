@@ -599,7 +599,7 @@ struct DiagOpts {
   std::string model, data, out, effects, truths, calibrate = "material.k,material.mu";
   std::vector<std::string> sets;
   bool selfcheck = false, quiet = false, no_plot = false;
-  int cases = 10, workers = 0, iterations = 5;
+  int cases = 10, workers = 0, iterations = 5, ensemble = 4;
   std::string twin = "alternate";
   unsigned seed = 1;
   double noise = 1e-4;
@@ -621,6 +621,7 @@ int cmd_diagnose(const DiagOpts& o) {
   dopt.calibrate = split_list(o.calibrate, ',');
   dopt.workers = o.workers;
   dopt.calib_iterations = o.iterations;
+  dopt.ensemble = o.ensemble;
   const bool root = spread_is_root();  // under mpirun every rank runs its share of the model runs
   const bool tty = root && !o.quiet && ::isatty(2);
   const auto t0 = std::chrono::steady_clock::now();
@@ -724,7 +725,7 @@ int cmd_export_bed(const ExportOpts& e) {
     if (fmt != bedio::Format::Lammps) throw InputError("--with-penetrator needs --format lammps");
     const molesim::granular::Body body = penetrator_body(sc);
     const molesim::granular::BedModel model = bed_model(sc);
-    const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), nullptr);
+    const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), nullptr, sc.s("penetrator.gap_from") == "surface");
     const double* bq = bed.body(b);
     extra.push_back({bq[molesim::granular::BX], bq[molesim::granular::BY], body.circle_radius, body.mass,
                      bq[molesim::granular::BVX], bq[molesim::granular::BVY]});
@@ -824,6 +825,7 @@ int main(int argc, char** argv) {
   diag->add_option("--effects", diag_o.effects, "candidate effects, comma separated (default: the whole library)");
   diag->add_option("--calibrate", diag_o.calibrate, "calibration parameters, comma separated");
   diag->add_option("--iterations", diag_o.iterations, "calibration iterations (Levenberg-Marquardt)")->check(CLI::Range(1, 100));
+  diag->add_option("--ensemble", diag_o.ensemble, "beds every model prediction is averaged over (the same beds at every parameter point; docs/diagnosis.md)")->check(CLI::Range(1, 64));
   diag->add_option("--workers", diag_o.workers, "concurrent model runs (0 = all cores)")->check(CLI::Range(0, 256));
   diag->add_option("--out", diag_o.out, "output directory")->required();
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");

@@ -167,15 +167,6 @@ double sample_obs(const Trace& t, int obs, double tq) {
   return t.stroke_depth.empty() ? 0.0 : t.stroke_depth[std::min(k, t.stroke_depth.size() - 1)];
 }
 
-VectorXd predict(const Problem& p, const std::vector<Trace>& tr) {
-  VectorXd y(static_cast<long>(p.rows.size()));
-  for (std::size_t i = 0; i < p.rows.size(); ++i) {
-    const Row& r = p.rows[i];
-    y(static_cast<long>(i)) = sample_obs(tr[static_cast<std::size_t>(r.cond)], r.obs, r.t);
-  }
-  return y;
-}
-
 // ---- the model's parameters and effects as --set strings ------------------------------------------
 
 std::string fmt(double v) {
@@ -225,35 +216,33 @@ VectorXd lsq(const MatrixXd& X, const VectorXd& r) {
   return A.ldlt().solve(X.transpose() * r);
 }
 
-// A recalibration step b around the joint fit theta* (columns of J: log-parameters), with the same
-// Gaussian prior as the calibration, centred on the MODEL's values: minimise
-// |r - J b|^2 + |theta* + b - theta_0|^2 / sigma_p^2.  A fold or a candidate effect can therefore move the
-// parameters back from where the calibration put them to absorb the gap.  Bounds as the calibration's.
-// Columns beyond the first np (a fingerprint's amplitude) are free.
+// A linear refit step b around a fitted point p* (columns of J: the fitted parameters, the first
+// `offset.size()` of them log calibration parameters), with the calibration's Gaussian prior centred
+// on the MODEL's values: minimise |r - J b|^2 + |theta* + b - theta_0|^2 / sigma_p^2 over those, the rest
+// (an effect's strength, a fingerprint's amplitude) free.  A fold can therefore move the parameters
+// back from where the fit to all conditions put them.  b is clamped to [lo, hi] where given.
 struct Prior {
-  VectorXd offset;  // theta* - theta_0
-  VectorXd lo, hi;  // bounds of b: [lo - theta*, hi - theta*]
+  VectorXd offset;  // theta* - theta_0 (one per prior'd column)
+  VectorXd lo, hi;  // bounds of b (p's bounds minus p*), for the first lo.size() columns
   double sigma = 0.25;
 };
-Prior g_prior;  // set once per diagnose() call (the diagnosis runs one at a time per process)
 
-VectorXd recal(const MatrixXd& J, const VectorXd& r, long nprior = -1) {
+VectorXd recal(const MatrixXd& J, const VectorXd& r, const Prior& pr) {
   if (J.cols() == 0) return VectorXd();
-  if (nprior < 0) nprior = J.cols();
   MatrixXd A = J.transpose() * J;
   const double ridge = 1e-8 * std::max(1e-300, A.trace() / static_cast<double>(A.cols()));
   VectorXd rhs = J.transpose() * r;
-  const double ip = 1.0 / (g_prior.sigma * g_prior.sigma);
+  const double ip = 1.0 / (pr.sigma * pr.sigma);
   for (long j = 0; j < A.cols(); ++j) {
-    if (j < nprior) {
+    if (j < pr.offset.size()) {
       A(j, j) += ip;
-      if (g_prior.offset.size() > j) rhs(j) -= ip * g_prior.offset(j);
+      rhs(j) -= ip * pr.offset(j);
     } else {
       A(j, j) += ridge;
     }
   }
   VectorXd b = A.ldlt().solve(rhs);
-  for (long j = 0; j < nprior && j < g_prior.lo.size(); ++j) b(j) = std::clamp(b(j), g_prior.lo(j), g_prior.hi(j));
+  for (long j = 0; j < b.size() && j < pr.lo.size(); ++j) b(j) = std::clamp(b(j), pr.lo(j), pr.hi(j));
   return b;
 }
 
@@ -284,11 +273,11 @@ VectorXd rows_of(const VectorXd& x, const std::vector<long>& idx) {
 }
 
 // Held-out residuals of r (weighted) after fitting the columns X on the other conditions.
-VectorXd heldout(const Folds& f, const MatrixXd& X, const VectorXd& r, long ncal) {
+VectorXd heldout(const Folds& f, const MatrixXd& X, const VectorXd& r, const Prior& pr) {
   VectorXd e = r;
   for (std::size_t c = 0; c < f.test.size(); ++c) {
     if (X.cols() == 0 || f.train[c].empty()) continue;
-    const VectorXd b = recal(rows_of(X, f.train[c]), rows_of(r, f.train[c]), ncal);
+    const VectorXd b = recal(rows_of(X, f.train[c]), rows_of(r, f.train[c]), pr);
     for (long i : f.test[c]) e(i) = r(i) - X.row(i).dot(b);
   }
   return e;
@@ -299,21 +288,6 @@ double rms(const VectorXd& e, const std::vector<long>& idx) {
   double s = 0.0;
   for (long i : idx) s += e(i) * e(i);
   return std::sqrt(s / static_cast<double>(idx.size()));
-}
-
-// Grid strengths in increasing order, their predictions alongside.
-void sort_grid(std::vector<double>& s, std::vector<VectorXd>& y) {
-  std::vector<std::size_t> o(s.size());
-  std::iota(o.begin(), o.end(), 0);
-  std::sort(o.begin(), o.end(), [&](std::size_t a, std::size_t b) { return s[a] < s[b]; });
-  std::vector<double> s2;
-  std::vector<VectorXd> y2;
-  for (auto i : o) {
-    s2.push_back(s[i]);
-    y2.push_back(y[i]);
-  }
-  s = std::move(s2);
-  y = std::move(y2);
 }
 
 std::vector<long> all_rows(const Problem& p) {
@@ -388,20 +362,14 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   const int workers = opt.workers > 0 ? opt.workers : omp_get_max_threads();
   ModelRunner runner(model, workers);
   std::string stage;
-  long stage_total = 0, stage_base = 0;
-  runner.on_progress = [&](long done, long) {
-    if (opt.progress) opt.progress(stage, done - stage_base, stage_total);
+  long stage_base = 0;
+  runner.on_progress = [&](long done, long total) {  // counts the runs not taken from memory
+    if (opt.progress) opt.progress(stage, done - stage_base, total - stage_base);
   };
   auto batch = [&](const std::string& name, const std::vector<RunSpec>& specs, bool tolerate = false) {
     stage = name;
     stage_base = runner.runs_done();
-    stage_total = static_cast<long>(specs.size());
     return runner.run(specs, tolerate);
-  };
-  auto refused = [](const std::vector<Trace>& tr, std::size_t from, std::size_t n) -> std::string {
-    for (std::size_t k = from; k < from + n; ++k)
-      if (!tr[k].error.empty()) return tr[k].error;
-    return "";
   };
   // every condition with extra sets
   auto specs_for = [&](const std::vector<std::string>& extra, const std::vector<int>& conds = {}) {
@@ -425,12 +393,72 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     }
   }
   VectorXd value(N), sigma(N);
+  std::vector<std::vector<long>> rows_in(static_cast<std::size_t>(C));  // row indices per condition
   for (long i = 0; i < N; ++i) {
     value(i) = P.rows[static_cast<std::size_t>(i)].value;
     sigma(i) = P.rows[static_cast<std::size_t>(i)].sigma;
+    rows_in[static_cast<std::size_t>(P.rows[static_cast<std::size_t>(i)].cond)].push_back(i);
   }
 
-  // ---- 1. calibration (Levenberg-Marquardt on log-parameters, weights 1/noise) ----------------
+  // ---- model predictions: the mean over an ensemble of beds -----------------------------------
+  // A DEM trajectory is chaotic: any change of a parameter moves one run by about the bed-to-bed
+  // scatter, so a finite difference, a fingerprint or a strength scan made of single runs is largely
+  // chaos.  Every prediction is therefore the mean over M = opt.ensemble beds (seeds s, s+1, ...,
+  // s+M-1, s the model's bed.seed), the SAME beds at every parameter point (common random numbers: the
+  // chaos in the difference of two points falls as 1/sqrt(M)).  A bed read from a file (bed.file) has
+  // no seed: M = 1.
+  const Scenario first = runner.resolve(specs_for({}, {0}).front());
+  const long seed0 = first.i("bed.seed");
+  const int M = first.s("bed.file").empty() ? std::max(1, opt.ensemble) : 1;
+  struct Point {
+    std::vector<std::string> extra;  // sets on top of each condition's
+    std::vector<int> conds;          // the conditions run (empty: all); rows of the others stay 0
+  };
+  struct Eval {
+    VectorXd y;                      // the ensemble mean on the rows
+    std::vector<VectorXd> members;   // each bed's prediction
+    std::string refused;             // a run the model refused (tolerant batches): no prediction
+  };
+  auto evaluate = [&](const std::string& name, const std::vector<Point>& pts, bool tolerate, int members = -1) {
+    if (members < 0) members = M;
+    std::vector<RunSpec> specs;
+    std::vector<std::vector<int>> cs;
+    for (const Point& pt : pts) {
+      std::vector<int> c = pt.conds;
+      if (c.empty())
+        for (int q = 0; q < C; ++q) c.push_back(q);
+      for (int cond : c)
+        for (int q = 0; q < members; ++q) {
+          auto v = specs_for(pt.extra, {cond});
+          if (M > 1 || members > 1) v.front().sets.push_back("bed.seed=" + std::to_string(seed0 + q));
+          specs.push_back(v.front());
+        }
+      cs.push_back(c);
+    }
+    const std::vector<Trace> tr = batch(name, specs, tolerate);
+    std::vector<Eval> out(pts.size());
+    std::size_t k = 0;
+    for (std::size_t p = 0; p < pts.size(); ++p) {
+      Eval& e = out[p];
+      e.members.assign(static_cast<std::size_t>(members), VectorXd::Zero(N));
+      for (int cond : cs[p])
+        for (int q = 0; q < members; ++q, ++k) {
+          if (!tr[k].error.empty()) {
+            if (e.refused.empty()) e.refused = tr[k].error;
+            continue;
+          }
+          for (long i : rows_in[static_cast<std::size_t>(cond)]) {
+            const Row& r = P.rows[static_cast<std::size_t>(i)];
+            e.members[static_cast<std::size_t>(q)](i) = sample_obs(tr[k], r.obs, r.t);
+          }
+        }
+      e.y = VectorXd::Zero(N);
+      for (const auto& m : e.members) e.y += m / static_cast<double>(members);
+    }
+    return out;
+  };
+
+  // ---- the calibration parameters (fitted in log, within a factor calib_range of the model's) ----
   const std::size_t np = opt.calibrate.size();
   std::vector<double> lo(np), hi(np);
   VectorXd theta(static_cast<long>(np));
@@ -455,26 +483,16 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   // calibration must not absorb an unmodelled effect into an unphysical stiffness or friction
   // (Brynjarsdottir & O'Hagan 2014: parameters and discrepancy are confounded without realistic priors).
   const VectorXd theta0 = theta;
-  auto prior_cost = [&](const VectorXd& th) { return (th - theta0).squaredNorm() / (opt.prior_sigma * opt.prior_sigma); };
 
-  // ---- the model's own scatter: the same model on three beds (seeds s, s+1, s+2) ----------------
-  // A DEM trajectory is chaotic: a different packing, or any change of a parameter, moves it by about
-  // the bed-to-bed scatter.  That scatter, not only the measurement noise, is the resolution of any
-  // comparison.  sigma_model^2 = the sample variance over the three beds, pooled over the rows of one
-  // condition x observable x phase; a residual (data - one model realisation) then has the variance
-  // sigma_noise^2 + 2 sigma_model^2 (two realisations about the same mean).
+  // ---- the model's own scatter: the same model on max(M, 4) beds (seeds s, s+1, ...) ------------
+  // That scatter, not only the measurement noise, is the resolution of any comparison.
+  // sigma_model^2 = the sample variance over the beds, pooled over the rows of one observable x phase;
+  // a residual (data - the mean of M realisations) then has the variance
+  // sigma_noise^2 + (1 + 1/M) sigma_model^2 (reality is one more realisation about the same mean).
   VectorXd sig_model = VectorXd::Zero(N);
   {
-    const long seed0 = runner.resolve(specs_for({}, {0}).front()).i("bed.seed");
-    const int nbeds = 4;
-    std::vector<RunSpec> ss;
-    for (int q = 0; q < nbeds; ++q) {
-      auto v = specs_for(concat(theta_sets(theta), {"bed.seed=" + std::to_string(seed0 + q)}));
-      ss.insert(ss.end(), v.begin(), v.end());
-    }
-    const auto trs = batch("bed-to-bed scatter", ss);
-    std::vector<VectorXd> ys;
-    for (int q = 0; q < nbeds; ++q) ys.push_back(predict(P, std::vector<Trace>(trs.begin() + C * q, trs.begin() + C * (q + 1))));
+    const int nbeds = std::max(M, 4);
+    const std::vector<VectorXd> ys = evaluate("bed-to-bed scatter", {{theta_sets(theta), {}}}, false, nbeds).front().members;
     // pooled over the conditions of one observable x phase: (nbeds - 1) C degrees of freedom (9 for
     // three conditions), enough for a point estimate (a 90 % upper bound, x2.2 in variance, made every
     // clearly detectable effect of the self-check vanish into the scatter)
@@ -497,74 +515,143 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       sig_model(i) = std::sqrt(e.first / std::max(1, e.second));
     }
   }
-  const VectorXd sig_tot = (sigma.array().square() + 2.0 * sig_model.array().square()).sqrt();
+  const VectorXd sig_tot = (sigma.array().square() + (1.0 + 1.0 / M) * sig_model.array().square()).sqrt();
   VectorXd w = sig_tot.cwiseInverse();
-  VectorXd best_theta = theta, y_best;
-  MatrixXd J_best(N, static_cast<long>(np));
-  double best_cost = 1e300, lambda = 1e-3;
-  json calib_log = json::array();
-  for (int it = 0; it < std::max(1, opt.calib_iterations); ++it) {
-    std::vector<RunSpec> specs = specs_for(theta_sets(theta));
-    for (std::size_t j = 0; j < np; ++j) {
-      VectorXd tj = theta;
-      tj(static_cast<long>(j)) += h;
-      auto s = specs_for(theta_sets(tj));
-      specs.insert(specs.end(), s.begin(), s.end());
-    }
-    std::vector<Trace> tr;
-    try {
-      tr = batch("calibration " + std::to_string(it + 1) + "/" + std::to_string(opt.calib_iterations), specs);
-    } catch (const InputError& e) {
-      // a trial value the model refuses (e.g. a stiffer contact than run.dt allows): reject the step
-      if (it == 0) throw;
-      calib_log.push_back({{"iteration", it + 1}, {"rejected", e.what()}});
-      lambda *= 10.0;
-      if (it + 1 == opt.calib_iterations) break;
-      MatrixXd Jw0 = w.asDiagonal() * J_best;
-      MatrixXd A = Jw0.transpose() * Jw0;
-      A.diagonal() += lambda * A.diagonal() + VectorXd::Constant(static_cast<long>(np), 1.0 / (opt.prior_sigma * opt.prior_sigma));
-      VectorXd d = A.ldlt().solve(Jw0.transpose() * (w.asDiagonal() * (value - y_best)) - (best_theta - theta0) / (opt.prior_sigma * opt.prior_sigma));
-      for (long q = 0; q < d.size(); ++q) d(q) = std::clamp(d(q), -0.35, 0.35);
-      theta = best_theta + d;
-      continue;
-    }
-    const VectorXd y = predict(P, std::vector<Trace>(tr.begin(), tr.begin() + C));
-    const double cost = (w.asDiagonal() * (value - y)).squaredNorm() + prior_cost(theta);
-    json step = {{"iteration", it + 1}, {"cost", cost}};
-    for (std::size_t j = 0; j < np; ++j) step[opt.calibrate[j]] = std::exp(theta(static_cast<long>(j)));
-    calib_log.push_back(step);
-    if (cost < best_cost) {
-      best_cost = cost;
-      best_theta = theta;
-      y_best = y;
-      for (std::size_t j = 0; j < np; ++j) {
-        const VectorXd yj = predict(P, std::vector<Trace>(tr.begin() + C * static_cast<long>(j + 1), tr.begin() + C * static_cast<long>(j + 2)));
-        J_best.col(static_cast<long>(j)) = (yj - y) / h;
-      }
-      lambda *= 0.3;
-    } else {
-      lambda *= 10.0;
-    }
-    if (np == 0 || it + 1 == opt.calib_iterations) break;
-    const MatrixXd Jw = w.asDiagonal() * J_best;
-    const VectorXd rw = w.asDiagonal() * (value - y_best);
-    MatrixXd A = Jw.transpose() * Jw;
-    A.diagonal() += lambda * A.diagonal() + VectorXd::Constant(static_cast<long>(np), 1.0 / (opt.prior_sigma * opt.prior_sigma));
-    VectorXd d = A.ldlt().solve(Jw.transpose() * rw - (best_theta - theta0) / (opt.prior_sigma * opt.prior_sigma));
-    for (long j = 0; j < d.size(); ++j) d(j) = std::clamp(d(j), -0.7, 0.7);  // at most x2 per step
-    if (d.cwiseAbs().maxCoeff() < 0.01) break;  // converged: the next step changes no parameter by 1 %
-    theta = best_theta + d;
-    for (std::size_t j = 0; j < np; ++j) theta(static_cast<long>(j)) = std::clamp(theta(static_cast<long>(j)), lo[j], hi[j]);
-  }
-  const std::vector<std::string> calib_sets = theta_sets(best_theta);
-  g_prior.sigma = opt.prior_sigma;
-  g_prior.offset = best_theta - theta0;
-  g_prior.lo.resize(static_cast<long>(np));
-  g_prior.hi.resize(static_cast<long>(np));
+  VectorXd lo_v(static_cast<long>(np)), hi_v(static_cast<long>(np));
   for (std::size_t j = 0; j < np; ++j) {
-    g_prior.lo(static_cast<long>(j)) = lo[j] - best_theta(static_cast<long>(j));
-    g_prior.hi(static_cast<long>(j)) = hi[j] - best_theta(static_cast<long>(j));
+    lo_v(static_cast<long>(j)) = lo[j];
+    hi_v(static_cast<long>(j)) = hi[j];
   }
+
+  // ---- Levenberg-Marquardt on p = [log theta (np) | an effect's strength] with real (ensemble) runs --
+  // cost = |w (z - y(p))|^2 + |theta - theta_0|^2 / sigma_p^2 (the prior acts on the calibration part
+  // only); Jacobian by finite differences (signed steps hstep(p): backwards at an upper bound, where a
+  // forward step would be clamped away), steps capped at maxstep, bounds [plo, phi].  A point the model
+  // refuses (e.g. a contact stiffer than run.dt allows) rejects the step; the start point refused ends
+  // the fit (LmFit::refused).
+  struct LmFit {
+    VectorXd p, y;  // best point and its prediction (ensemble mean)
+    MatrixXd J;     // dy/dp there (unweighted)
+    double cost = 1e300;
+    json log = json::array();
+    std::string refused;
+  };
+  using SetsOf = std::function<std::vector<std::string>(const VectorXd&)>;
+  using StepOf = std::function<VectorXd(const VectorXd&)>;
+  using Describe = std::function<json(const VectorXd&)>;
+  auto lm_fit = [&](const std::string& name, VectorXd p, const SetsOf& sets_of, const VectorXd& plo, const VectorXd& phi,
+                    const StepOf& hstep, const VectorXd& maxstep, const Describe& describe, bool tolerate) {
+    const long n = p.size();
+    LmFit f;
+    f.J = MatrixXd::Zero(N, n);
+    double lambda = 1e-3;
+    const double ip = 1.0 / (opt.prior_sigma * opt.prior_sigma);
+    const long npl = static_cast<long>(np);
+    auto prior = [&](const VectorXd& q) { return (q.head(npl) - theta0).squaredNorm() * ip; };
+    auto clamp_p = [&](VectorXd q) {
+      for (long j = 0; j < n; ++j) q(j) = std::clamp(q(j), plo(j), phi(j));
+      return q;
+    };
+    auto step_from_best = [&]() {
+      const MatrixXd Jw_ = w.asDiagonal() * f.J;
+      MatrixXd A = Jw_.transpose() * Jw_;
+      VectorXd g = Jw_.transpose() * (w.asDiagonal() * (value - f.y));
+      A.diagonal() += lambda * A.diagonal();
+      const double ridge = 1e-12 * (1.0 + A.trace());
+      for (long j = 0; j < n; ++j) {
+        if (j < npl) {
+          A(j, j) += ip;
+          g(j) -= ip * (f.p(j) - theta0(j));
+        } else {
+          A(j, j) += ridge;
+        }
+      }
+      VectorXd d = A.ldlt().solve(g);
+      for (long j = 0; j < n; ++j) d(j) = std::clamp(d(j), -maxstep(j), maxstep(j));
+      return d;
+    };
+    const int iters = std::max(1, opt.calib_iterations);
+    for (int it = 0; it < iters; ++it) {
+      const VectorXd hs = hstep(p);
+      std::vector<Point> pts = {{sets_of(p), {}}};
+      for (long j = 0; j < n; ++j) {
+        VectorXd q = p;
+        q(j) += hs(j);
+        pts.push_back({sets_of(q), {}});
+      }
+      std::vector<Eval> ev;
+      std::string why;
+      try {
+        ev = evaluate(name + " " + std::to_string(it + 1) + "/" + std::to_string(iters), pts, tolerate);
+        for (const auto& e : ev)
+          if (!e.refused.empty()) { why = e.refused; break; }
+      } catch (const InputError& e) {
+        if (it == 0) throw;  // the model refuses its own start: the user's scenario, not a trial step
+        why = e.what();
+      }
+      if (!why.empty()) {
+        if (it == 0) {
+          f.refused = why;
+          return f;
+        }
+        f.log.push_back({{"iteration", it + 1}, {"rejected", why}});
+        lambda *= 10.0;
+        if (it + 1 == iters) break;
+        p = clamp_p(f.p + 0.5 * step_from_best());
+        continue;
+      }
+      const VectorXd& y = ev[0].y;
+      const double cost = (w.asDiagonal() * (value - y)).squaredNorm() + prior(p);
+      json step = describe(p);
+      step["iteration"] = it + 1;
+      step["cost"] = cost;
+      f.log.push_back(step);
+      if (cost < f.cost) {
+        f.cost = cost;
+        f.p = p;
+        f.y = y;
+        for (long j = 0; j < n; ++j) f.J.col(j) = (ev[static_cast<std::size_t>(j) + 1].y - y) / hs(j);
+        lambda *= 0.3;
+      } else {
+        lambda *= 10.0;
+      }
+      if (n == 0 || it + 1 == iters) break;
+      const VectorXd d = step_from_best();
+      bool small = true;  // converged: the next step moves no parameter by 1/70 of its cap (1 % in log theta)
+      for (long j = 0; j < n; ++j)
+        if (std::abs(d(j)) >= maxstep(j) / 70.0) small = false;
+      if (small) break;
+      p = clamp_p(f.p + d);
+    }
+    return f;
+  };
+  // finite-difference steps of the log calibration parameters: 10 %, backwards at the upper bound
+  auto theta_steps = [&](const VectorXd& q, VectorXd& hs) {
+    for (long j = 0; j < static_cast<long>(np); ++j) hs(j) = q(j) + h > hi_v(j) ? -h : h;
+  };
+  auto describe_theta = [&](const VectorXd& q) {
+    json d;
+    for (std::size_t j = 0; j < np; ++j) d[opt.calibrate[j]] = std::exp(q(static_cast<long>(j)));
+    return d;
+  };
+
+  // ---- 1. calibration (weights 1/sigma_tot) ------------------------------------------------------
+  const LmFit base_fit = lm_fit("calibration", theta, [&](const VectorXd& q) { return theta_sets(q); }, lo_v, hi_v,
+                                [&](const VectorXd& q) {
+                                  VectorXd hs(q.size());
+                                  theta_steps(q, hs);
+                                  return hs;
+                                },
+                                VectorXd::Constant(static_cast<long>(np), 0.7), describe_theta, false);
+  const VectorXd best_theta = base_fit.p, y_best = base_fit.y;
+  const MatrixXd J_best = base_fit.J;
+  const json calib_log = base_fit.log;
+  const std::vector<std::string> calib_sets = theta_sets(best_theta);
+  Prior base_prior;  // linear refits around the calibration: prior centred on the model's values
+  base_prior.sigma = opt.prior_sigma;
+  base_prior.offset = best_theta - theta0;
+  base_prior.lo = lo_v - best_theta;
+  base_prior.hi = hi_v - best_theta;
   const VectorXd y0 = y_best;
 
   const VectorXd r0_si = value - y0;
@@ -598,7 +685,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   std::sort(region.begin(), region.end());
 
   // held-out baseline: calibration refitted (linearly, around the joint fit) without the held-out condition
-  const VectorXd e_base = heldout(folds, Jw, r0, static_cast<long>(np));
+  const VectorXd e_base = heldout(folds, Jw, r0, base_prior);
   const double base_gap = rms(e_base, every), base_gap_region = rms(e_base, region);
 
   // ---- 3. attribution ---------------------------------------------------------------------------
@@ -630,17 +717,14 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   std::string verdict = "none";
 
   if (!verdict_none_early && !cands.empty()) {
-    std::vector<RunSpec> specs;
-    for (const auto& e : cands) {
-      auto s = specs_for(concat(calib_sets, effect_sets(e, e.def)));
-      specs.insert(specs.end(), s.begin(), s.end());
-    }
-    const auto tr = batch("fingerprints", specs, true);
+    std::vector<Point> fpts;
+    for (const auto& e : cands) fpts.push_back({concat(calib_sets, effect_sets(e, e.def)), {}});
+    const std::vector<Eval> fev = evaluate("fingerprints", fpts, true);
     // residual after the calibration directions are projected out
     for (std::size_t k = 0; k < cands.size(); ++k) {
       Screen sc;
       sc.k = k;
-      sc.refused = refused(tr, static_cast<std::size_t>(C) * k, static_cast<std::size_t>(C));
+      sc.refused = fev[k].refused;
       if (!sc.refused.empty()) {
         sc.fp = VectorXd::Zero(N);
         sc.y = y0;
@@ -649,7 +733,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         screens.push_back(sc);
         continue;
       }
-      sc.y = predict(P, std::vector<Trace>(tr.begin() + C * static_cast<long>(k), tr.begin() + C * static_cast<long>(k + 1)));
+      sc.y = fev[k].y;
       sc.fp = w.asDiagonal() * (sc.y - y0);
       VectorXd fperp = sc.fp, rperp = r0;
       if (np > 0) {
@@ -662,7 +746,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       sc.beta = ff > 0 ? fr / ff : 0.0;
       MatrixXd X(N, Jw.cols() + 1);
       X << Jw, sc.fp;
-      const VectorXd e = heldout(folds, X, r0, static_cast<long>(np));
+      const VectorXd e = heldout(folds, X, r0, base_prior);
       sc.gap_after = rms(e, every);
       sc.gap_after_region = rms(e, region);
       sc.shrink = base_gap > 0 ? 1.0 - sc.gap_after / base_gap : 0.0;
@@ -672,17 +756,24 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return screens[a].shrink > screens[b].shrink; });
 
-    // refit the most likely ones over their main strength with real runs (a grid around the
-    // linear estimate s = null + beta (default - null)), per held-out fold
+    // refit the most likely ones properly: the calibration parameters and the effect's main strength
+    // together (Levenberg-Marquardt with real ensemble runs, the calibration's prior on theta), from
+    // the screen's linear estimate; then, per held-out condition, a linear refit of both around that
+    // point on the other conditions.  The strength is fitted as u, s = s_null + u (s_default - s_null)
+    // (u = 1 at the default; a switch, e.g. rotation: s = u s_default).  Refitting from the baseline's
+    // calibration instead let the calibration keep what it had absorbed: a hidden tether drag of 0.85 N
+    // with k x 0.86 was calibrated to k x 1.5, mu x 1.5 (both bounds) and the drag then fitted to 0.28 N.
     struct Refit {
       std::size_t k;
       double s_all = 0, s_lo = 0, s_hi = 0;
+      VectorXd theta;                     // calibration fitted together with the effect (log)
       double gap_after = 0, gap_after_region = 0, shrink = 0, shrink_region = 0;
       std::vector<double> s_fold;
-      std::vector<VectorXd> b_fold;  // linear recalibration of each fold (log-parameters)
+      std::vector<VectorXd> theta_fold;   // calibration of each fold (log), fitted without its condition
       bool verified = false;
-      double base = 0, base_region = 0;  // held-out baseline gap this entry is compared with
+      double base = 0, base_region = 0;   // held-out baseline gap this entry is compared with
       VectorXd y_all;
+      json fit_log;
       // held-out residuals e (weighted) against the baseline gaps b, br: the gaps after and the shrinks
       void score(const VectorXd& e, const std::vector<long>& all, const std::vector<long>& reg, double b, double br) {
         gap_after = rms(e, all);
@@ -694,136 +785,82 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       }
     };
     std::vector<Refit> refits;
+    std::map<std::size_t, std::string> refit_refused;
     const int ntop = std::min<int>(opt.refit_top, static_cast<int>(order.size()));
+    const long npl = static_cast<long>(np);
     for (int q = 0; q < ntop; ++q) {
       const Screen& sc = screens[order[static_cast<std::size_t>(q)]];
       if (sc.fp_norm < 1e-9) continue;  // no fingerprint in these data
       const Effect& e = cands[sc.k];
-      std::vector<double> grid;
-      if (std::isnan(e.null_value)) {
-        grid = {e.def, std::max(e.lo, 0.5 * e.def), std::min(e.hi, 2.0 * e.def)};
-      } else {
-        const double b = std::clamp(sc.beta, -3.0, 3.0);
-        const double est = e.null_value + (std::abs(b) < 0.05 ? 0.05 : b) * (e.def - e.null_value);
-        for (double f : {0.5, 0.75, 1.0, 1.35, 1.8}) grid.push_back(std::clamp(e.null_value + f * (est - e.null_value), e.lo, e.hi));
+      const bool sw = std::isnan(e.null_value);
+      const double s_null = sw ? 0.0 : e.null_value, s_unit = sw ? e.def : e.def - e.null_value;
+      double ulo = (e.lo - s_null) / s_unit, uhi = (e.hi - s_null) / s_unit;
+      if (ulo > uhi) std::swap(ulo, uhi);
+      auto s_of = [&](double u) { return std::clamp(s_null + u * s_unit, e.lo, e.hi); };
+      // start: the linear joint fit of the recalibration and the fingerprint's amplitude to all rows
+      VectorXd p0(npl + 1);
+      {
+        MatrixXd X(N, Jw.cols() + 1);
+        X << Jw, sc.fp;
+        const VectorXd c = recal(X, r0, base_prior);
+        p0.head(npl) = best_theta + c.head(npl);
+        p0(npl) = sw ? 1.0 : std::clamp(c(npl), ulo, uhi);
       }
-      std::sort(grid.begin(), grid.end());
-      grid.erase(std::unique(grid.begin(), grid.end(), [](double a, double b) { return std::abs(a - b) < 1e-12 * (1 + std::abs(a)); }), grid.end());
-      std::vector<RunSpec> gs;
-      for (double s : grid) {
-        auto v = specs_for(concat(calib_sets, effect_sets(e, s)));
-        gs.insert(gs.end(), v.begin(), v.end());
+      VectorXd plo(npl + 1), phi(npl + 1), maxstep(npl + 1);
+      plo << lo_v, ulo;
+      phi << hi_v, uhi;
+      maxstep << VectorXd::Constant(npl, 0.7), std::max(2.0, std::abs(p0(npl)));
+      const LmFit f = lm_fit(
+          "refit " + e.info->name, p0,
+          [&](const VectorXd& p) { return concat(theta_sets(p.head(npl)), effect_sets(e, s_of(p(npl)))); }, plo, phi,
+          [&](const VectorXd& p) {
+            VectorXd hs(p.size());
+            theta_steps(p, hs);
+            const double hu = 0.1 * std::max(1.0, std::abs(p(npl)));
+            hs(npl) = p(npl) + hu > uhi ? -hu : hu;
+            return hs;
+          },
+          maxstep,
+          [&](const VectorXd& p) {
+            json d = describe_theta(p);
+            d[e.key] = s_of(p(npl));
+            return d;
+          },
+          true);
+      if (!f.refused.empty()) {
+        refit_refused[sc.k] = f.refused;
+        continue;
       }
-      const auto tr2 = batch("refit " + e.info->name, gs, true);
-      std::vector<double> gsv;
-      std::vector<VectorXd> ys;
-      for (std::size_t g = 0; g < grid.size(); ++g) {
-        if (!refused(tr2, static_cast<std::size_t>(C) * g, static_cast<std::size_t>(C)).empty()) continue;  // a strength the model refuses
-        gsv.push_back(grid[g]);
-        ys.push_back(predict(P, std::vector<Trace>(tr2.begin() + C * static_cast<long>(g), tr2.begin() + C * static_cast<long>(g + 1))));
-      }
-      if (gsv.empty()) continue;
-      // the grid is centred on the linear estimate, which the recalibration can bias: while the best
-      // grid point (all conditions, plain weighted misfit) is the strongest one, extend the grid
-      // outwards (x1.5 and x2.25 of the distance from the null), at most twice
-      if (!std::isnan(e.null_value))
-        for (int ext = 0; ext < 2; ++ext) {
-          std::size_t jb = 0;
-          std::vector<double> m(gsv.size());
-          for (std::size_t g = 0; g < gsv.size(); ++g) {
-            m[g] = (w.asDiagonal() * (value - ys[g])).squaredNorm();
-            if (m[g] < m[jb]) jb = g;
-          }
-          const double far = std::abs(gsv.back() - e.null_value) >= std::abs(gsv.front() - e.null_value) ? gsv.back() : gsv.front();
-          const std::size_t jfar = far == gsv.back() ? gsv.size() - 1 : 0;
-          if (jb != jfar) break;
-          std::vector<double> more;
-          for (double f : {1.5, 2.25}) {
-            const double v = std::clamp(e.null_value + f * (far - e.null_value), e.lo, e.hi);
-            if (std::abs(v - far) > 1e-12 * (1 + std::abs(far))) more.push_back(v);
-          }
-          if (more.empty()) break;
-          std::vector<RunSpec> ms;
-          for (double v : more) {
-            auto sv = specs_for(concat(calib_sets, effect_sets(e, v)));
-            ms.insert(ms.end(), sv.begin(), sv.end());
-          }
-          const auto tr3 = batch("refit " + e.info->name + " (wider)", ms, true);
-          bool added = false;
-          for (std::size_t g = 0; g < more.size(); ++g) {
-            if (!refused(tr3, static_cast<std::size_t>(C) * g, static_cast<std::size_t>(C)).empty()) continue;
-            gsv.push_back(more[g]);
-            ys.push_back(predict(P, std::vector<Trace>(tr3.begin() + C * static_cast<long>(g), tr3.begin() + C * static_cast<long>(g + 1))));
-            added = true;
-          }
-          if (!added) break;
-          sort_grid(gsv, ys);
-        }
-      if (!std::isnan(e.null_value)) {  // the null strength is the baseline itself (no run needed)
-        gsv.insert(gsv.begin(), e.null_value);
-        ys.insert(ys.begin(), y0);
-        sort_grid(gsv, ys);
-      }
-      // misfit of a strength on the rows `fit` after the linear recalibration; strength between grid
-      // points: prediction interpolated linearly, minimum by a parabola through the best three
-      auto pred_at = [&](double s) {
-        if (s <= gsv.front()) return VectorXd(ys.front());
-        for (std::size_t g = 1; g < gsv.size(); ++g)
-          if (s <= gsv[g]) {
-            const double a = (s - gsv[g - 1]) / (gsv[g] - gsv[g - 1]);
-            return VectorXd((1 - a) * ys[g - 1] + a * ys[g]);
-          }
-        return VectorXd(ys.back());
-      };
-      auto misfit = [&](double s, const std::vector<long>& fit) {
-        const VectorXd r = w.asDiagonal() * (value - pred_at(s));
-        const MatrixXd X = rows_of(Jw, fit);
-        const VectorXd rt = rows_of(r, fit);
-        const VectorXd res = np ? VectorXd(rt - X * recal(X, rt)) : rt;
-        return res.squaredNorm();
-      };
-      auto best_s = [&](const std::vector<long>& fit, double* curv) {
-        std::size_t jb = 0;
-        std::vector<double> m(gsv.size());
-        for (std::size_t g = 0; g < gsv.size(); ++g) {
-          m[g] = misfit(gsv[g], fit);
-          if (m[g] < m[jb]) jb = g;
-        }
-        double s = gsv[jb];
-        if (curv) *curv = 0.0;
-        if (jb > 0 && jb + 1 < gsv.size()) {
-          const double x0 = gsv[jb - 1], x1 = gsv[jb], x2 = gsv[jb + 1];
-          const double d1 = (m[jb] - m[jb - 1]) / (x1 - x0), d2 = (m[jb + 1] - m[jb]) / (x2 - x1);
-          const double a = (d2 - d1) / (x2 - x0);  // half the second derivative
-          if (a > 0) {
-            const double sv = std::clamp(0.5 * (x0 + x1) - d1 / (2 * a), x0, x2);  // vertex of the parabola
-            if (misfit(sv, fit) < m[jb]) s = sv;
-            if (curv) *curv = a;
-          }
-        }
-        return s;
-      };
       Refit rf;
       rf.k = sc.k;
-      double curv = 0.0;
-      rf.s_all = best_s(every, &curv);
-      {
-        const double m = misfit(rf.s_all, every);
-        const double dof = std::max(1.0, static_cast<double>(N) - static_cast<double>(np) - 1.0);
-        const double sd = curv > 0 ? std::sqrt(std::max(1.0, m / dof) / curv) : std::abs(gsv.back() - gsv.front()) / 2;
-        rf.s_lo = std::max(e.lo, rf.s_all - sd);
-        rf.s_hi = std::min(e.hi, rf.s_all + sd);
+      rf.theta = f.p.head(npl);
+      rf.s_all = s_of(f.p(npl));
+      rf.y_all = f.y;
+      rf.fit_log = f.log;
+      const MatrixXd Jc = w.asDiagonal() * f.J;
+      const VectorXd rc = w.asDiagonal() * (value - f.y);
+      Prior pc;
+      pc.sigma = opt.prior_sigma;
+      pc.offset = rf.theta - theta0;
+      pc.lo = plo - f.p;
+      pc.hi = phi - f.p;
+      {  // interval of the strength: Cov = s^2 (J^T J + prior)^-1, s^2 = max(1, chi^2 / dof)
+        MatrixXd A = Jc.transpose() * Jc;
+        for (long j = 0; j < npl; ++j) A(j, j) += 1.0 / (opt.prior_sigma * opt.prior_sigma);
+        A.diagonal().array() += 1e-12 * (1.0 + A.trace());
+        const double dof = std::max(1.0, static_cast<double>(N) - static_cast<double>(npl) - 1.0);
+        const double s2 = std::max(1.0, rc.squaredNorm() / dof);
+        const double sd = std::sqrt(std::max(0.0, s2 * A.inverse()(npl, npl)));
+        rf.s_lo = std::min(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
+        rf.s_hi = std::max(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
       }
-      rf.y_all = pred_at(rf.s_all);
       VectorXd eh = r0;
       for (int c = 0; c < C; ++c) {
-        const double s = best_s(folds.train[static_cast<std::size_t>(c)], nullptr);
-        rf.s_fold.push_back(s);
-        const VectorXd r = w.asDiagonal() * (value - pred_at(s));
         const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
-        const VectorXd b = np ? recal(rows_of(Jw, trn), rows_of(r, trn)) : VectorXd();
-        rf.b_fold.push_back(b);
-        for (long i : folds.test[static_cast<std::size_t>(c)]) eh(i) = r(i) - (np ? Jw.row(i).dot(b) : 0.0);
+        const VectorXd b = recal(rows_of(Jc, trn), rows_of(rc, trn), pc);
+        rf.theta_fold.push_back(rf.theta + b.head(npl));
+        rf.s_fold.push_back(s_of(f.p(npl) + b(npl)));
+        for (long i : folds.test[static_cast<std::size_t>(c)]) eh(i) = rc(i) - Jc.row(i).dot(b);
       }
       rf.score(eh, every, region, base_gap, base_gap_region);
       refits.push_back(rf);
@@ -838,37 +875,39 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     // whose linear numbers were best win over a better one, e.g. hull friction over a hidden overburden)
     double verified_base = base_gap, verified_base_region = base_gap_region;
     if (!refits.empty()) {
-      std::vector<RunSpec> vs;
+      std::vector<Point> vpts;  // C points per entry (baseline first), each one held-out condition
       for (int c = 0; c < C; ++c) {
         const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
-        const VectorXd b0 = np ? recal(rows_of(Jw, trn), rows_of(r0, trn)) : VectorXd();
-        vs.push_back(specs_for(theta_sets(np ? VectorXd(best_theta + b0) : best_theta), {c}).front());
+        const VectorXd b0 = np ? recal(rows_of(Jw, trn), rows_of(r0, trn), base_prior) : VectorXd();
+        vpts.push_back({theta_sets(np ? VectorXd(best_theta + b0) : best_theta), {c}});
       }
       for (const Refit& rf : refits)
         for (int c = 0; c < C; ++c) {
-          const VectorXd& b = rf.b_fold[static_cast<std::size_t>(c)];
-          vs.push_back(specs_for(concat(theta_sets(np ? VectorXd(best_theta + b) : best_theta),
-                                        effect_sets(cands[rf.k], rf.s_fold[static_cast<std::size_t>(c)])), {c}).front());
+          vpts.push_back({concat(theta_sets(rf.theta_fold[static_cast<std::size_t>(c)]),
+                                 effect_sets(cands[rf.k], rf.s_fold[static_cast<std::size_t>(c)])), {c}});
         }
-      const auto trv = batch("held-out check", vs, true);
-      // held-out residuals of the runs [from, from + C), one per held-out condition
+      const std::vector<Eval> vev = evaluate("held-out check", vpts, true);
+      auto refused_in = [&](std::size_t from) {
+        for (int c = 0; c < C; ++c)
+          if (!vev[from + static_cast<std::size_t>(c)].refused.empty()) return true;
+        return false;
+      };
+      // held-out residuals of the points [from, from + C), one per held-out condition
       auto heldout_runs = [&](std::size_t from) {
         VectorXd e = r0;
         for (int c = 0; c < C; ++c) {
-          std::vector<Trace> t(static_cast<std::size_t>(C));
-          t[static_cast<std::size_t>(c)] = trv[from + static_cast<std::size_t>(c)];
-          const VectorXd y = predict(P, t);
+          const VectorXd& y = vev[from + static_cast<std::size_t>(c)].y;
           for (long i : folds.test[static_cast<std::size_t>(c)]) e(i) = w(i) * (value(i) - y(i));
         }
         return e;
       };
-      if (refused(trv, 0, static_cast<std::size_t>(C)).empty()) {
+      if (!refused_in(0)) {
         const VectorXd eb = heldout_runs(0);
         verified_base = rms(eb, every);
         verified_base_region = rms(eb, region);
         for (std::size_t q = 0; q < refits.size(); ++q) {
           const std::size_t from = static_cast<std::size_t>(C) * (q + 1);
-          if (!refused(trv, from, static_cast<std::size_t>(C)).empty()) continue;
+          if (refused_in(from)) continue;
           Refit& rf = refits[q];
           const VectorXd ea = heldout_runs(from);
           rf.verified = true;
@@ -888,8 +927,8 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
                          {"heldout_gap_before", rf.base}, {"heldout_gap_after", rf.gap_after},
                          {"shrink", rf.shrink}, {"heldout_gap_before_region", rf.base_region},
                          {"heldout_gap_after_region", rf.gap_after_region}, {"shrink_region", rf.shrink_region},
-                         {"fingerprint_rms", screens[rf.k].fp_norm},
-                         {"method", "refit"}, {"verified_with_runs", rf.verified}});
+                         {"fingerprint_rms", screens[rf.k].fp_norm}, {"calibration", describe_theta(rf.theta)},
+                         {"method", "refit"}, {"verified_with_runs", rf.verified}, {"fit_iterations", rf.fit_log}});
     }
     std::set<std::size_t> refitted;
     for (const auto& rf : refits) refitted.insert(rf.k);
@@ -903,6 +942,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
                          {"heldout_gap_before_region", base_gap_region}, {"heldout_gap_after_region", sc.gap_after_region},
                          {"fingerprint_rms", sc.fp_norm},
                          {"method", !sc.refused.empty() ? "refused by the model: " + sc.refused
+                                    : refit_refused.count(sc.k) ? "screen (linear fingerprint); the refit was refused by the model: " + refit_refused.at(sc.k)
                                     : sc.fp_norm < 1e-9 ? "no fingerprint in these data" : "screen (linear fingerprint)"}});
     }
     if (!refits.empty()) y_best_effect = refits.front().y_all;
@@ -910,10 +950,10 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     // the best pair, at their joint-fit strengths
     if (refits.size() >= 2 && refits[0].shrink > 0 && refits[1].shrink > 0) {
       const Effect &a = cands[refits[0].k], &b = cands[refits[1].k];
-      const auto trp = batch("pair", specs_for(concat(concat(calib_sets, effect_sets(a, refits[0].s_all)), effect_sets(b, refits[1].s_all))), true);
-      if (refused(trp, 0, static_cast<std::size_t>(C)).empty()) {
-      const VectorXd yp = predict(P, trp);
-      const VectorXd e = heldout(folds, Jw, w.asDiagonal() * (value - yp), static_cast<long>(np));
+      const Eval ep = evaluate("pair", {{concat(concat(theta_sets(refits[0].theta), effect_sets(a, refits[0].s_all)), effect_sets(b, refits[1].s_all)), {}}}, true).front();
+      if (ep.refused.empty()) {
+      const VectorXd& yp = ep.y;
+      const VectorXd e = heldout(folds, Jw, w.asDiagonal() * (value - yp), base_prior);
       const double g = rms(e, every);
       pair_json = {{"effects", {a.info->name, b.info->name}},
                    {"params", {{a.key, refits[0].s_all}, {b.key, refits[1].s_all}}},
@@ -979,6 +1019,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   j["gap_units"] = "gaps are RMS residuals in units of the combined noise (measurement noise and the model's bed-to-bed scatter); 1 = at the noise level";
   j["command"] = P.command;
   j["model_runs"] = runner.runs_done();
+  j["ensemble_beds"] = M;
   j["sim_wall_s"] = runner.sim_wall_s();
   j["candidates"] = json::array();
   for (const auto& e : cands) j["candidates"].push_back(e.info->name);
@@ -1008,6 +1049,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     B.weight.push_back(w(i));
   }
   for (long q = 0; q < Jw.cols(); ++q) B.J.emplace_back(Jw.col(q).data(), Jw.col(q).data() + N);
+  B.prior_sigma = opt.prior_sigma;
   return out;
 }
 
@@ -1022,13 +1064,22 @@ Detectability detectability(const RowBasis& B, const std::vector<Trace>& with, c
     const double tq = B.t[static_cast<std::size_t>(i)];
     d(i) = B.weight[static_cast<std::size_t>(i)] * (sample_obs(with.at(c), obs, tq) - sample_obs(without.at(c), obs, tq));
   }
-  D.z_raw = d.norm() / std::sqrt(static_cast<double>(N));
+  const double rn = std::sqrt(static_cast<double>(N));
+  D.z_raw = d.norm() / rn;
+  D.z_no_prior = D.z_raw;
   if (!B.J.empty()) {
     MatrixXd J(N, static_cast<long>(B.J.size()));
     for (std::size_t q = 0; q < B.J.size(); ++q) J.col(static_cast<long>(q)) = Eigen::Map<const VectorXd>(B.J[q].data(), N);
-    d -= J * lsq(J, d);
+    D.z_no_prior = (d - J * lsq(J, d)).norm() / rn;
+    if (B.prior_sigma > 0) {
+      MatrixXd A = J.transpose() * J;
+      A.diagonal().array() += 1.0 / (B.prior_sigma * B.prior_sigma);
+      d -= J * A.ldlt().solve(J.transpose() * d);
+    } else {
+      d -= J * lsq(J, d);
+    }
   }
-  D.z = d.norm() / std::sqrt(static_cast<double>(N));
+  D.z = d.norm() / rn;
   std::map<std::tuple<int, int, int>, std::pair<double, int>> cells;
   for (long i = 0; i < N; ++i) {
     const auto k = static_cast<std::size_t>(i);

@@ -25,6 +25,7 @@ struct DiagnoseOptions {
   std::vector<std::string> calibrate = {"material.k", "material.mu"};
   int workers = 0;                                                  // concurrent runs (0: all cores)
   int calib_iterations = 5;
+  int ensemble = 4;                                                 // beds every model prediction is averaged over (common to all parameter points)
   double prior_sigma = 0.25;                                        // prior on log calibration parameters (+-28 %)
   double calib_range = 1.5;                                         // calibration bounds: model value / 1.5 ... x 1.5
   int refit_top = 3;                                                // candidates refitted with real runs
@@ -48,6 +49,7 @@ struct RowBasis {
   std::vector<double> t;                      // s (stroke index for stroke depth)
   std::vector<double> weight;                 // 1 / sigma_tot (measurement noise and bed-to-bed scatter)
   std::vector<std::vector<double>> J;         // weighted calibration directions w_i dy_i/dlog(theta_j), one per parameter
+  double prior_sigma = 0.0;                   // the calibration's prior on log(theta) (0: none, a recalibration is free)
 };
 
 struct DiagnoseResult {
@@ -58,12 +60,14 @@ struct DiagnoseResult {
 };
 
 // How far the change from `without` to `with` (one trace per condition, noise-free) stands out of what
-// the diagnosis of `basis` can see: d_i = w_i (y_with,i - y_without,i), made orthogonal to the
-// calibration directions (least squares, no prior: the most a recalibration could hide), RMS over the
-// rows in units of sigma_tot ("z", the unit of the held-out gap), the same before the projection
-// ("z_raw") and the largest RMS of one observable x phase x depth band cell ("z_cell_max").
+// the diagnosis of `basis` can see: d_i = w_i (y_with,i - y_without,i), less what a recalibration b
+// can mimic, b = argmin |d - J b|^2 + |b|^2 / sigma_p^2 (the calibration's own prior: a recalibration
+// is not free), RMS over the rows in units of sigma_tot ("z", the unit of the held-out gap); the same
+// with a free recalibration (plain least squares: the most any recalibration could hide, "z_no_prior"),
+// before any recalibration ("z_raw"), and the largest RMS of one observable x phase x depth band cell
+// after it ("z_cell_max").
 struct Detectability {
-  double z = 0, z_raw = 0, z_cell_max = 0;
+  double z = 0, z_no_prior = 0, z_raw = 0, z_cell_max = 0;
 };
 Detectability detectability(const RowBasis& basis, const std::vector<Trace>& with, const std::vector<Trace>& without);
 

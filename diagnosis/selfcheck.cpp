@@ -35,7 +35,8 @@ shape = "disc"
 radius = 0.006
 mass = 0.02
 speed = 3.0
-gap = 1e-3
+gap = 2e-3
+gap_from = "surface"   # a lab's release height: every packing starts at depth -2 mm (no roughness offset)
 k_factor = 30.0   # a softer projectile contact than the paper's 100 keeps dt = 2e-5 stable for k up to ~6.6e3
 )";
 }
@@ -284,7 +285,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
                {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     if (n_hidden > 0) {
       const Detectability D = detectability(r.basis, tr_with, tr_without);
-      cj["detectability"] = {{"z", D.z}, {"z_raw", D.z_raw}, {"z_cell_max", D.z_cell_max},
+      cj["detectability"] = {{"z", D.z}, {"z_no_prior", D.z_no_prior}, {"z_raw", D.z_raw}, {"z_cell_max", D.z_cell_max},
                              {"clearly_detectable", D.z >= kDetectableZ}};
     }
     cases.push_back(cj);

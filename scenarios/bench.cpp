@@ -44,7 +44,7 @@ BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
   const granular::BedModel model = bed_model(sc);
   const granular::Body body = penetrator_body(sc);
   double surf = 0.0;
-  place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), &surf);
+  place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), &surf, sc.s("penetrator.gap_from") == "surface");
   granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
   sim.freeze_wall_preload();
   const long evals0 = sim.forces().evaluations;

@@ -51,7 +51,7 @@ mole::TipSpec mole_tip(const Scenario& sc) {
 }
 
 HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip, const Progress& progress,
-                        Slot* ck) {
+                        Slot* ck, bool bed_settled) {
   auto wall0 = std::chrono::steady_clock::now();
   HammerResult res;
   if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { io(a, res); })) return res;
@@ -75,7 +75,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // Effects that change the bed's equilibrium: settle the bed under them first (setup.hpp).
   {
     granular::RelaxReport rep;
-    res.settled = settle_under_effects(sc, bed, &rep);
+    res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
     res.settle_time = rep.time;
   }
   // Insertion: carve the casing's shape (plus clearance) out of the relaxed bed at the initial depth,

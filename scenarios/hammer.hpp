@@ -54,8 +54,9 @@ struct HammerResult {
 // completed before it and the series up to it are kept, `incomplete` says why.
 // With a checkpoint slot: continues from its state (or returns its stored result); checkpoints at
 // stroke boundaries when due (there CVODE restarts anyway, so the mole's state is the MoleState).
+// bed_settled: as for run_impact (the bed is already settled under the scenario's effects).
 HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
-                        const Progress& progress = {}, Slot* ck = nullptr);
+                        const Progress& progress = {}, Slot* ck = nullptr, bool bed_settled = false);
 mole::TipSpec mole_tip(const Scenario& sc);
 void write_hammer(H5::Group& g, const HammerResult& r);
 

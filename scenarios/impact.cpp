@@ -44,7 +44,7 @@ Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
 }
 
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
-                        bool with_probes, const Progress& progress, Slot* ck) {
+                        bool with_probes, const Progress& progress, Slot* ck, bool bed_settled) {
   auto wall0 = std::chrono::steady_clock::now();
   ImpactResult res;
   if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { io(a, res); })) return res;
@@ -63,11 +63,11 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   bed.clear_bodies();
   {  // effects that change the bed's equilibrium (setup.hpp); no-op otherwise
     granular::RelaxReport rep;
-    res.settled = settle_under_effects(sc, bed, &rep);
+    res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
     res.settle_time = rep.time;
   }
   const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"),
-                                   sc.f("penetrator.speed"), &res.surface_y);
+                                   sc.f("penetrator.speed"), &res.surface_y, sc.s("penetrator.gap_from") == "surface");
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
   const double low_off = lowest_point_offset(body);
   granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));

@@ -51,8 +51,10 @@ class Slot;  // scenarios/checkpoint.hpp
 // A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
 // With a checkpoint slot: continues from its state (or returns its stored result) and checkpoints
 // when due.  A new member of ImpactResult must also go into io(ImpactResult) (checkpoint.cpp).
+// bed_settled: the caller has already settled `bed` under the scenario's effects (settle_under_effects),
+// e.g. once for many runs that share it; the runner then does not settle it again.
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
-                        bool with_probes, const Progress& progress = {}, Slot* ck = nullptr);
+                        bool with_probes, const Progress& progress = {}, Slot* ck = nullptr, bool bed_settled = false);
 
 // HDF5: /<prefix>trajectory/{t,depth,velocity,force,tip_depth}, /<prefix>snapshots/<k>/..., attrs.
 void write_impact(H5::Group& g, const ImpactResult& r);

@@ -75,6 +75,7 @@ std::vector<KeySpec> make_schema() {
       F("penetrator.areal_density", 35.0, 1e-3, 1e6, "kg/m^2", "2D areal density for mass_mode = density (35: ~2x the bed's ~16 kg/m^2; a 60 deg tip weighs 20 g)"),
       F("penetrator.speed", 3.6, 0.0, 1e3, "m/s", "downward impact speed (paper gives none for tips; 3.6 m/s as the ball drop)"),
       F("penetrator.gap", 1e-3, 0.0, 1.0, "m", "initial gap between the penetrator's lowest point and the free surface"),
+      S("penetrator.gap_from", "grain", {"grain", "surface"}, "what penetrator.gap is measured from: the highest grain under the penetrator (the paper's placement: no grain touches it at release), or the local mean free surface (a lab's release height: every packing starts at depth -gap; lifted clear of a grain that reaches higher)"),
       F("penetrator.x", 0.5, 0.0, 1.0, "", "horizontal position as a fraction of the bed width"),
       F("penetrator.k_factor", 100.0, 1e-3, 1e6, "", "penetrator-grain stiffness / grain k (paper: two orders of magnitude higher)"),
       F("penetrator.mu", 0.674, 0.0, 10.0, "", "penetrator-grain friction coefficient"),

@@ -354,7 +354,7 @@ granular::BedState make_bed(const Scenario& sc, BedInfo* info, bool verbose) {
 }
 
 std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
-                       double x_frac, double gap, double speed, double* surface_y) {
+                       double x_frac, double gap, double speed, double* surface_y, bool from_surface) {
   const double x0 = x_frac * m.width;
   double half = 0.0;
   for (const auto& v : b.vertices) half = std::max(half, std::abs(v.x));
@@ -376,7 +376,10 @@ std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const
   const std::size_t k = s.add_body();
   double* bq = s.body(k);
   bq[granular::BX] = x0;
-  bq[granular::BY] = top + gap + lowest_point_offset(b);
+  // from the surface: the depth record starts at -gap whatever the packing's roughness under the
+  // penetrator (10 um clearance keeps a grain that sticks out higher from starting in contact)
+  const double lowest = from_surface ? std::max(surf + gap, top + 1e-5) : top + gap;
+  bq[granular::BY] = lowest + lowest_point_offset(b);
   bq[granular::BVY] = -speed;
   return k;
 }

@@ -67,9 +67,12 @@ std::string bed_cache_key(const Scenario& sc);
 // shape.  InputError naming the key, value and allowed range.
 void preflight(const Scenario& sc);
 
-// Place a body with its lowest point `gap` above the highest disc under it, centred at x_frac*width,
-// moving down at `speed`; returns the body index.  Also returns the local free surface (for depths).
+// Place a body with its lowest point `gap` above the highest disc under it (from_surface = false, the
+// paper's placement) or `gap` above the local mean free surface (from_surface = true, a lab's release
+// height; lifted to 10 um above the highest disc under it if that one reaches higher), centred at
+// x_frac*width, moving down at `speed`; returns the body index.  Also returns the local free surface
+// (depths are measured from it).
 std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
-                       double x_frac, double gap, double speed, double* surface_y);
+                       double x_frac, double gap, double speed, double* surface_y, bool from_surface = false);
 
 }  // namespace molesim::scenarios

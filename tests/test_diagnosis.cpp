@@ -193,6 +193,17 @@ TEST_CASE("detectability: calibration directions are projected out, the rest is 
   RowBasis none = B;
   none.J.clear();
   CHECK(detectability(none, along, base).z == Approx(a.z_raw));
+  // with the calibration's prior a recalibration b costs |b|^2 / sigma_p^2: along = 3 J keeps the share
+  // lambda / (|J|^2 + lambda) of itself, lambda = 1 / sigma_p^2; the orthogonal change is untouched
+  RowBasis pri = B;
+  pri.prior_sigma = 0.05;
+  double jj = 0;
+  for (double v : col) jj += v * v;
+  const double lam = 1.0 / (0.05 * 0.05);
+  const Detectability ap = detectability(pri, along, base);
+  CHECK(ap.z == Approx(a.z_raw * lam / (jj + lam)).epsilon(1e-9));
+  CHECK(ap.z_no_prior < 1e-6);
+  CHECK(detectability(pri, across, base).z == Approx(1.5).epsilon(1e-6));
 }
 
 // A short blind self-check on the built-in model (2,000 discs, three impact speeds): case 0 hides an
@@ -212,11 +223,18 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   CHECK(j["cases"][0]["kind"] == "effect");
   CHECK(j["cases"][0]["correct"] == true);
   CHECK(j["cases"][0]["heldout_shrink_of_truth"].get<double>() > 0.3);
-  // the hidden tether drag (0.85 N here) stands out of what chaos alone gives (z < 1) after
-  // recalibration: measured z 2.65 on this case, 2.6-4.3 over the 0.8-1.2 N of the self-check; the null
-  // case has no hidden difference to measure; the "clearly detectable" scores follow the threshold
+  // the hidden strength is recovered, with k and mu refitted alongside, within three standard
+  // deviations of its interval (measured: 0.825 +- 0.022 N for a hidden 0.854 N)
+  const auto& top = j["cases"][0]["ranking"][0];
+  const double truth = j["cases"][0]["truth"]["strength"].get<double>(), fitted = top["params"]["force"].get<double>();
+  const double sd = 0.5 * (top["interval"]["force"][1].get<double>() - top["interval"]["force"][0].get<double>());
+  CHECK(std::abs(fitted - truth) < 3.0 * sd);
+  // detectability: what a recalibration leaves of the hidden drag (z; measured 1.18 of z_raw 5.9 on
+  // this case: k and mu mimic most of it linearly); the null case has no hidden difference to measure;
+  // the "clearly detectable" scores follow the threshold
   const double z = j["cases"][0]["detectability"]["z"].get<double>();
-  CHECK(z > 1.5);
+  CHECK(z > 0.0);
+  CHECK(z <= j["cases"][0]["detectability"]["z_raw"].get<double>());
   CHECK(j["cases"][0]["detectability"]["clearly_detectable"] == (z >= j["detectable_z_threshold"].get<double>()));
   CHECK_FALSE(j["cases"][1].contains("detectability"));
   CHECK(j["n_detectable"] == (z >= 3.0 ? 1 : 0));
