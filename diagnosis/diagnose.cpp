@@ -1050,20 +1050,87 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
   }
   for (long q = 0; q < Jw.cols(); ++q) B.J.emplace_back(Jw.col(q).data(), Jw.col(q).data() + N);
   B.prior_sigma = opt.prior_sigma;
+  for (std::size_t q = 0; q < np; ++q) {
+    B.lo.push_back(lo[q] - theta0(static_cast<long>(q)));
+    B.hi.push_back(hi[q] - theta0(static_cast<long>(q)));
+  }
   return out;
 }
 
-Detectability detectability(const RowBasis& B, const std::vector<Trace>& with, const std::vector<Trace>& without) {
+namespace {
+// argmin |d - J b|^2 + |o + b|^2 / sigma^2 (no prior term when sigma <= 0) subject to lo <= o + b <= hi
+// (bounds where given): a convex quadratic in a few variables, solved exactly by trying every
+// combination of free / at-lower / at-upper parameters (3^p, p = the calibration parameters)
+VectorXd bounded_recal(const MatrixXd& J, const VectorXd& d, const VectorXd& o, double sigma, const std::vector<double>& lo,
+                       const std::vector<double>& hi) {
+  const long p = J.cols();
+  const double ip = sigma > 0 ? 1.0 / (sigma * sigma) : 0.0;
+  const bool bounded = static_cast<long>(lo.size()) == p && static_cast<long>(hi.size()) == p;
+  auto cost = [&](const VectorXd& b) { return (d - J * b).squaredNorm() + ip * (o + b).squaredNorm(); };
+  auto feasible = [&](const VectorXd& b) {
+    if (!bounded) return true;
+    for (long j = 0; j < p; ++j)
+      if (o(j) + b(j) < lo[static_cast<std::size_t>(j)] - 1e-12 || o(j) + b(j) > hi[static_cast<std::size_t>(j)] + 1e-12) return false;
+    return true;
+  };
+  long combos = 1;
+  for (long j = 0; j < (bounded ? p : 0); ++j) combos *= 3;
+  VectorXd best = VectorXd::Zero(p);
+  double best_cost = 1e300;
+  for (long m = 0; m < combos; ++m) {
+    VectorXd b = VectorXd::Zero(p);
+    std::vector<long> freev;
+    long code = m;
+    for (long j = 0; j < p; ++j) {
+      const long state = bounded ? code % 3 : 0;
+      code /= 3;
+      if (state == 0) freev.push_back(j);
+      else b(j) = (state == 1 ? lo[static_cast<std::size_t>(j)] : hi[static_cast<std::size_t>(j)]) - o(j);
+    }
+    if (!freev.empty()) {  // the free parameters by least squares given the fixed ones
+      const long nf = static_cast<long>(freev.size());
+      MatrixXd Jf(J.rows(), nf);
+      VectorXd of(nf);
+      for (long q = 0; q < nf; ++q) {
+        Jf.col(q) = J.col(freev[static_cast<std::size_t>(q)]);
+        of(q) = o(freev[static_cast<std::size_t>(q)]);
+      }
+      const VectorXd rhs0 = d - J * b;
+      MatrixXd A = Jf.transpose() * Jf;
+      A.diagonal().array() += ip + 1e-12 * (1.0 + A.trace());
+      const VectorXd bf = A.ldlt().solve(Jf.transpose() * rhs0 - ip * of);
+      for (long q = 0; q < nf; ++q) b(freev[static_cast<std::size_t>(q)]) = bf(q);
+    }
+    if (!feasible(b)) continue;
+    const double c = cost(b);
+    if (c < best_cost) {
+      best_cost = c;
+      best = b;
+    }
+  }
+  return best;
+}
+}  // namespace
+
+Detectability detectability(const RowBasis& B, const std::vector<Trace>& with, const std::vector<Trace>& without,
+                            const std::vector<double>& theta_offset) {
+  return detectability(B, std::vector<std::vector<Trace>>{with}, std::vector<std::vector<Trace>>{without}, theta_offset);
+}
+
+Detectability detectability(const RowBasis& B, const std::vector<std::vector<Trace>>& with,
+                            const std::vector<std::vector<Trace>>& without, const std::vector<double>& theta_offset) {
   const long N = static_cast<long>(B.t.size());
   Detectability D;
-  if (N == 0) return D;
-  VectorXd d(N);
-  for (long i = 0; i < N; ++i) {
-    const auto c = static_cast<std::size_t>(B.cond[static_cast<std::size_t>(i)]);
-    const int obs = B.obs[static_cast<std::size_t>(i)];
-    const double tq = B.t[static_cast<std::size_t>(i)];
-    d(i) = B.weight[static_cast<std::size_t>(i)] * (sample_obs(with.at(c), obs, tq) - sample_obs(without.at(c), obs, tq));
-  }
+  if (N == 0 || with.empty() || with.size() != without.size()) return D;
+  VectorXd d = VectorXd::Zero(N);
+  for (std::size_t q = 0; q < with.size(); ++q)
+    for (long i = 0; i < N; ++i) {
+      const auto c = static_cast<std::size_t>(B.cond[static_cast<std::size_t>(i)]);
+      const int obs = B.obs[static_cast<std::size_t>(i)];
+      const double tq = B.t[static_cast<std::size_t>(i)];
+      d(i) += B.weight[static_cast<std::size_t>(i)] * (sample_obs(with[q].at(c), obs, tq) - sample_obs(without[q].at(c), obs, tq)) /
+              static_cast<double>(with.size());
+    }
   const double rn = std::sqrt(static_cast<double>(N));
   D.z_raw = d.norm() / rn;
   D.z_no_prior = D.z_raw;
@@ -1071,13 +1138,9 @@ Detectability detectability(const RowBasis& B, const std::vector<Trace>& with, c
     MatrixXd J(N, static_cast<long>(B.J.size()));
     for (std::size_t q = 0; q < B.J.size(); ++q) J.col(static_cast<long>(q)) = Eigen::Map<const VectorXd>(B.J[q].data(), N);
     D.z_no_prior = (d - J * lsq(J, d)).norm() / rn;
-    if (B.prior_sigma > 0) {
-      MatrixXd A = J.transpose() * J;
-      A.diagonal().array() += 1.0 / (B.prior_sigma * B.prior_sigma);
-      d -= J * A.ldlt().solve(J.transpose() * d);
-    } else {
-      d -= J * lsq(J, d);
-    }
+    VectorXd o = VectorXd::Zero(J.cols());
+    for (long q = 0; q < J.cols() && q < static_cast<long>(theta_offset.size()); ++q) o(q) = theta_offset[static_cast<std::size_t>(q)];
+    d -= J * bounded_recal(J, d, o, B.prior_sigma, B.lo, B.hi);
   }
   D.z = d.norm() / rn;
   std::map<std::tuple<int, int, int>, std::pair<double, int>> cells;

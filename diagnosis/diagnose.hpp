@@ -50,6 +50,7 @@ struct RowBasis {
   std::vector<double> weight;                 // 1 / sigma_tot (measurement noise and bed-to-bed scatter)
   std::vector<std::vector<double>> J;         // weighted calibration directions w_i dy_i/dlog(theta_j), one per parameter
   double prior_sigma = 0.0;                   // the calibration's prior on log(theta) (0: none, a recalibration is free)
+  std::vector<double> lo, hi;                 // the calibration's bounds on log(theta / theta_model) (empty: none)
 };
 
 struct DiagnoseResult {
@@ -61,15 +62,21 @@ struct DiagnoseResult {
 
 // How far the change from `without` to `with` (one trace per condition, noise-free) stands out of what
 // the diagnosis of `basis` can see: d_i = w_i (y_with,i - y_without,i), less what a recalibration b
-// can mimic, b = argmin |d - J b|^2 + |b|^2 / sigma_p^2 (the calibration's own prior: a recalibration
-// is not free), RMS over the rows in units of sigma_tot ("z", the unit of the held-out gap); the same
+// can mimic, b = argmin |d - J b|^2 + |o + b|^2 / sigma_p^2 within the calibration's bounds,
+// lo <= o + b <= hi (the calibration's own prior and range: a recalibration is neither free nor
+// unbounded; o = log(theta_without / theta_model), the calibration values of `without`), RMS over the
+// rows in units of sigma_tot ("z", the unit of the held-out gap); the same
 // with a free recalibration (plain least squares: the most any recalibration could hide, "z_no_prior"),
 // before any recalibration ("z_raw"), and the largest RMS of one observable x phase x depth band cell
 // after it ("z_cell_max").
 struct Detectability {
   double z = 0, z_no_prior = 0, z_raw = 0, z_cell_max = 0;
 };
-Detectability detectability(const RowBasis& basis, const std::vector<Trace>& with, const std::vector<Trace>& without);
+Detectability detectability(const RowBasis& basis, const std::vector<Trace>& with, const std::vector<Trace>& without,
+                            const std::vector<double>& theta_offset = {});
+// The same with the change averaged over several packings: d = mean over q of w (y_with[q] - y_without[q]).
+Detectability detectability(const RowBasis& basis, const std::vector<std::vector<Trace>>& with,
+                            const std::vector<std::vector<Trace>>& without, const std::vector<double>& theta_offset = {});
 
 DiagnoseResult diagnose(const scenarios::Scenario& model, const Dataset& data, const DiagnoseOptions& opt);
 

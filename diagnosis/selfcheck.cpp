@@ -234,20 +234,34 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     const bool store_sigma = k % 3 != 2;
     const auto t0 = std::chrono::steady_clock::now();
     Dataset data;
-    std::vector<Trace> tr_with, tr_without;
+    // the truth, and (effect and out-of-library cases) the same reality without its hidden
+    // difference: their difference is the hidden effect's true fingerprint (detectability below),
+    // averaged over reality's bed and M - 1 more packings (the model's ensemble seeds s+1 ... s+M-1,
+    // with reality's dt and k), so that z measures the effect and not one trajectory's chaos
+    std::vector<std::vector<Trace>> tr_with, tr_without;
     try {
-      // the truth, and (effect and out-of-library cases) the same reality without its hidden
-      // difference: their difference is the hidden effect's true fingerprint (detectability below)
       ModelRunner runner(model, opt.workers > 0 ? opt.workers : omp_get_max_threads());
-      auto specs = truth_specs(conditions, truth, "impact");
-      if (n_hidden > 0) {
-        const auto w = truth_specs(conditions, std::vector<std::string>(truth.begin() + static_cast<long>(n_hidden), truth.end()), "impact");
-        specs.insert(specs.end(), w.begin(), w.end());
+      const std::size_t C = conditions.size();
+      const int Mt = n_hidden > 0 ? std::max(1, opt.diagnose.ensemble) : 1;
+      const std::vector<std::string> without(truth.begin() + static_cast<long>(n_hidden), truth.end());
+      std::vector<RunSpec> specs;
+      for (int q = 0; q < Mt; ++q) {
+        std::vector<std::string> extra;
+        if (q > 0) extra.push_back("bed.seed=" + std::to_string(model.i("bed.seed") + q));
+        auto a = truth_specs(conditions, truth, "impact"), b = truth_specs(conditions, without, "impact");
+        for (auto* v : {&a, &b})
+          for (auto& sp : *v) sp.sets.insert(sp.sets.end(), extra.begin(), extra.end());
+        specs.insert(specs.end(), a.begin(), a.end());
+        if (n_hidden > 0) specs.insert(specs.end(), b.begin(), b.end());
       }
-      auto tr = runner.run(specs);
-      tr_with.assign(tr.begin(), tr.begin() + static_cast<long>(conditions.size()));
-      tr_without.assign(tr.begin() + static_cast<long>(conditions.size()), tr.end());
-      data = make_dataset(conditions, tr_with, opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, 5e-4, "impact");
+      const auto tr = runner.run(specs);
+      const std::size_t per = n_hidden > 0 ? 2 * C : C;
+      for (int q = 0; q < Mt; ++q) {
+        const auto at = tr.begin() + static_cast<long>(per * static_cast<std::size_t>(q));
+        tr_with.emplace_back(at, at + static_cast<long>(C));
+        if (n_hidden > 0) tr_without.emplace_back(at + static_cast<long>(C), at + static_cast<long>(2 * C));
+      }
+      data = make_dataset(conditions, tr_with.front(), opt.noise, opt.seed * 1000u + static_cast<unsigned>(k), store_sigma, 5e-4, "impact");
     } catch (const scenarios::InputError& e) {
       // a truth the model cannot run (e.g. a contact stiffer than run.dt allows): not a case
       cases.push_back({{"case", k}, {"kind", kind}, {"truth", tj}, {"skipped", e.what()}});
@@ -284,8 +298,16 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
                {"ranking", dj["ranking"]}, {"model_runs", dj["model_runs"]},
                {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     if (n_hidden > 0) {
-      const Detectability D = detectability(r.basis, tr_with, tr_without);
+      // the calibration values of reality (e.g. its k x kfac) relative to the model's: where the
+      // calibration's prior and bounds put a recalibration that would mimic the hidden difference
+      Scenario ts = model;
+      for (const auto& a : truth) ts.set(a);
+      std::vector<double> off;
+      for (const auto& key : dopt.calibrate) off.push_back(std::log(ts.f(key) / model.f(key)));
+      const Detectability D = detectability(r.basis, tr_with, tr_without, off);
+      const Detectability D1 = detectability(r.basis, {tr_with.front()}, {tr_without.front()}, off);
       cj["detectability"] = {{"z", D.z}, {"z_no_prior", D.z_no_prior}, {"z_raw", D.z_raw}, {"z_cell_max", D.z_cell_max},
+                             {"z_one_bed", D1.z}, {"beds", tr_with.size()},
                              {"clearly_detectable", D.z >= kDetectableZ}};
     }
     cases.push_back(cj);
@@ -323,7 +345,20 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
       nd_ool_ok += c["correct"].get<bool>();
     }
   }
-  return {{"cases", cases}, {"n_effect_cases", n_eff}, {"n_null_cases", n_null}, {"n_out_of_library_cases", n_ool},
+  // how the scores depend on where "detectable" starts: effect cases with z >= each threshold
+  json by_z = json::array();
+  for (double zmin : {1.0, 1.5, 2.0, kDetectableZ}) {
+    int n = 0, ok = 0;
+    std::vector<double> sh;
+    for (const auto& c : cases) {
+      if (c.contains("skipped") || c["kind"] != "effect" || c["detectability"]["z"].get<double>() < zmin) continue;
+      ++n;
+      ok += c["correct"].get<bool>();
+      sh.push_back(c["heldout_shrink_of_truth"].get<double>());
+    }
+    by_z.push_back({{"z_min", zmin}, {"effect_cases", n}, {"top1_accuracy", rate(ok, n)}, {"median_heldout_shrink", median_of(sh)}});
+  }
+  return {{"cases", cases}, {"n_effect_cases", n_eff}, {"scores_by_detectability", by_z}, {"n_null_cases", n_null}, {"n_out_of_library_cases", n_ool},
           {"top1_accuracy", rate(n_eff_ok, n_eff)}, {"null_false_alarm_rate", rate(n_null_alarm, n_null)},
           {"median_heldout_shrink", median_of(shrinks)},
           {"unexplained_detection_rate", rate(n_ool_ok, n_ool)},

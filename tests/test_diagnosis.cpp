@@ -204,6 +204,14 @@ TEST_CASE("detectability: calibration directions are projected out, the rest is 
   CHECK(ap.z == Approx(a.z_raw * lam / (jj + lam)).epsilon(1e-9));
   CHECK(ap.z_no_prior < 1e-6);
   CHECK(detectability(pri, across, base).z == Approx(1.5).epsilon(1e-6));
+  // within the calibration's bounds: mimicking along = 3 J needs b = 3; with o + b <= 1 the rest 2 J
+  // stays visible (z = 2/3 z_raw), and when reality already sits at o = 0.5, 2.5 J (5/6 z_raw)
+  RowBasis box = B;
+  box.lo = {-1.0};
+  box.hi = {1.0};
+  CHECK(detectability(box, along, base).z == Approx(a.z_raw * 2.0 / 3.0).epsilon(1e-9));
+  CHECK(detectability(box, along, base, {0.5}).z == Approx(a.z_raw * 2.5 / 3.0).epsilon(1e-9));
+  CHECK(detectability(box, across, base, {0.5}).z == Approx(1.5).epsilon(1e-6));
 }
 
 // A short blind self-check on the built-in model (2,000 discs, three impact speeds): case 0 hides an
