@@ -111,16 +111,15 @@ struct TruthRange {
   const char* name;
   double lo, hi;
 };
-// Ranges (the detectability z of each case is measured and reported, diagnose.hpp):
+// Ranges (the detectability z of each case is measured and reported, diagnose.hpp; measured values
+// per effect in docs/diagnosis.md):
 //  rolling_resistance mu_r 0.2-0.5: inside the 0.2-0.68 of a DEM sensitivity table
-//    (../shared/reference/literature.md, "Rolling resistance, number", READ); measured z 0.5-0.9
-//    for mu_r 0.15-0.4 (the recalibrated mu absorbs it), so not clearly detectable here;
-//  cohesion Bond 20-40 (no verified number for this soil in literature.md); z 0.4-0.8;
-//  hull_friction mu 1.2-2.0; z 0.3-1.1 (0.46 at mu 0.25);
+//    (../shared/reference/literature.md, "Rolling resistance, number", READ);
+//  cohesion Bond 20-40 (no verified number for this soil in literature.md);
+//  hull_friction mu 1.2-2.0 (no source: as strong as plausible);
 //  overburden 10-20 N/m: 3 N/m is the weight of ~2 cm of this sand (schema), so 7-13 cm of burial,
-//    shallower than the ~20 cm back-cap depth literature.md quotes for the mole (READ); z 2.6 at 12,
-//    3.8 at 20 (4-6 N/m gave z 0.9-1.5);
-//  tether_drag 0.8-1.2 N: z 4.3; rotation (switch): z 1.4.
+//    shallower than the ~20 cm back-cap depth literature.md quotes for the mole (READ);
+//  tether_drag 0.8-1.2 N; rotation (switch).
 const TruthRange kTruth[] = {
     {"rolling_resistance", 0.2, 0.5}, {"cohesion", 20.0, 40.0},
     {"hull_friction", 1.2, 2.0},      {"overburden", 10.0, 20.0},    {"tether_drag", 0.8, 1.2},
@@ -145,12 +144,14 @@ std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937
   return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + fmt_float(s)};
 }
 
-// A hidden difference is "clearly detectable" when its true fingerprint, orthogonal to the calibration
-// directions, has an RMS of at least 3 sigma_tot over all rows (diagnose.hpp: detectability).  Why 3:
-// the held-out shrink is measured on the RMS over all rows; a residual made of that fingerprint plus
-// noise has a gap of about sqrt(1 + z^2) before and 1 after the right effect is added, so the shrink
-// target 0.6 is reachable only when sqrt(1 + z^2) >= 2.5, z >= 2.3; z = 3 allows 0.68.  Chaos alone
-// (the same model moved onto another trajectory) gives z < 1: its RMS is sqrt(2) sigma_m <= sigma_tot.
+// A hidden difference is "clearly detectable" when its true fingerprint (averaged over packings), less
+// what the calibration within its prior and bounds can mimic, has an RMS of at least 3 sigma_tot over
+// all rows (diagnose.hpp: detectability).  Why 3: the held-out shrink is measured on the RMS over all
+// rows; a residual made of that fingerprint plus noise has a gap of about sqrt(1 + z^2) before and 1
+// after the right effect is added, so the shrink target 0.6 is reachable only when
+// sqrt(1 + z^2) >= 2.5, z >= 2.3; z = 3 allows 0.68.  Chaos alone (the same model moved onto another
+// trajectory) stays below sqrt(2 / (1 + 1/M)) = 1.27 for M = 4: its RMS is sqrt(2) sigma_m.  The scores
+// are also given from z >= 1, 1.5 and 2 (scores_by_detectability).
 constexpr double kDetectableZ = 3.0;
 
 bool drawable(const std::string& name) {
@@ -190,10 +191,10 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     } else if (kind == "out_of_library") {
       // not in the library (cases 3, 27, ...: x3; 15, 39, ...: x4): a grain material whose tangential
       // contact saturates at a 3 or 4 times smaller slip speed (eta_t of Eq. 4 x3 or x4; no effect of
-      // the library and neither calibration parameter changes eta_t).  Measured detectability z 5.8
-      // (x3) and 5.2 (x3.75) on case 0's reality, 6.9 and 4.5 in cases 3 and 15 (x3); x2 gave z 3.4 and
-      // was taken for tether drag.  Tried and dropped because they are not detectable here: damping also on unloading (z 0.15), gravity 6 m/s^2 (z 0.4), large discs
-      // 1.2 mm (z 0.5), small discs 1.5 x heavier (z 0.8), eta_n x3 or /5 (z 0.2).
+      // the library and neither calibration parameter changes eta_t).  x2 was taken for tether drag.
+      // Tried and dropped because they are not detectable here (single-run z of an earlier version):
+      // damping also on unloading (0.15), gravity 6 m/s^2 (0.4), large discs 1.2 mm (0.5), small discs
+      // 1.5 x heavier (0.8), eta_n x3 or /5 (0.2).
       const std::string v = fmt_float(model.f("material.eta_t") * ((k / 12) % 2 == 0 ? 3.0 : 4.0));
       truth = {"material.eta_t=" + v};
       tj = {{"effect", "material.eta_t=" + v}};

@@ -36,6 +36,7 @@ molesim_test(test_diagnosis SOURCES test_diagnosis.cpp LABEL diagnosis)
 target_link_libraries(test_diagnosis PRIVATE molesim_diagnosis)
 molesim_test(test_health SOURCES test_health.cpp LABEL granular)
 molesim_test(test_run_output SOURCES test_run_output.cpp LABEL viz)
+molesim_test(test_placement SOURCES test_placement.cpp LABEL granular)
 
 # ParaView's own reader on molesim's XDMF descriptors (needs pvpython: Debian paraview + python3-paraview)
 add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored"
