@@ -41,6 +41,11 @@ std::string report_markdown(const json& j, const std::string& data_origin, const
         os << "`" << it.key() << " = " << num(it.value().get<double>(), "%.4g") << "`";
         if (b.contains("interval")) os << " (interval " << num(b["interval"][it.key()][0].get<double>(), "%.3g") << "-" << num(b["interval"][it.key()][1].get<double>(), "%.3g") << ")";
       }
+      if (b.contains("calibration")) {  // fitted together with the effect
+        os << ", fitted together with";
+        for (auto it = b["calibration"].begin(); it != b["calibration"].end(); ++it)
+          os << " `" << it.key() << " = " << num(it.value().get<double>(), "%.4g") << "`";
+      }
       os << ".\n\nHow much closer on conditions it was not fitted to (leave one condition out): held-out gap "
          << num(b["heldout_gap_before"].get<double>(), "%.2f") << " -> " << num(b["heldout_gap_after"].get<double>(), "%.2f")
          << " (shrink " << num(100 * b["shrink"].get<double>(), "%.0f") << " %); in the gap region "
@@ -67,7 +72,7 @@ std::string report_markdown(const json& j, const std::string& data_origin, const
        << num(p["heldout_gap_after"].get<double>(), "%.2f") << " (shrink " << num(100 * p["shrink"].get<double>(), "%.0f") << " %), "
        << (p["better_than_best_single"].get<bool>() ? "better" : "not better") << " than the best single effect.\n";
   }
-  os << "\n## Calibration\n\n";
+  os << "\n## Calibration (the baseline, without any effect)\n\n";
   for (auto it = j["calibration"]["fitted"].begin(); it != j["calibration"]["fitted"].end(); ++it)
     os << "- `" << it.key() << "` = " << num(it.value().get<double>(), "%.5g") << "\n";
   os << "\n## Residual map (observable x phase x depth band)\n\n| observable | phase | depth band (mm) | samples | RMS/noise | z | significant |\n|---|---|---|---|---|---|---|\n";
