@@ -1,13 +1,16 @@
 #pragma once
-// The sim-to-real gap diagnosis (docs/diagnosis.md has the method with its equations):
+// The sim-to-real gap diagnosis (docs/diagnosis.md has the method with its equations).  Every model
+// prediction is the mean over `ensemble` beds, the same beds at every parameter point (DEM is chaotic:
+// single-run differences are mostly chaos).
 //  1. calibrate the baseline's parameters (Levenberg-Marquardt in log-parameters, finite-difference
 //     Jacobian) on the measured conditions;
 //  2. localise the gap: normalised residuals per observable x phase x depth band, judged against the
 //     noise level (measurement noise + the model's own bed-to-bed scatter);
 //  3. attribute: screen each candidate effect by its fingerprint (the change it makes to the
 //     observables) regressed against the residual, orthogonal to the calibration directions, scored
-//     by the held-out (leave-one-condition-out) gap; refit the best ones over their main strength
-//     with real runs; verify the best on held-out conditions with real runs; try the best pair;
+//     by the held-out (leave-one-condition-out) gap; refit the best ones (main strength together
+//     with the calibration parameters, Levenberg-Marquardt with real runs); verify them on held-out
+//     conditions with real runs; try the best pair;
 //  4. verdict: effect | none | unexplained.
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -28,7 +31,7 @@ struct DiagnoseOptions {
   int ensemble = 4;                                                 // beds every model prediction is averaged over (common to all parameter points)
   double prior_sigma = 0.25;                                        // prior on log calibration parameters (+-28 %)
   double calib_range = 1.5;                                         // calibration bounds: model value / 1.5 ... x 1.5
-  int refit_top = 3;                                                // candidates refitted with real runs
+  int refit_top = 3;                                                // candidates refitted (with k, mu) by real runs
   std::size_t max_samples = 240;                                    // per condition and observable
   double significance = 3.0;                                        // z threshold of a gap cell
   double min_shrink = 0.3;                                          // held-out shrink that makes a verdict "effect"
