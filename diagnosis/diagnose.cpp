@@ -343,6 +343,13 @@ std::vector<Cell> gap_map(const Problem& p, const VectorXd& rw, const VectorXd& 
   return out;
 }
 
+// Where a cell lies along the run: a time window (s), or for stroke depths the strokes (from 1; a
+// stroke-depth row's "time" is its stroke index).
+void window_json(json& j, const Cell& c) {
+  if (c.obs == kStroke) j["strokes"] = {std::lround(c.t0) + 1, std::lround(c.t1) + 1};
+  else j["time_window_s"] = {c.t0, c.t1};
+}
+
 std::string phase_name(const Problem& p, int obs, int phase) {
   (void)obs;
   return p.command == "impact" ? kImpactPhase[phase] : kHammerPhase[phase];
@@ -977,9 +984,10 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
                        {"effect_min_heldout_shrink", opt.min_shrink}, {"effect_max_heldout_gap_after", opt.max_gap_after}};
   if (worst) {
     j["gap"] = {{"observable", kObsName[worst->obs]}, {"phase", phase_name(P, worst->obs, worst->phase)},
-                {"time_window_s", {worst->t0, worst->t1}}, {"depth_band_m", band_json(P, worst->band)},
+                {"depth_band_m", band_json(P, worst->band)},
                 {"significance", worst->z}, {"rms_residual", worst->rms_si}, {"mean_residual", worst->bias_si},
                 {"rms_over_noise", std::sqrt(worst->chi2n)}};
+    window_json(j["gap"], *worst);
   } else {
     j["gap"] = nullptr;
   }
@@ -988,7 +996,8 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     cj.push_back({{"observable", kObsName[c.obs]}, {"phase", phase_name(P, c.obs, c.phase)}, {"depth_band_m", band_json(P, c.band)},
                   {"samples", c.idx.size()}, {"effective_samples", c.neff}, {"rms_over_noise", std::sqrt(c.chi2n)},
                   {"significance", c.z}, {"significant", c.significant}, {"rms_residual", c.rms_si},
-                  {"mean_residual", c.bias_si}, {"time_window_s", {c.t0, c.t1}}});
+                  {"mean_residual", c.bias_si}});
+  for (std::size_t q = 0; q < cells.size(); ++q) window_json(cj[q], cells[q]);
   j["cells"] = cj;
   j["ranking"] = ranking;
   j["pair"] = pair_json;

@@ -29,8 +29,12 @@ std::string report_markdown(const json& j, const std::string& data_origin, const
           "model's own bed-to-bed scatter): the calibrated model explains these data.\n\n";
   } else {
     const json& g = j["gap"];
-    os << "Where: **" << g["observable"].get<std::string>() << "**, phase **" << g["phase"].get<std::string>() << "**, t = "
-       << num(g["time_window_s"][0].get<double>(), "%.4f") << "-" << num(g["time_window_s"][1].get<double>(), "%.4f") << " s, depth band "
+    os << "Where: **" << g["observable"].get<std::string>() << "**, phase **" << g["phase"].get<std::string>() << "**, ";
+    if (g.contains("strokes"))
+      os << "strokes " << g["strokes"][0].get<long>() << "-" << g["strokes"][1].get<long>();
+    else
+      os << "t = " << num(g["time_window_s"][0].get<double>(), "%.4f") << "-" << num(g["time_window_s"][1].get<double>(), "%.4f") << " s";
+    os << ", depth band "
        << mm(g["depth_band_m"][0]) << "-" << mm(g["depth_band_m"][1]) << " mm: RMS residual " << mm(g["rms_residual"]) << " mm = "
        << num(g["rms_over_noise"].get<double>(), "%.2f") << " x noise (significance z = " << num(g["significance"].get<double>(), "%.1f")
        << ").\n\n";
