@@ -41,6 +41,26 @@ if(MOLESIM_NATIVE)
   target_compile_options(molesim_warnings INTERFACE -march=native)
 endif()
 
+# The bed builder's version: a hash of every source that deposits, relaxes or stores a bed, and of the
+# compiler and flags that built it.  A cached bed is keyed by it (scenarios/setup.cpp, bed_cache_key),
+# so a bed left by other code or another build is never reused.  CMake re-runs when one of them changes.
+set(MOLESIM_BED_BUILDER_SOURCES)
+file(GLOB _granular_src ${PROJECT_SOURCE_DIR}/granular/*.cpp ${PROJECT_SOURCE_DIR}/granular/*.hpp)
+list(SORT _granular_src)
+list(APPEND MOLESIM_BED_BUILDER_SOURCES ${_granular_src} ${PROJECT_SOURCE_DIR}/scenarios/setup.cpp
+     ${PROJECT_SOURCE_DIR}/scenarios/h5.cpp ${PROJECT_SOURCE_DIR}/scenarios/schema.cpp)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MOLESIM_BED_BUILDER_SOURCES})
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
+set(_bed_id "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} sanitize=${MOLESIM_SANITIZE} fuzz=${MOLESIM_FUZZ} native=${MOLESIM_NATIVE}")
+foreach(f ${MOLESIM_BED_BUILDER_SOURCES})
+  file(SHA256 ${f} _h)
+  file(RELATIVE_PATH _rel ${PROJECT_SOURCE_DIR} ${f})
+  string(APPEND _bed_id ";${_rel}=${_h}")
+endforeach()
+string(SHA256 MOLESIM_BED_BUILDER_VERSION "${_bed_id}")
+configure_file(${PROJECT_SOURCE_DIR}/scenarios/bed_builder_version.hpp.in
+               ${PROJECT_BINARY_DIR}/generated/bed_builder_version.hpp @ONLY)
+
 # Dependency direction: app -> diagnosis -> scenarios -> coupling -> {granular, mole}
 add_subdirectory(granular)
 add_subdirectory(mole)

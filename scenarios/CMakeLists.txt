@@ -15,6 +15,7 @@ add_library(molesim_scenarios
   codec.cpp
 )
 target_include_directories(molesim_scenarios PUBLIC ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_include_directories(molesim_scenarios PRIVATE ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(molesim_scenarios PUBLIC molesim_coupling tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json hdf5::hdf5_cpp hdf5::hdf5)
 # spread.cpp: the MPI C API (C++ bindings skipped: deprecated, and they would need libmpi_cxx)

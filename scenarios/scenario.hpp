@@ -49,6 +49,7 @@ class Scenario {
   bool b(const std::string& key) const;
   const std::string& s(const std::string& key) const;
   const std::vector<double>& fl(const std::string& key) const;
+  const Value& value(const std::string& key) const { return get(key); }
 
   // Apply one "key=value" override (value parsed as TOML, else taken as a string).
   void set(const std::string& assignment);

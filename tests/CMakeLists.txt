@@ -63,3 +63,18 @@ foreach(mode spread tips hammer input)
 endforeach()
 set_tests_properties(spread_serial mpi_spread mpi_tips mpi_hammer mpi_input PROPERTIES
   LABELS mpi TIMEOUT 180 SKIP_RETURN_CODE 77 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+
+# The bed cache (scenarios/setup.cpp): a built and a cached bed give identical results; the key
+# covers the relaxation's thread count.  Runs in its own private cache folder.
+add_test(NAME bed_cache_built_equals_cached COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cache_compare.sh
+         $<TARGET_FILE:molesim> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/bed_cache)
+set_tests_properties(bed_cache_built_equals_cached PROPERTIES LABELS scenario TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+
+# Behaviour unchanged by moves and refactors: short shipped runs hashed dataset by dataset against
+# the checksums recorded before (tests/checksums/run.sh; skipped on another toolchain).  Re-record
+# only for a change that is meant to change results:  tests/checksums/run.sh ... record
+set(MOLESIM_TOOLCHAIN "${CMAKE_CXX_COMPILER_ID}-${CMAKE_CXX_COMPILER_VERSION}-${CMAKE_BUILD_TYPE}-native=${MOLESIM_NATIVE}-sanitize=${MOLESIM_SANITIZE}")
+add_test(NAME checksums_of_short_runs_unchanged COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checksums/run.sh
+         $<TARGET_FILE:molesim> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checksums "${MOLESIM_TOOLCHAIN}" check)
+set_tests_properties(checksums_of_short_runs_unchanged PROPERTIES LABELS scenario TIMEOUT 600 SKIP_RETURN_CODE 77
+                     ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)

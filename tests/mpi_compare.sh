@@ -11,23 +11,23 @@ command -v mpirun >/dev/null 2>&1 || { echo "mpirun not found: skipped"; exit 77
 MPIRUN=(mpirun -np 2 --oversubscribe --allow-run-as-root)
 rm -rf "$work"; mkdir -p "$work"
 fail() { echo "FAILED: $*"; exit 1; }
+declare -a WALL_FIELDS  # the wall-clock fields of the command's summary.json
 
 compare() {  # serial vs MPI: HDF5 bit for bit (h5diff without tolerance compares exactly), summary
   local kind="$1"; shift
+  case "$kind" in
+    tips) WALL_FIELDS=(wall_s bed_build_wall_s) ;;
+    hammer) WALL_FIELDS=(wall_s run_wall_s bed_build_wall_s) ;;
+  esac
   "$bin" "$kind" "$@" --out "$work/serial" -q --no-plot || fail "serial $kind run"
   "${MPIRUN[@]}" "$bin" "$kind" "$@" --out "$work/mpi" -q --no-plot || fail "mpirun $kind run"
   h5diff "$work/serial/results.h5" "$work/mpi/results.h5" || fail "results.h5 differ (h5diff above)"
-  /usr/bin/python3 - "$work/serial/summary.json" "$work/mpi/summary.json" <<'EOF' || fail "summary.json differ"
-import json, sys
-a, b = (json.load(open(p)) for p in sys.argv[1:3])
-assert a["mpi_ranks"] == 1 and b["mpi_ranks"] == 2, (a["mpi_ranks"], b["mpi_ranks"])
-def strip(x):  # wall-clock times and the rank count may differ; nothing else
-    if isinstance(x, dict): return {k: strip(v) for k, v in x.items() if "wall" not in k and k != "mpi_ranks"}
-    if isinstance(x, list): return [strip(v) for v in x]
-    return x
-assert strip(a) == strip(b), "summaries differ"
-print("summary.json identical apart from wall times")
-EOF
+  # the fields that may differ: wall-clock times, the rank count, and where the bed came from (the
+  # serial run may have built it, the MPI run then reads it from the cache)
+  /usr/bin/python3 -c 'import json, sys; a, b = (json.load(open(p))["mpi_ranks"] for p in sys.argv[1:3]); assert (a, b) == (1, 2), (a, b)' \
+    "$work/serial/summary.json" "$work/mpi/summary.json" || fail "mpi_ranks"
+  /usr/bin/python3 "$src/tests/compare_summaries.py" "$work/serial/summary.json" "$work/mpi/summary.json" \
+    mpi_ranks "${WALL_FIELDS[@]}" bed_from_cache || fail "summary.json differ"
   # only rank 0 writes: the same files as the serial run, no stray temporaries from other ranks
   [ "$(ls "$work/mpi")" = "$(ls "$work/serial")" ] || fail "files differ: $(ls "$work/mpi") vs $(ls "$work/serial")"
   for f in scenario.toml results.xmf; do
