@@ -34,6 +34,14 @@ if [ "$mode" = record ]; then
   echo "recorded $(wc -l < "$work/checksums.txt") checksums in $golden"
   exit 0
 fi
-diff <(grep -v '^#' "$golden") "$work/checksums.txt" > "$work/diff.txt" || {
-  echo "changed (< recorded, > now):"; cat "$work/diff.txt"; fail "$(grep -c '^>' "$work/diff.txt") checksums differ"; }
-echo "$(wc -l < "$work/checksums.txt") checksums identical to the recorded ones"
+# every recorded checksum must be there unchanged; a dataset that is new (a format that gained one)
+# is listed, not a failure
+grep -v '^#' "$golden" | sort > "$work/recorded.txt"
+comm -23 "$work/recorded.txt" <(sort "$work/checksums.txt") > "$work/lost.txt"
+comm -13 "$work/recorded.txt" <(sort "$work/checksums.txt") > "$work/new.txt"
+[ ! -s "$work/new.txt" ] || { echo "new since the recording (not compared):"; cut -d' ' -f1 "$work/new.txt"; }
+if [ -s "$work/lost.txt" ]; then
+  echo "changed or missing since the recording:"; cut -d' ' -f1 "$work/lost.txt"
+  fail "$(wc -l < "$work/lost.txt") of $(wc -l < "$work/recorded.txt") recorded checksums differ"
+fi
+echo "$(wc -l < "$work/recorded.txt") recorded checksums identical"
