@@ -296,6 +296,31 @@ std::vector<long> all_rows(const Problem& p) {
   return v;
 }
 
+// ---- correlated residuals ---------------------------------------------------------------------------
+
+// A least-squares covariance s^2 (J^T J)^-1 assumes independent rows; the rows of one trajectory are
+// not (a model-reality difference is a smooth curve, not white noise).  For residuals with lag-1
+// autocorrelation rho along each (condition, observable) series and a regressor as smooth as they
+// are, the variance of a fitted parameter is (1 + rho) / (1 - rho) times the independent-rows value
+// (the AR(1) variance inflation; the same rho gives the gap map's n_eff = n (1 - rho) / (1 + rho)).
+double lag1_rho(const Problem& p, const VectorXd& r) {
+  std::map<std::pair<int, int>, long> prev;  // (cond, obs) -> last row of that series
+  double s2 = 0, lag = 0;
+  for (long i = 0; i < r.size(); ++i) {
+    const Row& row = p.rows[static_cast<std::size_t>(i)];
+    s2 += r(i) * r(i);
+    auto it = prev.find({row.cond, row.obs});
+    if (it != prev.end()) lag += r(i) * r(it->second);
+    prev[{row.cond, row.obs}] = i;
+  }
+  return s2 > 0 ? std::clamp(lag / s2, 0.0, 0.99) : 0.0;
+}
+
+double correlation_inflation(const Problem& p, const VectorXd& r) {
+  const double rho = lag1_rho(p, r);
+  return (1.0 + rho) / (1.0 - rho);
+}
+
 // ---- the gap map -----------------------------------------------------------------------------------
 
 struct Cell {
@@ -773,6 +798,8 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     struct Refit {
       std::size_t k;
       double s_all = 0, s_lo = 0, s_hi = 0;
+      double residual_rho = 0;            // lag-1 autocorrelation of the refit's residual (widens the interval)
+      std::string interval_from;          // "model" or "jackknife": the larger of the two estimates
       VectorXd theta;                     // calibration fitted together with the effect (log)
       double gap_after = 0, gap_after_region = 0, shrink = 0, shrink_region = 0;
       std::vector<double> s_fold;
@@ -851,24 +878,43 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       pc.offset = rf.theta - theta0;
       pc.lo = plo - f.p;
       pc.hi = phi - f.p;
-      {  // interval of the strength: Cov = s^2 (J^T J + prior)^-1, s^2 = max(1, chi^2 / dof)
+      // interval of the strength, one standard deviation in u, the larger of two estimates:
+      //  - model-based: Cov = s^2 (J^T J + prior)^-1, s^2 = max(1, chi^2 / dof) (1 + rho) / (1 - rho)
+      //    (rho: lag-1 autocorrelation of the refit's residual, correlation_inflation);
+      //  - delete-one-condition jackknife over the folds' strengths u_c (fitted without condition c):
+      //    var = (C - 1) / C sum_c (u_c - mean u)^2.  It needs no model of the residual: what the data
+      //    of one condition pull the strength to, against the others, is the model-reality mismatch
+      //    that a least-squares interval assumes away (the conditions are the independent units).
+      double sd_model = 0;
+      {
         MatrixXd A = Jc.transpose() * Jc;
         for (long j = 0; j < npl; ++j) A(j, j) += 1.0 / (opt.prior_sigma * opt.prior_sigma);
         A.diagonal().array() += 1e-12 * (1.0 + A.trace());
         const double dof = std::max(1.0, static_cast<double>(N) - static_cast<double>(npl) - 1.0);
-        const double s2 = std::max(1.0, rc.squaredNorm() / dof);
-        const double sd = std::sqrt(std::max(0.0, s2 * A.inverse()(npl, npl)));
-        rf.s_lo = std::min(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
-        rf.s_hi = std::max(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
+        rf.residual_rho = lag1_rho(P, rc);
+        const double s2 = std::max(1.0, rc.squaredNorm() / dof) * correlation_inflation(P, rc);
+        sd_model = std::sqrt(std::max(0.0, s2 * A.inverse()(npl, npl)));
       }
       VectorXd eh = r0;
+      std::vector<double> u_fold;
       for (int c = 0; c < C; ++c) {
         const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
         const VectorXd b = recal(rows_of(Jc, trn), rows_of(rc, trn), pc);
         rf.theta_fold.push_back(rf.theta + b.head(npl));
-        rf.s_fold.push_back(s_of(f.p(npl) + b(npl)));
+        u_fold.push_back(f.p(npl) + b(npl));
+        rf.s_fold.push_back(s_of(u_fold.back()));
         for (long i : folds.test[static_cast<std::size_t>(c)]) eh(i) = rc(i) - Jc.row(i).dot(b);
       }
+      double sd_jk = 0;
+      if (C >= 2) {
+        const double mean = std::accumulate(u_fold.begin(), u_fold.end(), 0.0) / C;
+        for (double u : u_fold) sd_jk += (u - mean) * (u - mean);
+        sd_jk = std::sqrt((C - 1.0) / C * sd_jk);
+      }
+      const double sd = std::max(sd_model, sd_jk);
+      rf.interval_from = sd_jk > sd_model ? "jackknife" : "model";
+      rf.s_lo = std::min(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
+      rf.s_hi = std::max(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
       rf.score(eh, every, region, base_gap, base_gap_region);
       refits.push_back(rf);
     }
@@ -930,6 +976,7 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       json params = {{e.key.substr(e.key.rfind('.') + 1), rf.s_all}};
       ranking.push_back({{"effect", e.info->name}, {"params", params},
                          {"interval", {{e.key.substr(e.key.rfind('.') + 1), {rf.s_lo, rf.s_hi}}}},
+                         {"interval_residual_rho", rf.residual_rho}, {"interval_from", rf.interval_from},
                          {"fold_params", rf.s_fold},
                          {"heldout_gap_before", rf.base}, {"heldout_gap_after", rf.gap_after},
                          {"shrink", rf.shrink}, {"heldout_gap_before_region", rf.base_region},

@@ -232,11 +232,15 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   CHECK(j["cases"][0]["correct"] == true);
   CHECK(j["cases"][0]["heldout_shrink_of_truth"].get<double>() > 0.3);
   // the hidden strength is recovered, with k and mu refitted alongside, within three standard
-  // deviations of its interval (measured: 0.825 +- 0.022 N for a hidden 0.854 N)
+  // deviations of the method's interval (the larger of the model-based one, widened for correlated
+  // residuals, and the leave-one-condition-out jackknife; docs/diagnosis.md), and resolved: three of
+  // those deviations stay clear of zero drag.  Measured on beds of this code, cold cache, 1 and 2
+  // threads: 0.770 +- 0.097 N (jackknife) for a hidden 0.854 N.
   const auto& top = j["cases"][0]["ranking"][0];
   const double truth = j["cases"][0]["truth"]["strength"].get<double>(), fitted = top["params"]["force"].get<double>();
   const double sd = 0.5 * (top["interval"]["force"][1].get<double>() - top["interval"]["force"][0].get<double>());
   CHECK(std::abs(fitted - truth) < 3.0 * sd);
+  CHECK(fitted > 3.0 * sd);
   // detectability: what a recalibration leaves of the hidden drag (z; measured 1.18 of z_raw 5.9 on
   // this case: k and mu mimic most of it linearly); the null case has no hidden difference to measure;
   // the "clearly detectable" scores follow the threshold
