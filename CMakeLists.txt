@@ -48,7 +48,8 @@ set(MOLESIM_BED_BUILDER_SOURCES)
 file(GLOB _granular_src ${PROJECT_SOURCE_DIR}/granular/*.cpp ${PROJECT_SOURCE_DIR}/granular/*.hpp)
 list(SORT _granular_src)
 list(APPEND MOLESIM_BED_BUILDER_SOURCES ${_granular_src} ${PROJECT_SOURCE_DIR}/scenarios/setup.cpp
-     ${PROJECT_SOURCE_DIR}/scenarios/h5.cpp ${PROJECT_SOURCE_DIR}/scenarios/schema.cpp)
+     ${PROJECT_SOURCE_DIR}/scenarios/schema.cpp ${PROJECT_SOURCE_DIR}/runs/bed.cpp
+     ${PROJECT_SOURCE_DIR}/io/bed_cache.cpp ${PROJECT_SOURCE_DIR}/io/h5.cpp)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MOLESIM_BED_BUILDER_SOURCES})
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(_bed_id "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} sanitize=${MOLESIM_SANITIZE} fuzz=${MOLESIM_FUZZ} native=${MOLESIM_NATIVE}")
@@ -58,14 +59,19 @@ foreach(f ${MOLESIM_BED_BUILDER_SOURCES})
   string(APPEND _bed_id ";${_rel}=${_h}")
 endforeach()
 string(SHA256 MOLESIM_BED_BUILDER_VERSION "${_bed_id}")
-configure_file(${PROJECT_SOURCE_DIR}/scenarios/bed_builder_version.hpp.in
+configure_file(${PROJECT_SOURCE_DIR}/runs/bed_builder_version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/bed_builder_version.hpp @ONLY)
 
-# Dependency direction: app -> diagnosis -> scenarios -> coupling -> {granular, mole}
+# Dependency direction: app -> diagnosis -> runs -> coupling -> {granular, mole}; beside the chain,
+# runs use io (result formats, the bed cache), parallel (the MPI spread) and scenarios (the one
+# translation of scenario keys to models).  docs/architecture.md has the picture.
 add_subdirectory(granular)
 add_subdirectory(mole)
 add_subdirectory(coupling)
 add_subdirectory(scenarios)
+add_subdirectory(io)
+add_subdirectory(parallel)
+add_subdirectory(runs)
 add_subdirectory(diagnosis)
 add_subdirectory(app)
 

@@ -6,4 +6,4 @@ add_library(molesim_diagnosis
   report.cpp
 )
 target_include_directories(molesim_diagnosis PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(molesim_diagnosis PUBLIC molesim_scenarios Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE molesim_warnings)
+target_link_libraries(molesim_diagnosis PUBLIC molesim_runs Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE molesim_warnings)

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
-#include "scenarios/h5.hpp"
+#include "io/h5.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::diagnosis {

@@ -8,10 +8,12 @@
 #include <mutex>
 #include <set>
 
-#include "scenarios/hammer.hpp"
-#include "scenarios/impact.hpp"
+#include "runs/hammer.hpp"
+#include "runs/impact.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
-#include "scenarios/spread.hpp"
+#include "parallel/spread.hpp"
 
 #include <nlohmann/json.hpp>
 

@@ -6,7 +6,7 @@ add_dependencies(molesim_sanitize_subset molesim)
 function(molesim_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LABEL" ${ARGN})  # LABEL: one or more labels
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE molesim_scenarios Catch2::Catch2WithMain)
+  target_link_libraries(${name} PRIVATE molesim_runs Catch2::Catch2WithMain)
   target_compile_definitions(${name} PRIVATE MOLESIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MOLESIM_BINARY="$<TARGET_FILE:molesim>")
   if("sanitize" IN_LIST T_LABEL)
     add_dependencies(molesim_sanitize_subset ${name})
@@ -50,7 +50,7 @@ molesim_test(test_bad_scenarios SOURCES test_bad_scenarios.cpp LABEL scenario sa
 # MPI (scenarios/spread.hpp): the API on 1 rank and on 2, and serial vs `mpirun -np 2` runs of the
 # tip study and of hammer.compare_tips, compared bit for bit.  Skipped only if mpirun is missing.
 add_executable(spread_check spread_check.cpp)
-target_link_libraries(spread_check PRIVATE molesim_scenarios)
+target_link_libraries(spread_check PRIVATE molesim_runs)
 add_test(NAME spread_serial COMMAND spread_check)
 foreach(mode spread tips hammer input)
   if(mode STREQUAL spread)

@@ -15,9 +15,9 @@
 #include <string>
 #include <thread>
 
-#include "scenarios/codec.hpp"
+#include "io/codec.hpp"
 #include "scenarios/scenario.hpp"
-#include "scenarios/spread.hpp"
+#include "parallel/spread.hpp"
 
 using namespace molesim::scenarios;
 

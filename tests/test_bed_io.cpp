@@ -17,7 +17,7 @@
 #include <sstream>
 #include <string>
 
-#include "scenarios/bed_io.hpp"
+#include "io/bed_io.hpp"
 #include "scenarios/scenario.hpp"
 #include "tests/fuzz/bed_oracle.hpp"
 

@@ -14,8 +14,10 @@
 #include <vector>
 
 #include "coupling/mole_coupler.hpp"
-#include "scenarios/hammer.hpp"
+#include "runs/hammer.hpp"
 #include "scenarios/scenario.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 using namespace molesim::scenarios;

@@ -55,6 +55,8 @@ TEST_CASE("rotation effect off (the paper's default): no spin, the disc slides t
 
 #include "granular/deposition.hpp"
 #include "granular/effect_hertz.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 namespace {

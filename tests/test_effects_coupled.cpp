@@ -10,8 +10,10 @@
 
 #include "coupling/mole_coupler.hpp"
 #include "mole/three_mass.hpp"
-#include "scenarios/hammer.hpp"
+#include "runs/hammer.hpp"
 #include "scenarios/scenario.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 using namespace molesim::scenarios;

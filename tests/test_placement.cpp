@@ -12,6 +12,8 @@
 #include "granular/state.hpp"
 #include "granular/forces.hpp"
 #include "scenarios/scenario.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 using namespace molesim;

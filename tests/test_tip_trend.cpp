@@ -9,8 +9,10 @@
 #include <cstdlib>
 
 #include "scenarios/scenario.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
-#include "scenarios/tips.hpp"
+#include "runs/tips.hpp"
 
 using namespace molesim::scenarios;
 

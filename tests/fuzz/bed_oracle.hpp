@@ -8,7 +8,7 @@
 #include <cmath>
 #include <string_view>
 
-#include "scenarios/bed_io.hpp"
+#include "io/bed_io.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::fuzz {

@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "scenarios/scenario.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 using molesim::scenarios::InputError;

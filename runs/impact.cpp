@@ -1,4 +1,4 @@
-#include "scenarios/impact.hpp"
+#include "runs/impact.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -6,7 +6,9 @@
 
 #include "granular/simulation.hpp"
 #include "mole/tip.hpp"
-#include "scenarios/checkpoint.hpp"
+#include "io/checkpoint.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {
@@ -194,46 +196,5 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   return res;
 }
 
-void write_impact(H5::Group& g, const ImpactResult& r) {
-  H5::Group tr = h5::group(g, "trajectory");
-  h5::write(tr, "t", r.t);
-  h5::write(tr, "depth", r.depth);
-  h5::write(tr, "velocity", r.velocity);
-  h5::write(tr, "force", r.force);
-  h5::write(tr, "tip_depth", r.tip_depth);
-  h5::attr(tr, "units", "t s; depth m below the free surface (+ down) of the reference point; velocity m/s (+ down); force N, upward grain force on the penetrator; tip_depth m");
-  h5::attr(g, "name", r.name);
-  h5::attr(g, "final_depth_m", r.final_depth);
-  h5::attr(g, "max_depth_m", r.max_depth);
-  h5::attr(g, "stop_time_s", r.stop_time);
-  h5::attr(g, "tip_length_m", r.tip_length);
-  h5::attr(g, "surface_y_m", r.surface_y);
-  h5::attr(g, "bottom", r.bottom);
-  if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
-  if (!r.probe_depth.empty()) {
-    H5::Group pg = h5::group(g, "probes");
-    h5::write(pg, "depth", r.probe_depth);
-    h5::write2d(pg, "vy", r.probe_vy, r.t.size(), r.probe_depth.size());
-  }
-  write_snapshots(g, r.snapshots);
-}
-
-void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps) {
-  H5::Group sg = h5::group(g, "snapshots");
-  for (std::size_t k = 0; k < snaps.size(); ++k) {
-    const Snapshot& s = snaps[k];
-    H5::Group one = h5::group(sg, std::to_string(k));
-    h5::attr(one, "t", s.t);
-    h5::write(one, "x", s.x);
-    h5::write(one, "y", s.y);
-    h5::write(one, "r", s.r);
-    h5::write(one, "vx", s.vx);
-    h5::write(one, "vy", s.vy);
-    h5::write(one, "force", s.force);
-    h5::write(one, "id", s.id);
-    h5::write(one, "outline_x", s.outline_x);
-    h5::write(one, "outline_y", s.outline_y);
-  }
-}
 
 }  // namespace molesim::scenarios

@@ -1,15 +1,44 @@
 #pragma once
-// Hammering runner: the three-mass mole coupled to the bed (coupling/mole_coupler.hpp), N strokes.
+// The records a run produces, independent of any format: what an impact, a hammering run and the bed
+// behind them leave.  Every format writes these (results_h5 for results.h5, codec for CBOR between MPI
+// ranks, checkpoint for resumable runs, the app's summary.json); the runners (runs/) fill them.
+#include <cstddef>
 #include <string>
 #include <vector>
 
-#include "granular/state.hpp"
-#include "mole/tip.hpp"
-#include "scenarios/h5.hpp"
-#include "scenarios/impact.hpp"
-#include "scenarios/scenario.hpp"
+#include "granular/deposition.hpp"
 
 namespace molesim::scenarios {
+
+struct Snapshot {
+  double t = 0.0;
+  std::vector<double> x, y, r, vx, vy, force;  // per disc; force = |contact force| (N)
+  std::vector<int> id;
+  std::vector<double> outline_x, outline_y;    // penetrator outline, world frame (closed polygon)
+};
+
+struct ImpactResult {
+  std::string name;          // tip name ("cone60", "ogive", "disc")
+  double angle_deg = 0.0;    // NaN when not a cone
+  double tip_length = 0.0;   // m (0 for discs)
+  double surface_y = 0.0;    // m, local free surface at the impact point
+  // samples: t (s), depth of the reference point below the free surface (m, + down),
+  // velocity (m/s, + down), force = upward grain force on the penetrator (N), tip_depth (m)
+  std::vector<double> t, depth, velocity, force, tip_depth;
+  std::vector<double> probe_depth;  // Fig. 7 probes: depth below the initial tip (m)
+  std::vector<double> probe_vy;     // samples x probes, mean vertical velocity of the probe discs (m/s)
+  double final_depth = 0.0, max_depth = 0.0, stop_time = 0.0;
+  bool stopped = false;
+  bool passed_through = false;  // the penetrator left through the bottom of the bed
+  bool settled = false;         // the bed was relaxed again under equilibrium-changing effects
+  double settle_time = 0.0;     // s simulated of that relaxation
+  std::string incomplete;       // empty, or the blow-up that stopped the run (granular/health.hpp)
+  long steps = 0;
+  double wall_s = 0.0;
+  std::size_t particles = 0;
+  std::string bottom;
+  std::vector<Snapshot> snapshots;
+};
 
 struct StrokeRecord {
   int index = 0;
@@ -50,14 +79,13 @@ struct HammerResult {
   std::vector<Snapshot> snapshots;  // the bed and casing after settling and every hammer.snapshot_every strokes
 };
 
-// The bed for the mole (same cache as the impact beds).  A blow-up stops the run at once: the strokes
-// completed before it and the series up to it are kept, `incomplete` says why.
-// With a checkpoint slot: continues from its state (or returns its stored result); checkpoints at
-// stroke boundaries when due (there CVODE restarts anyway, so the mole's state is the MoleState).
-// bed_settled: as for run_impact (the bed is already settled under the scenario's effects).
-HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
-                        const Progress& progress = {}, Slot* ck = nullptr, bool bed_settled = false);
-mole::TipSpec mole_tip(const Scenario& sc);
-void write_hammer(H5::Group& g, const HammerResult& r);
+// Where a run's bed came from.
+struct BedInfo {
+  std::string cache_file;  // empty if not cached
+  std::string bed_file;    // bed.file, when the bed was read from a file
+  bool from_cache = false;
+  granular::RelaxReport relax;
+  double build_wall_s = 0.0;
+};
 
 }  // namespace molesim::scenarios

@@ -1,4 +1,4 @@
-#include "scenarios/bench.hpp"
+#include "runs/bench.hpp"
 
 #include <time.h>
 
@@ -6,6 +6,8 @@
 
 #include "granular/deposition.hpp"
 #include "granular/simulation.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {

@@ -1,4 +1,4 @@
-#include "scenarios/xdmf.hpp"
+#include "io/xdmf.hpp"
 
 #include <H5Cpp.h>
 
@@ -8,7 +8,7 @@
 #include <sstream>
 #include <vector>
 
-#include "scenarios/h5.hpp"
+#include "io/h5.hpp"
 
 namespace molesim::scenarios {
 

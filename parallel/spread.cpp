@@ -1,4 +1,4 @@
-#include "scenarios/spread.hpp"
+#include "parallel/spread.hpp"
 
 #include <H5Cpp.h>
 #include <mpi.h>

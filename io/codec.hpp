@@ -5,8 +5,10 @@
 #include <string>
 
 #include "granular/state.hpp"
-#include "scenarios/hammer.hpp"
-#include "scenarios/impact.hpp"
+#include "runs/hammer.hpp"
+#include "runs/impact.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios::codec {

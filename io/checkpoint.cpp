@@ -1,8 +1,8 @@
-#include "scenarios/checkpoint.hpp"
+#include "io/checkpoint.hpp"
 
 #include <filesystem>
 
-#include "scenarios/h5.hpp"
+#include "io/h5.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace fs = std::filesystem;

@@ -1,4 +1,4 @@
-#include "scenarios/hammer.hpp"
+#include "runs/hammer.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -7,7 +7,9 @@
 #include "coupling/mole_coupler.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/deposition.hpp"
-#include "scenarios/checkpoint.hpp"
+#include "io/checkpoint.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {
@@ -269,55 +271,5 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   return res;
 }
 
-void write_hammer(H5::Group& g, const HammerResult& r) {
-  h5::attr(g, "name", r.name);
-  h5::attr(g, "initial_depth_m", r.initial_depth);
-  h5::attr(g, "final_depth_m", r.final_depth);
-  h5::attr(g, "mean_progress_per_stroke_m", r.mean_progress);
-  h5::attr(g, "slice_fraction", r.slice_fraction);
-  if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
-  auto col = [&](auto get) {
-    std::vector<double> v;
-    for (const auto& s : r.strokes) v.push_back(get(s));
-    return v;
-  };
-  H5::Group sg = h5::group(g, "strokes");
-  h5::write(sg, "index", col([](const StrokeRecord& s) { return double(s.index); }));
-  h5::write(sg, "depth_m", col([](const StrokeRecord& s) { return s.depth; }));
-  h5::write(sg, "progress_m", col([](const StrokeRecord& s) { return s.progress; }));
-  h5::write(sg, "recoil_m", col([](const StrokeRecord& s) { return s.recoil; }));
-  h5::write(sg, "casing_peak_velocity_mps", col([](const StrokeRecord& s) { return s.v_peak; }));
-  h5::write(sg, "energy_closure", col([](const StrokeRecord& s) { return s.closure; }));
-  h5::write(sg, "duration_s", col([](const StrokeRecord& s) { return s.duration; }));
-  h5::write(sg, "max_overlap_fraction", col([](const StrokeRecord& s) { return s.max_overlap_fraction; }));
-  H5::Group lg = h5::group(g, "ledger");
-  h5::attr(lg, "units", "J in the 2D slice (divide by slice_fraction for the whole mole)");
-  h5::write(lg, "released", col([](const StrokeRecord& s) { return s.released; }));
-  h5::write(lg, "kinetic", col([](const StrokeRecord& s) { return s.d_kinetic; }));
-  h5::write(lg, "brake_potential", col([](const StrokeRecord& s) { return s.d_brake; }));
-  h5::write(lg, "dissipation_internal", col([](const StrokeRecord& s) { return s.damper + s.impacts; }));
-  h5::write(lg, "work_bed", col([](const StrokeRecord& s) { return s.work_bed; }));
-  h5::write(lg, "work_bed_bedside", col([](const StrokeRecord& s) { return s.work_bed_bedside; }));
-  h5::write(lg, "work_gravity", col([](const StrokeRecord& s) { return s.work_gravity; }));
-  h5::write(lg, "closure", col([](const StrokeRecord& s) { return s.closure_J; }));
-  h5::write(lg, "closure_relative", col([](const StrokeRecord& s) { return s.closure; }));
-  H5::Group tg = h5::group(g, "series");
-  h5::attr(tg, "units", "t s; z_* m (+ down, from the start); v_* m/s; a_* m/s^2; force_* N (slice): force_bed on the casing + down, force_drive spring force + pushing the hammer forward, force_brake on the suppressor + forward");
-  h5::write(tg, "t", r.t);
-  h5::write(tg, "z_hammer", r.z_h);
-  h5::write(tg, "z_casing", r.z_c);
-  h5::write(tg, "z_suppressor", r.z_s);
-  h5::write(tg, "v_hammer", r.v_h);
-  h5::write(tg, "v_casing", r.v_c);
-  h5::write(tg, "v_suppressor", r.v_s);
-  h5::write(tg, "a_casing", r.a_c);
-  h5::write(tg, "a_hammer", r.a_h);
-  h5::write(tg, "a_suppressor", r.a_s);
-  h5::write(tg, "force_drive", r.f_drive);
-  h5::write(tg, "force_brake", r.f_brake);
-  h5::write(tg, "force_bed", r.f_bed);
-  h5::write(tg, "stroke", r.stroke);
-  if (!r.snapshots.empty()) write_snapshots(g, r.snapshots);
-}
 
 }  // namespace molesim::scenarios

@@ -1,12 +1,14 @@
-#include "scenarios/tips.hpp"
+#include "runs/tips.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-#include "scenarios/codec.hpp"
-#include "scenarios/checkpoint.hpp"
+#include "io/codec.hpp"
+#include "io/checkpoint.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
-#include "scenarios/spread.hpp"
+#include "parallel/spread.hpp"
 
 namespace molesim::scenarios {
 

@@ -1,4 +1,4 @@
-#include "scenarios/codec.hpp"
+#include "io/codec.hpp"
 
 #include <nlohmann/json.hpp>
 

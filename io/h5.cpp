@@ -1,4 +1,4 @@
-#include "scenarios/h5.hpp"
+#include "io/h5.hpp"
 
 #include <signal.h>
 #include <unistd.h>

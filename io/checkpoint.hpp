@@ -27,8 +27,10 @@
 #include "granular/simulation.hpp"
 #include "granular/state.hpp"
 #include "mole/three_mass.hpp"
-#include "scenarios/hammer.hpp"
-#include "scenarios/impact.hpp"
+#include "runs/hammer.hpp"
+#include "runs/impact.hpp"
+#include "runs/bed.hpp"
+#include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
 namespace molesim::scenarios {

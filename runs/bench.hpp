@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "scenarios/progress.hpp"
+#include "runs/progress.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {

@@ -1,4 +1,4 @@
-#include "scenarios/bed_io.hpp"
+#include "io/bed_io.hpp"
 
 #include <unistd.h>
 

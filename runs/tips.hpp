@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "granular/state.hpp"
-#include "scenarios/impact.hpp"
+#include "runs/impact.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {

@@ -1,0 +1,34 @@
+#pragma once
+// Single-impact runner (paper Sec. 3 and 4): a penetrator dropped into a relaxed bed, followed until
+// it comes to rest.  Used by `molesim impact` and, once per tip, by `molesim tips`.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "granular/model.hpp"
+#include "granular/simulation.hpp"
+#include "granular/state.hpp"
+#include "io/results.hpp"
+#include "runs/progress.hpp"
+#include "scenarios/scenario.hpp"
+
+namespace molesim::scenarios {
+
+
+
+class Slot;  // scenarios/checkpoint.hpp
+
+// Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
+// A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
+// With a checkpoint slot: continues from its state (or returns its stored result) and checkpoints
+// when due.  A new member of ImpactResult must also go into io(ImpactResult) (checkpoint.cpp).
+// bed_settled: the caller has already settled `bed` under the scenario's effects (settle_under_effects),
+// e.g. once for many runs that share it; the runner then does not settle it again.
+ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
+                        bool with_probes, const Progress& progress = {}, Slot* ck = nullptr, bool bed_settled = false);
+
+
+// The bed and the outline of body `body` now (also used by the hammering runner).
+Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body);
+
+}  // namespace molesim::scenarios
