@@ -44,6 +44,9 @@
 
 namespace fs = std::filesystem;
 using namespace molesim::scenarios;
+using namespace molesim::io;
+using namespace molesim::runs;
+using namespace molesim::parallel;
 namespace mole = molesim::mole;
 using nlohmann::json;
 

@@ -15,7 +15,7 @@
 namespace molesim::diagnosis {
 
 using scenarios::InputError;
-namespace h5 = scenarios::h5;
+namespace h5 = io::h5;
 
 void validate(const MeasuredRun& r, const std::string& where) {
   if (r.command != "impact" && r.command != "hammer")

@@ -62,10 +62,10 @@ const granular::BedState& ModelRunner::bed_for(const Scenario& sc) {
   Scenario bed_sc = model_;
   copy_keys(bed_sc, sc, {"bed."});
   bed_sc.set("run.threads=0");  // the bed is built once, with every core
-  const std::string key = scenarios::bed_cache_key(bed_sc);
+  const std::string key = runs::bed_cache_key(bed_sc);
   auto it = beds_.find(key);
   if (it != beds_.end()) return it->second;
-  return beds_.emplace(key, scenarios::make_bed(bed_sc)).first->second;
+  return beds_.emplace(key, runs::make_bed(bed_sc)).first->second;
 }
 
 namespace {
@@ -113,7 +113,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& all_specs, bool 
         copy_keys(s, scs[todo[q].second], {"bed.", "effects."});
         s.set("run.threads=1");
         out[q] = *beds[todo[q].second];
-        scenarios::settle_under_effects(s, out[q]);
+        runs::settle_under_effects(s, out[q]);
       } catch (const std::exception& e) {
         err[q] = e.what();
       }
@@ -144,7 +144,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& all_specs, bool 
       if (!skeys[k].empty() && skeys[k][0] == '!') throw scenarios::InputError(skeys[k].substr(1));
       const bool settled = !skeys[k].empty();
       if (specs[k].command == "hammer") {
-        const auto r = scenarios::run_hammer(sc, *beds[k], scenarios::mole_tip(sc), {}, nullptr, settled);
+        const auto r = runs::run_hammer(sc, *beds[k], runs::mole_tip(sc), {}, nullptr, settled);
         if (!r.incomplete.empty()) throw scenarios::InputError("the model blew up: " + r.incomplete);
         for (std::size_t i = 0; i < r.t.size(); ++i) {
           tr.t.push_back(r.t[i] - r.t.front());
@@ -154,7 +154,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& all_specs, bool 
         for (const auto& s : r.strokes) tr.stroke_depth.push_back(s.depth);
         tr.wall_s = r.wall_s;
       } else {
-        const auto r = scenarios::run_impact(sc, *beds[k], scenarios::penetrator_body(sc), false, {}, nullptr, settled);
+        const auto r = runs::run_impact(sc, *beds[k], scenarios::penetrator_body(sc), false, {}, nullptr, settled);
         if (!r.incomplete.empty()) throw scenarios::InputError("the model blew up: " + r.incomplete);
         for (std::size_t i = 0; i < r.t.size(); ++i) tr.t.push_back(r.t[i] - r.t.front());
         tr.depth = r.depth;
@@ -177,7 +177,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& all_specs, bool 
     const auto bytes = nlohmann::json::to_cbor(j);
     return std::string(bytes.begin(), bytes.end());
   };
-  const std::vector<std::string> res = specs.empty() ? std::vector<std::string>() : scenarios::spread(specs.size(), task, workers_);
+  const std::vector<std::string> res = specs.empty() ? std::vector<std::string>() : parallel::spread(specs.size(), task, workers_);
   for (std::size_t k = 0; k < specs.size(); ++k) {
     const auto j = nlohmann::json::from_cbor(res[k]);
     Trace& tr = done_[spec_key(specs[k])];

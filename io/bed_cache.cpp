@@ -9,7 +9,7 @@
 
 #include "io/h5.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 namespace fs = std::filesystem;
 
@@ -94,4 +94,4 @@ std::string cache_file_for(const std::string& key) {
   return name.str();
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

@@ -7,7 +7,7 @@
 #include "granular/deposition.hpp"
 #include "granular/state.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 // $MOLESIM_CACHE, else $XDG_CACHE_HOME/molesim, else ~/.cache/molesim, else ./.molesim-cache.
 std::string cache_dir();
@@ -19,4 +19,4 @@ void save_bed(const std::string& path, const granular::BedState& s, const std::s
 // false when the file is missing, unreadable, of an older layout or of another key (then rebuild).
 bool load_bed(const std::string& path, const std::string& key, granular::BedState& s, granular::RelaxReport& rep);
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

@@ -18,7 +18,8 @@
 #include "granular/deposition.hpp"
 #include "scenarios/scenario.hpp"
 
-namespace molesim::scenarios::bedio {
+namespace molesim::io::bedio {
+using namespace molesim::scenarios;
 
 namespace {
 
@@ -559,4 +560,4 @@ void write_bed_file(const std::string& path, Format f, const granular::BedState&
   }
 }
 
-}  // namespace molesim::scenarios::bedio
+}  // namespace molesim::io::bedio

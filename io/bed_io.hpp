@@ -21,7 +21,7 @@
 
 #include "granular/state.hpp"
 
-namespace molesim::scenarios::bedio {
+namespace molesim::io::bedio {
 
 enum class Format { Lammps, Csv };
 
@@ -38,7 +38,7 @@ inline constexpr double kMaxWidth = 10.0;  // m, bed.width's upper bound
 inline constexpr double kMinRadius = 1e-9;  // m; radii up to half the box width
 inline constexpr double kMinMass = 1e-30, kMaxMass = 1e6;  // kg
 
-// Parsers.  Any defect throws InputError("NAME:LINE: what is wrong").  `default_width` bounds x for
+// Parsers.  Any defect throws scenarios::InputError("NAME:LINE: what is wrong").  `default_width` bounds x for
 // a CSV file that states no width (ignored for LAMMPS files, whose box is mandatory).
 FileBed parse_lammps(std::string_view text, const std::string& name, double inertia_factor);
 FileBed parse_csv(std::string_view text, const std::string& name, double inertia_factor, double default_width);
@@ -63,13 +63,13 @@ double lammps_density_for(double diameter, double mass);
 
 // ".csv" (any case) -> Csv, everything else -> Lammps.
 Format format_of(const std::string& path);
-Format parse_format(const std::string& name);  // "lammps" | "csv", else InputError
+Format parse_format(const std::string& name);  // "lammps" | "csv", else scenarios::InputError
 
 // Read a bed file for a scenario (bed.file): missing/unreadable files, malformed lines, discs outside
-// the box and a box width different from `width` (bed.width) all throw InputError naming the file.
+// the box and a box width different from `width` (bed.width) all throw scenarios::InputError naming the file.
 granular::BedState read_bed_file(const std::string& path, double width, double inertia_factor);
-// Write atomically (temporary name + rename).  Throws InputError if the file cannot be written.
+// Write atomically (temporary name + rename).  Throws scenarios::InputError if the file cannot be written.
 void write_bed_file(const std::string& path, Format f, const granular::BedState& s, double width,
                     const std::vector<ExtraSphere>& extra = {});
 
-}  // namespace molesim::scenarios::bedio
+}  // namespace molesim::io::bedio

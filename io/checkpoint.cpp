@@ -7,7 +7,8 @@
 
 namespace fs = std::filesystem;
 
-namespace molesim::scenarios {
+namespace molesim::io {
+using namespace molesim::scenarios;
 
 namespace {
 
@@ -123,7 +124,7 @@ void Archive::operator()(const std::string& name, std::vector<std::vector<std::u
   }
 }
 
-void io(Archive& a, granular::BedState& s) {
+void archive(Archive& a, granular::BedState& s) {
   a("n", s.n);
   a("n_bodies", s.n_bodies);
   a("t", s.t);
@@ -139,7 +140,7 @@ void io(Archive& a, granular::BedState& s) {
   a("surface_y", s.surface_y);
 }
 
-void io(Archive& a, granular::Simulation::Memory& m) {
+void archive(Archive& a, granular::Simulation::Memory& m) {
   Archive nl = a.sub("neighbours");
   nl("start", m.nl.start);
   nl("j", m.nl.j);
@@ -192,7 +193,7 @@ void io(Archive& a, granular::Simulation::Memory& m) {
   a("steps", m.steps);
 }
 
-void io(Archive& a, mole::MoleState& s) {
+void archive(Archive& a, mole::MoleState& s) {
   a("t", s.t);
   a("z_h", s.z_h);
   a("v_h", s.v_h);
@@ -214,7 +215,7 @@ void io(Archive& a, mole::MoleState& s) {
   a("n_return_impacts", s.n_return_impacts);
 }
 
-void io(Archive& a, Snapshot& s) {
+void archive(Archive& a, Snapshot& s) {
   a("t", s.t);
   a("x", s.x);
   a("y", s.y);
@@ -227,7 +228,7 @@ void io(Archive& a, Snapshot& s) {
   a("outline_y", s.outline_y);
 }
 
-void io(Archive& a, ImpactResult& r) {
+void archive(Archive& a, ImpactResult& r) {
   a("name", r.name);
   a("angle_deg", r.angle_deg);
   a("tip_length", r.tip_length);
@@ -251,10 +252,10 @@ void io(Archive& a, ImpactResult& r) {
   a("wall_s", r.wall_s);
   a("particles", r.particles);
   a("bottom", r.bottom);
-  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { io(e, s); });
+  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { archive(e, s); });
 }
 
-void io(Archive& a, HammerResult& r) {
+void archive(Archive& a, HammerResult& r) {
   a("name", r.name);
   a("angle_deg", r.angle_deg);
   a("initial_depth", r.initial_depth);
@@ -267,7 +268,7 @@ void io(Archive& a, HammerResult& r) {
   a("incomplete", r.incomplete);
   a("settled", r.settled);
   a("settle_time", r.settle_time);
-  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { io(e, s); });
+  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { archive(e, s); });
   a.list("strokes", r.strokes, [](Archive& e, StrokeRecord& s) {
     e("index", s.index);
     e("depth", s.depth);
@@ -296,7 +297,7 @@ void io(Archive& a, HammerResult& r) {
     a(name, *v);
 }
 
-void io(Archive& a, BedInfo& b) {
+void archive(Archive& a, BedInfo& b) {
   a("cache_file", b.cache_file);
   a("bed_file", b.bed_file);
   a("from_cache", b.from_cache);
@@ -370,9 +371,9 @@ std::unique_ptr<Checkpoints> Checkpoints::start(const std::string& dir, double e
   a("origin", mm.origin);
   a("threads", mm.threads);
   Archive bi = a.sub("bed_info");
-  io(bi, mm.bed_info);
+  archive(bi, mm.bed_info);
   Archive bed = a.sub("bed");
-  io(bed, mm.bed);
+  archive(bed, mm.bed);
   f.commit();
   return ck;
 }
@@ -401,9 +402,9 @@ std::unique_ptr<Checkpoints> Checkpoints::open(const std::string& dir) {
     a("origin", m.origin);
     a("threads", m.threads);
     Archive bi = a.sub("bed_info");
-    io(bi, m.bed_info);
+    archive(bi, m.bed_info);
     Archive bed = a.sub("bed");
-    io(bed, m.bed);
+    archive(bed, m.bed);
   } catch (const H5::Exception& e) {
     throw InputError("resume '" + dir + "': " + man + " cannot be read (" + e.getDetailMsg() + ")");
   }
@@ -423,4 +424,4 @@ void Checkpoints::finish() {
   fs::remove_all(dir_, ec);
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

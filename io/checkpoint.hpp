@@ -33,9 +33,9 @@
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
-// One HDF5 group, read or written by the same field list: io(Archive&, T&) describes T once.
+// One HDF5 group, read or written by the same field list: archive(Archive&, T&) describes T once.
 class Archive {
  public:
   Archive(H5::Group g, bool saving) : g_(std::move(g)), saving_(saving) {}
@@ -72,13 +72,13 @@ class Archive {
   bool saving_;
 };
 
-void io(Archive& a, granular::BedState& s);
-void io(Archive& a, granular::Simulation::Memory& m);
-void io(Archive& a, mole::MoleState& s);
-void io(Archive& a, Snapshot& s);
-void io(Archive& a, ImpactResult& r);
-void io(Archive& a, HammerResult& r);
-void io(Archive& a, BedInfo& b);
+void archive(Archive& a, granular::BedState& s);
+void archive(Archive& a, granular::Simulation::Memory& m);
+void archive(Archive& a, mole::MoleState& s);
+void archive(Archive& a, Snapshot& s);
+void archive(Archive& a, ImpactResult& r);
+void archive(Archive& a, HammerResult& r);
+void archive(Archive& a, BedInfo& b);
 
 // What a resumed run needs before its sub-runs: the manifest.
 struct Manifest {
@@ -116,7 +116,7 @@ class Checkpoints {
  public:
   // A new run in `dir` (every_s > 0): removes an earlier run's checkpoints and writes the manifest.
   static std::unique_ptr<Checkpoints> start(const std::string& dir, double every_s, const Manifest& m);
-  // Resume the run in `dir`: reads the manifest.  InputError (one line) if there is nothing to resume.
+  // Resume the run in `dir`: reads the manifest.  scenarios::InputError (one line) if there is nothing to resume.
   static std::unique_ptr<Checkpoints> open(const std::string& dir);
   const Manifest& manifest() const { return manifest_; }
   // Sub-run k (thread safe); keep_result: a study that needs the result of a finished sub-run.
@@ -138,4 +138,4 @@ inline Slot* slot_of(Checkpoints* ck, std::size_t k, bool keep_result = false) {
   return ck ? ck->slot(k, keep_result) : nullptr;
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

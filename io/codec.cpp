@@ -4,11 +4,11 @@
 
 // Every member must be listed: a member left out would silently be lost between ranks and the MPI run
 // would differ from the serial one.  The size checks make a new member a compile error here.
-static_assert(sizeof(molesim::scenarios::ImpactResult) == 376 && sizeof(molesim::scenarios::Snapshot) == 224,
+static_assert(sizeof(molesim::io::ImpactResult) == 376 && sizeof(molesim::io::Snapshot) == 224,
               "ImpactResult/Snapshot changed: list the new member in scenarios/codec.cpp, then update this size");
-static_assert(sizeof(molesim::scenarios::HammerResult) == 528 && sizeof(molesim::scenarios::StrokeRecord) == 152,
+static_assert(sizeof(molesim::io::HammerResult) == 528 && sizeof(molesim::io::StrokeRecord) == 152,
               "HammerResult/StrokeRecord changed: list the new member in scenarios/codec.cpp, then update this size");
-static_assert(sizeof(molesim::granular::BedState) == 248 && sizeof(molesim::scenarios::BedInfo) == 120 &&
+static_assert(sizeof(molesim::granular::BedState) == 248 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
               "BedState/BedInfo/RelaxReport changed: list the new member in scenarios/codec.cpp, then update this size");
 
@@ -19,7 +19,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(BedState, n, n_bodies, t, q, r, m, inv_m, inv
                                    body_force_ext, surface_y)
 }  // namespace molesim::granular
 
-namespace molesim::scenarios {
+namespace molesim::io {
+using namespace molesim::scenarios;
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(Snapshot, t, x, y, r, vx, vy, force, id, outline_x, outline_y)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ImpactResult, name, angle_deg, tip_length, surface_y, t, depth, velocity, force,
                                    tip_depth, probe_depth, probe_vy, final_depth, max_depth, stop_time, stopped,
@@ -31,9 +32,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(HammerResult, name, angle_deg, initial_depth,
                                    slice_fraction, settled, settle_time, particles, steps, wall_s, strokes, incomplete, t, z_h, z_c, z_s, v_h, v_c, v_s,
                                    a_h, a_c, a_s, f_bed, f_drive, f_brake, stroke, snapshots)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(BedInfo, cache_file, bed_file, from_cache, relax, build_wall_s)
-}  // namespace molesim::scenarios
+}  // namespace molesim::io
 
-namespace molesim::scenarios::codec {
+namespace molesim::io::codec {
 
 namespace {
 std::string to_bytes(const nlohmann::json& j) {
@@ -58,4 +59,4 @@ void decode(const std::string& bytes, granular::BedState& bed, BedInfo& info) {
   j.at("info").get_to(info);
 }
 
-}  // namespace molesim::scenarios::codec
+}  // namespace molesim::io::codec

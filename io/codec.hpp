@@ -11,7 +11,7 @@
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
-namespace molesim::scenarios::codec {
+namespace molesim::io::codec {
 
 std::string encode(const ImpactResult& r);
 ImpactResult decode_impact(const std::string& bytes);
@@ -20,4 +20,4 @@ HammerResult decode_hammer(const std::string& bytes);
 std::string encode(const granular::BedState& bed, const BedInfo& info);
 void decode(const std::string& bytes, granular::BedState& bed, BedInfo& info);
 
-}  // namespace molesim::scenarios::codec
+}  // namespace molesim::io::codec

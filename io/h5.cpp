@@ -10,7 +10,7 @@
 #include <fstream>
 #include <stdexcept>
 
-namespace molesim::scenarios::h5 {
+namespace molesim::io::h5 {
 
 H5::Group group(H5::Group& parent, const std::string& name) {
   if (parent.nameExists(name)) return parent.openGroup(name);
@@ -135,4 +135,4 @@ void remove_stale_temporaries(const std::string& dir) {
   }
 }
 
-}  // namespace molesim::scenarios::h5
+}  // namespace molesim::io::h5

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace molesim::scenarios::h5 {
+namespace molesim::io::h5 {
 
 H5::Group group(H5::Group& parent, const std::string& name);  // open or create
 void write(H5::Group& g, const std::string& name, const std::vector<double>& v);
@@ -39,4 +39,4 @@ void write_text_atomic(const std::string& path, const std::string& text);
 // Remove the temporaries ("<name>.tmp-<pid>") that killed processes left in `dir`.
 void remove_stale_temporaries(const std::string& dir);
 
-}  // namespace molesim::scenarios::h5
+}  // namespace molesim::io::h5

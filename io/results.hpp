@@ -8,7 +8,7 @@
 
 #include "granular/deposition.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 struct Snapshot {
   double t = 0.0;
@@ -88,4 +88,4 @@ struct BedInfo {
   double build_wall_s = 0.0;
 };
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

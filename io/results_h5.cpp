@@ -2,7 +2,7 @@
 
 #include "io/h5.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 void write_impact(H5::Group& g, const ImpactResult& r) {
   H5::Group tr = h5::group(g, "trajectory");
@@ -97,4 +97,4 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   if (!r.snapshots.empty()) write_snapshots(g, r.snapshots);
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

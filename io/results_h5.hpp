@@ -6,7 +6,7 @@
 
 #include "io/results.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 // g/trajectory/{t,depth,velocity,force,tip_depth}, g/probes, g/snapshots/<k>/..., attributes.
 void write_impact(H5::Group& g, const ImpactResult& r);
@@ -15,4 +15,4 @@ void write_hammer(H5::Group& g, const HammerResult& r);
 // g/snapshots/<k>/{x,y,r,vx,vy,force,id,outline_x,outline_y}, attribute t.
 void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps);
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

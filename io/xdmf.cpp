@@ -10,7 +10,7 @@
 
 #include "io/h5.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 namespace {
 
@@ -132,4 +132,4 @@ int write_xdmf(const std::string& h5_path, const std::string& xmf_path) {
   return static_cast<int>(series.size());
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

@@ -12,10 +12,10 @@
 // Xdmf3 readers of ParaView 5.11 read neither X_Y_Z geometry from HDF5 nor the JOIN function).
 #include <string>
 
-namespace molesim::scenarios {
+namespace molesim::io {
 
 // Scan the complete HDF5 file `h5_path` and write `xmf_path` (temporary name + rename).  Returns the
 // number of snapshot series described; writes nothing when the file holds none.
 int write_xdmf(const std::string& h5_path, const std::string& xmf_path);
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::io

@@ -17,7 +17,8 @@
 #include "granular/health.hpp"
 #include "scenarios/scenario.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::parallel {
+using namespace molesim::scenarios;
 
 namespace {
 
@@ -189,4 +190,4 @@ void spread_on_every_rank(const std::function<void()>& f) {
   raise(hdr[1], what);
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::parallel

@@ -11,13 +11,13 @@
 #include <string>
 #include <vector>
 
-namespace molesim::scenarios {
+namespace molesim::parallel {
 
 // Collective: every rank calls it with the same n.  task(i) runs on exactly one rank (static
 // round-robin i % size, deterministic); with local_workers > 1, the tasks of one rank run
 // concurrently on that many OpenMP threads (each task must then run its simulation with 1 thread).
 // Returns all n results, in order, on EVERY rank.  Without MPI (or 1 rank) it simply runs them.
-// An exception in a task is re-thrown on every rank (as InputError if it was one) - never a hang.
+// An exception in a task is re-thrown on every rank (as scenarios::InputError if it was one) - never a hang.
 // (A granular::BlowUp is re-thrown as a BlowUp too; anything else as std::runtime_error(what).)
 // When several tasks fail, the one with the lowest index is reported (the one a serial loop meets
 // first); after its first failure a rank skips its remaining tasks.
@@ -56,4 +56,4 @@ std::vector<R> spread_map(std::size_t n, Run run, Enc enc, Dec dec, int local_wo
   return out;
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::parallel

@@ -17,7 +17,9 @@
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
+using namespace molesim::scenarios;
+using namespace molesim::io;
 
 std::string bed_cache_key(const Scenario& sc) {
   // Everything that builds the bed: the builder's own version (a hash of its sources, compiler and
@@ -148,4 +150,4 @@ std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const
   return k;
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

@@ -10,7 +10,9 @@
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
+using namespace molesim::scenarios;
+using namespace molesim::io;
 
 namespace {
 double process_cpu_s() {
@@ -78,4 +80,4 @@ BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
   return r;
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

@@ -15,7 +15,7 @@
 #include "runs/progress.hpp"
 #include "scenarios/scenario.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
 
 struct BenchOptions {
   long particles = 15000;          // discs of the (unit) bed
@@ -46,9 +46,9 @@ struct BenchResult {
 // The bench's scenario: defaults + the bench's own settings + `sets` ("key=value", applied last; e.g.
 // bed.file, or material.damping=always and bed.bottom=standard for bench/compare_lammps).  The
 // projectile is placed as the impact runner places it (penetrator.x, .gap, .speed).
-Scenario bench_scenario(long particles, const std::string& integrator, int threads,
+scenarios::Scenario bench_scenario(long particles, const std::string& integrator, int threads,
                         const std::vector<std::string>& sets = {});
 
 BenchResult run_bench(const BenchOptions& o, const Progress& progress = {});
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

@@ -12,7 +12,9 @@
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
+using namespace molesim::scenarios;
+using namespace molesim::io;
 
 namespace {
 
@@ -56,7 +58,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
                         Slot* ck, bool bed_settled) {
   auto wall0 = std::chrono::steady_clock::now();
   HammerResult res;
-  if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { io(a, res); })) return res;
+  if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { archive(a, res); })) return res;
   res.name = tip.name();
   res.angle_deg = tip.kind == mole::TipKind::Cone ? tip.angle_deg : std::numeric_limits<double>::quiet_NaN();
   try {
@@ -118,16 +120,16 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   double y_ref = s.body(b)[granular::BY];  // z_c = 0 (the casing is held fixed while the grains settle)
   auto state_io = [&](Archive& a) {
     Archive st = a.sub("bed_state");
-    io(st, s);
+    archive(st, s);
     granular::Simulation::Memory mem;
     if (a.saving()) mem = sim.memory();
     Archive ma = a.sub("memory");
-    io(ma, mem);
+    archive(ma, mem);
     if (!a.saving()) sim.restore(std::move(mem));
     Archive ra = a.sub("result");
-    io(ra, res);
+    archive(ra, res);
     Archive mo = a.sub("mole");
-    io(mo, ms);
+    archive(mo, ms);
     a("depth_prev", depth_prev);
     a("step_count", step_count);
     a("next_stroke", st_next);
@@ -267,9 +269,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   res.mean_progress = res.strokes.empty() ? 0.0 : (res.final_depth - res.initial_depth) / static_cast<double>(res.strokes.size());
   res.steps = step_count;
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  if (ck) ck->save_result([&](Archive& a) { io(a, res); });
+  if (ck) ck->save_result([&](Archive& a) { archive(a, res); });
   return res;
 }
 
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

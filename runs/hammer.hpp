@@ -9,7 +9,7 @@
 #include "runs/impact.hpp"
 #include "scenarios/scenario.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
 
 
 // The bed for the mole (same cache as the impact beds).  A blow-up stops the run at once: the strokes
@@ -17,8 +17,8 @@ namespace molesim::scenarios {
 // With a checkpoint slot: continues from its state (or returns its stored result); checkpoints at
 // stroke boundaries when due (there CVODE restarts anyway, so the mole's state is the MoleState).
 // bed_settled: as for run_impact (the bed is already settled under the scenario's effects).
-HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
-                        const Progress& progress = {}, Slot* ck = nullptr, bool bed_settled = false);
-mole::TipSpec mole_tip(const Scenario& sc);
+io::HammerResult run_hammer(const scenarios::Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
+                        const Progress& progress = {}, io::Slot* ck = nullptr, bool bed_settled = false);
+mole::TipSpec mole_tip(const scenarios::Scenario& sc);
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

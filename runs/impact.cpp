@@ -11,7 +11,9 @@
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
+using namespace molesim::scenarios;
+using namespace molesim::io;
 
 Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
   const granular::BedState& s = sim.state();
@@ -49,7 +51,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
                         bool with_probes, const Progress& progress, Slot* ck, bool bed_settled) {
   auto wall0 = std::chrono::steady_clock::now();
   ImpactResult res;
-  if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { io(a, res); })) return res;
+  if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { archive(a, res); })) return res;
   res.name = body.name;
   res.particles = bed.n;
   res.angle_deg = std::numeric_limits<double>::quiet_NaN();
@@ -125,14 +127,14 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   // above is repeated on resume (it is cheap and deterministic); its results are then overwritten.
   auto state_io = [&](Archive& a) {
     Archive st = a.sub("bed_state");
-    io(st, s);
+    archive(st, s);
     granular::Simulation::Memory mem;
     if (a.saving()) mem = sim.memory();
     Archive ma = a.sub("memory");
-    io(ma, mem);
+    archive(ma, mem);
     if (!a.saving()) sim.restore(std::move(mem));
     Archive ra = a.sub("result");
-    io(ra, res);
+    archive(ra, res);
     a("probe_ids", probe_ids);
     a("k", k);
     a("next_snap", next_snap);
@@ -192,9 +194,9 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   res.max_depth = *std::max_element(res.depth.begin(), res.depth.end());
   res.steps = sim.steps();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  if (ck) ck->save_result([&](Archive& a) { io(a, res); });
+  if (ck) ck->save_result([&](Archive& a) { archive(a, res); });
   return res;
 }
 
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

@@ -12,23 +12,26 @@
 #include "runs/progress.hpp"
 #include "scenarios/scenario.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::io {
+class Slot;  // io/checkpoint.hpp
+}  // namespace molesim::io
+
+namespace molesim::runs {
 
 
 
-class Slot;  // scenarios/checkpoint.hpp
 
 // Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
 // A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
 // With a checkpoint slot: continues from its state (or returns its stored result) and checkpoints
-// when due.  A new member of ImpactResult must also go into io(ImpactResult) (checkpoint.cpp).
+// when due.  A new member of io::ImpactResult must also go into archive(Archive&, ImpactResult&) (io/checkpoint.cpp).
 // bed_settled: the caller has already settled `bed` under the scenario's effects (settle_under_effects),
 // e.g. once for many runs that share it; the runner then does not settle it again.
-ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
-                        bool with_probes, const Progress& progress = {}, Slot* ck = nullptr, bool bed_settled = false);
+io::ImpactResult run_impact(const scenarios::Scenario& sc, granular::BedState bed, const granular::Body& body,
+                        bool with_probes, const Progress& progress = {}, io::Slot* ck = nullptr, bool bed_settled = false);
 
 
 // The bed and the outline of body `body` now (also used by the hammering runner).
-Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body);
+io::Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body);
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

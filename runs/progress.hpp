@@ -6,7 +6,7 @@
 #include <mutex>
 #include <vector>
 
-namespace molesim::scenarios {
+namespace molesim::runs {
 
 using Progress = std::function<void(double done, double total, long steps)>;
 
@@ -41,4 +41,4 @@ class ConcurrentProgress {
   std::vector<long> steps_;
 };
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

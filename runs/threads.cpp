@@ -4,7 +4,8 @@
 
 #include <algorithm>
 
-namespace molesim::scenarios {
+namespace molesim::runs {
+using namespace molesim::scenarios;
 
 void set_default_threads(int n) {
   if (n > 0) omp_set_num_threads(n);
@@ -26,4 +27,4 @@ Scenario study_run(const Scenario& sc) {
   return one;
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

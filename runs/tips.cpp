@@ -10,7 +10,10 @@
 #include "scenarios/setup.hpp"
 #include "parallel/spread.hpp"
 
-namespace molesim::scenarios {
+namespace molesim::runs {
+using namespace molesim::scenarios;
+using namespace molesim::io;
+using namespace molesim::parallel;
 
 std::vector<std::pair<std::string, double>> tip_list(const Scenario& sc) {
   std::vector<std::pair<std::string, double>> out;
@@ -135,4 +138,4 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
   return out;
 }
 
-}  // namespace molesim::scenarios
+}  // namespace molesim::runs

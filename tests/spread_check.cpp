@@ -20,6 +20,9 @@
 #include "parallel/spread.hpp"
 
 using namespace molesim::scenarios;
+using namespace molesim::io;
+using namespace molesim::runs;
+using namespace molesim::parallel;
 
 namespace {
 int failures = 0;

@@ -21,7 +21,7 @@
 #include "scenarios/scenario.hpp"
 #include "tests/fuzz/bed_oracle.hpp"
 
-namespace bedio = molesim::scenarios::bedio;
+namespace bedio = molesim::io::bedio;
 using molesim::granular::BedState;
 using molesim::scenarios::InputError;
 

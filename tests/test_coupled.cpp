@@ -21,6 +21,8 @@
 #include "scenarios/setup.hpp"
 
 using namespace molesim::scenarios;
+using namespace molesim::io;
+using namespace molesim::runs;
 
 namespace {
 

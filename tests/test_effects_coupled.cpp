@@ -17,6 +17,8 @@
 #include "scenarios/setup.hpp"
 
 using namespace molesim::scenarios;
+using namespace molesim::io;
+using namespace molesim::runs;
 using namespace molesim;
 
 namespace {

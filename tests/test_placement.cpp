@@ -1,4 +1,4 @@
-// Where a penetrator starts (scenarios::place_body, key penetrator.gap_from): its lowest point `gap`
+// Where a penetrator starts (runs::place_body, key penetrator.gap_from): its lowest point `gap`
 // above the highest grain under it (the paper's placement), or `gap` above the local mean free surface
 // (a lab's release height, so that the depth record starts at -gap in every packing), lifted 10 um clear
 // of a grain that reaches higher.  Geometry only: the expected heights are recomputed here from the
@@ -41,7 +41,7 @@ double highest_grain(const granular::BedState& s, double width, double x0, doubl
 
 TEST_CASE("Placement: the gap is measured from the highest grain or from the mean free surface", "[scenarios]") {
   const scenarios::Scenario sc = scenarios::Scenario::from_string(kBed, {}, "test");
-  const granular::BedState bed = scenarios::make_bed(sc);
+  const granular::BedState bed = runs::make_bed(sc);
   const granular::BedModel m = scenarios::bed_model(sc);
   const granular::Body body = scenarios::penetrator_body(sc);
   const double R = 0.004, x0 = 0.5 * m.width, gap = 2e-3;
@@ -52,7 +52,7 @@ TEST_CASE("Placement: the gap is measured from the highest grain or from the mea
 
   granular::BedState a = bed;
   double sa = 0.0;
-  const std::size_t ka = scenarios::place_body(a, m, body, 0.5, gap, 1.5, &sa, false);
+  const std::size_t ka = runs::place_body(a, m, body, 0.5, gap, 1.5, &sa, false);
   CHECK(a.body(ka)[granular::BY] - R == Approx(top + gap).margin(1e-12));
   CHECK(a.body(ka)[granular::BX] == Approx(x0).margin(1e-15));
   CHECK(a.body(ka)[granular::BVY] == -1.5);
@@ -60,7 +60,7 @@ TEST_CASE("Placement: the gap is measured from the highest grain or from the mea
 
   granular::BedState b = bed;
   double sb = 0.0;
-  const std::size_t kb = scenarios::place_body(b, m, body, 0.5, gap, 1.5, &sb, true);
+  const std::size_t kb = runs::place_body(b, m, body, 0.5, gap, 1.5, &sb, true);
   CHECK(sb == Approx(surf).margin(1e-15));
   // the depth record (surface - lowest point) starts at -gap exactly
   CHECK(sb - (b.body(kb)[granular::BY] - R) == Approx(-gap).margin(1e-12));
@@ -69,7 +69,7 @@ TEST_CASE("Placement: the gap is measured from the highest grain or from the mea
   granular::BedState c = bed;
   double sc2 = 0.0;
   const double small = std::max(0.0, top - surf - 1e-4);
-  const std::size_t kc = scenarios::place_body(c, m, body, 0.5, small, 1.5, &sc2, true);
+  const std::size_t kc = runs::place_body(c, m, body, 0.5, small, 1.5, &sc2, true);
   CHECK(c.body(kc)[granular::BY] - R == Approx(std::max(surf + small, top + 1e-5)).margin(1e-12));
   CHECK(c.body(kc)[granular::BY] - R > top);
 }

@@ -15,6 +15,8 @@
 #include "runs/tips.hpp"
 
 using namespace molesim::scenarios;
+using namespace molesim::io;
+using namespace molesim::runs;
 
 namespace {
 

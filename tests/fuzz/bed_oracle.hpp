@@ -27,7 +27,7 @@ inline bool same_bed(const granular::BedState& a, const granular::BedState& b, b
 
 // true: the importer behaved; false: a violated property (the fuzz target aborts on it).
 inline bool bed_input_ok(std::string_view text, bool csv) {
-  namespace bedio = scenarios::bedio;
+  namespace bedio = io::bedio;
   bedio::FileBed fb;
   try {
     fb = csv ? bedio::parse_csv(text, "fuzz.csv", 0.5, 0.25) : bedio::parse_lammps(text, "fuzz.data", 0.5);
