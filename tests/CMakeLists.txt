@@ -64,7 +64,7 @@ endforeach()
 set_tests_properties(spread_serial mpi_spread mpi_tips mpi_hammer mpi_input PROPERTIES
   LABELS mpi TIMEOUT 180 SKIP_RETURN_CODE 77 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 
-# The bed cache (scenarios/setup.cpp): a built and a cached bed give identical results; the key
+# The bed cache (runs/bed.cpp, io/bed_cache.cpp): a built and a cached bed give identical results; the key
 # covers the relaxation's thread count.  Runs in its own private cache folder.
 add_test(NAME bed_cache_built_equals_cached COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cache_compare.sh
          $<TARGET_FILE:molesim> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/bed_cache)
