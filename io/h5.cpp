@@ -39,6 +39,16 @@ void write2d(H5::Group& g, const std::string& name, const std::vector<double>& v
   if (!v.empty()) ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
 }
 
+void write_xy0(H5::Group& g, const std::string& name, const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) throw std::logic_error("write_xy0: size mismatch for " + name);
+  std::vector<double> v(3 * a.size(), 0.0);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    v[3 * i] = a[i];
+    v[3 * i + 1] = b[i];
+  }
+  write2d(g, name, v, a.size(), 3);
+}
+
 void attr(H5::H5Object& o, const std::string& name, const std::string& v) {
   H5::StrType st(H5::PredType::C_S1, H5T_VARIABLE);
   H5::Attribute a = o.createAttribute(name, st, H5::DataSpace(H5S_SCALAR));

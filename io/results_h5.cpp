@@ -1,5 +1,7 @@
 #include "io/results_h5.hpp"
 
+#include <numeric>
+
 #include "io/h5.hpp"
 
 namespace molesim::io {
@@ -43,6 +45,16 @@ void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps) {
     h5::write(one, "id", s.id);
     h5::write(one, "outline_x", s.outline_x);
     h5::write(one, "outline_y", s.outline_y);
+    // The same data once more, in the shapes every XDMF reader of ParaView takes as they are
+    // (io/xdmf.hpp): the Xdmf3 readers (ParaView's default for .xmf) read neither the JOIN
+    // function nor X_Y_Z geometry that would build (x, y, 0) from the columns above, and make no cells
+    // for a Polyvertex topology without connectivity.  Added after the columns, which stay as they were.
+    h5::write_xy0(one, "xyz", s.x, s.y);
+    h5::write_xy0(one, "vxyz", s.vx, s.vy);
+    h5::write_xy0(one, "outline_xyz", s.outline_x, s.outline_y);
+    std::vector<int> cells(s.x.size());
+    std::iota(cells.begin(), cells.end(), 0);
+    h5::write(one, "vertex_cells", cells);
   }
 }
 

@@ -12,7 +12,8 @@ namespace molesim::io {
 void write_impact(H5::Group& g, const ImpactResult& r);
 // g/strokes, g/ledger, g/series, g/snapshots.
 void write_hammer(H5::Group& g, const HammerResult& r);
-// g/snapshots/<k>/{x,y,r,vx,vy,force,id,outline_x,outline_y}, attribute t.
+// g/snapshots/<k>/{x,y,r,vx,vy,force,id,outline_x,outline_y} and, for ParaView's readers, the same as
+// {xyz,vxyz,outline_xyz} (n x 3, z = 0) and vertex_cells (0..n-1); attribute t (docs/hdf5.md).
 void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps);
 
 }  // namespace molesim::io

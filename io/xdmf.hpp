@@ -7,9 +7,13 @@
 //   discs       the disc centres as points (Polyvertex, z = 0) with point attributes
 //               radius (m), velocity (vector vx, vy, 0; m/s) and contact_force (|F|, N), and id;
 //   penetrator  the penetrator's or casing's outline as one polygon.
-// The descriptor only points into results.h5 (no data copied): XDMF 2 with JOIN functions to make
-// (x, y, 0) from the stored x and y.  Read it with ParaView's "XDMF Reader" (the Xdmf 2 reader; the
-// Xdmf3 readers of ParaView 5.11 read neither X_Y_Z geometry from HDF5 nor the JOIN function).
+// The descriptor only points into results.h5 (no data copied), with plain HDF DataItems that every XDMF
+// reader of ParaView 5.11 takes as they are: the legacy "XDMF Reader" and the Xdmf3 readers, Xdmf3ReaderS
+// (the one File > Open picks for .xmf) and Xdmf3ReaderT.  Coordinates and velocities come from the
+// snapshots' (n, 3) datasets xyz / vxyz / outline_xyz (z = 0), the vertex cells from vertex_cells.
+// Earlier descriptors made (x, y, 0) from the x and y columns with XDMF 2 JOIN functions, which only the
+// legacy reader evaluates: the Xdmf3 readers skipped them ("Skipping unrecognized array type") and showed
+// an empty scene.  tests/viz/pv_check_xdmf.py checks all three readers against the HDF5 data.
 #include <string>
 
 namespace molesim::io {

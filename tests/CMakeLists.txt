@@ -38,10 +38,11 @@ molesim_test(test_health SOURCES test_health.cpp LABEL granular)
 molesim_test(test_run_output SOURCES test_run_output.cpp LABEL viz)
 molesim_test(test_placement SOURCES test_placement.cpp LABEL granular)
 
-# ParaView's own reader on molesim's XDMF descriptors (needs pvpython: Debian paraview + python3-paraview)
-add_test(NAME "XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored"
+# ParaView's own readers (the default one, the legacy XDMF Reader, the Xdmf3 ones) on molesim's XDMF
+# descriptors (needs pvpython: Debian paraview + python3-paraview)
+add_test(NAME "XDMF: ParaView's readers open impact, tip-study and hammer snapshots as stored"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viz/xdmf_paraview.sh $<TARGET_FILE:molesim>)
-set_tests_properties("XDMF: ParaView's reader opens impact, tip-study and hammer snapshots as stored" PROPERTIES
+set_tests_properties("XDMF: ParaView's readers open impact, tip-study and hammer snapshots as stored" PROPERTIES
                      LABELS viz SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 molesim_test(test_bed_io SOURCES test_bed_io.cpp LABEL granular)
 molesim_test(test_resume SOURCES test_resume.cpp LABEL resume sanitize)

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# CTest: a tiny impact, a two-tip study and two hammer strokes written by molesim, opened with ParaView's XDMF reader
-# (pvpython, reader only: no rendering, so no X display is needed).  Skips (code 77) without pvpython.
+# CTest: a tiny impact, a two-tip study and two hammer strokes written by molesim, opened with each of ParaView's
+# XDMF readers: the default one (File > Open / OpenDataFile), the legacy XDMF Reader and the Xdmf3 readers
+# (pv_check_xdmf.py; pvpython, readers only: no rendering, so no X display is needed).  All three runs (impact,
+# tips, hammer) are checked, then the test fails if any failed.  Skips (code 77) without pvpython.
 set -euo pipefail
 molesim="$1"; here="$(cd "$(dirname "$0")" && pwd)"
 command -v pvpython >/dev/null || { echo "pvpython not found (Debian: apt-get install paraview python3-paraview): skipped"; exit 77; }
@@ -31,6 +33,9 @@ TOML
 "$molesim" hammer "$d/tiny.toml" --quiet --set mole.initial_depth=0.02 --set mole.diameter=0.02 --set hammer.strokes=2 \
   --set hammer.stroke_max_time=0.03 --out "$d/hammer"
 export OMPI_MCA_plm=isolated OMPI_MCA_btl_vader_single_copy_mechanism=none
-pvpython "$here/pv_check_xdmf.py" "$d/impact" 1
-pvpython "$here/pv_check_xdmf.py" "$d/tips" 2
-pvpython "$here/pv_check_xdmf.py" "$d/hammer" 1
+failed=()
+for run in impact:1 tips:2 hammer:1; do
+  echo "== ${run%%:*}"
+  pvpython "$here/pv_check_xdmf.py" "$d/${run%%:*}" "${run##*:}" || failed+=("${run%%:*}")
+done
+[ ${#failed[@]} -eq 0 ] || { echo "FAILED: ParaView does not read the snapshots of: ${failed[*]}"; exit 1; }
