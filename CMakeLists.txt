@@ -20,7 +20,7 @@ find_package(Boost 1.74 REQUIRED CONFIG)
 find_package(SUNDIALS 6.4 REQUIRED CONFIG COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
 find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(OpenMP REQUIRED)
-# MPI spreads independent runs over ranks (scenarios/spread.cpp); only the C API is used.
+# MPI spreads independent runs over ranks (parallel/spread.cpp); only the C API is used.
 find_package(MPI REQUIRED COMPONENTS C)
 find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)

@@ -3,7 +3,7 @@
 // stderr and exit code 2.
 //
 // Under mpirun/srun the independent runs of a command (tips, per-tip hammer runs) are spread over the
-// ranks (scenarios/spread.hpp, docs/parallel.md); rank 0 alone prints and writes the output.
+// ranks (parallel/spread.hpp, docs/parallel.md); rank 0 alone prints and writes the output.
 #include <CLI/CLI.hpp>
 #include <H5Cpp.h>
 #include <mpi.h>
@@ -699,7 +699,7 @@ int cmd_diagnose(const DiagOpts& o) {
 }
 
 // molesim export-bed: the scenario's initial bed (built, cached or read from bed.file) as a LAMMPS data
-// file or CSV (scenarios/bed_io.hpp, docs/interchange.md), written atomically.
+// file or CSV (io/bed_io.hpp, docs/interchange.md), written atomically.
 struct ExportOpts {
   std::string scenario;
   bool bench = false;
@@ -761,7 +761,7 @@ struct MpiSession {
   MpiSession(int& argc, char**& argv) {
     if (!launched_under_mpi()) return;
     int provided = 0;
-    // FUNNELED: OpenMP threads run physics, only the main thread calls MPI (scenarios/spread.cpp)
+    // FUNNELED: OpenMP threads run physics, only the main thread calls MPI (parallel/spread.cpp)
     MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
     on = true;
   }

@@ -135,7 +135,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& all_specs, bool 
   const auto wall0 = std::chrono::steady_clock::now();
   // One task per run, spread over MPI ranks (mpirun -np K molesim diagnose ...) and, in a rank, over
   // `workers` threads; each simulation on one thread, so the result does not depend on either
-  // (scenarios/spread.hpp).  A trace travels as CBOR.
+  // (parallel/spread.hpp).  A trace travels as CBOR.
   auto task = [&](std::size_t k) -> std::string {
     nlohmann::json j;
     try {

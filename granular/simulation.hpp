@@ -63,7 +63,7 @@ class Simulation {
   // The simulation's memory from one step to the next besides BedState: the neighbour list (its pair
   // order fixes the order of the force sums), the force work arrays, Verlet's derivative of the last
   // evaluation (taken with the half-step velocities, so it cannot be recomputed from the state) and
-  // the counters.  A checkpoint stores it with the BedState (scenarios/checkpoint.cpp) so that a
+  // the counters.  A checkpoint stores it with the BedState (io/checkpoint.cpp) so that a
   // resumed run continues bit for bit.  A new member that carries state across steps belongs here.
   struct Memory {
     NeighborList nl;

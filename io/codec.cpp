@@ -5,12 +5,12 @@
 // Every member must be listed: a member left out would silently be lost between ranks and the MPI run
 // would differ from the serial one.  The size checks make a new member a compile error here.
 static_assert(sizeof(molesim::io::ImpactResult) == 376 && sizeof(molesim::io::Snapshot) == 224,
-              "ImpactResult/Snapshot changed: list the new member in scenarios/codec.cpp, then update this size");
+              "ImpactResult/Snapshot changed: list the new member in io/codec.cpp, then update this size");
 static_assert(sizeof(molesim::io::HammerResult) == 528 && sizeof(molesim::io::StrokeRecord) == 152,
-              "HammerResult/StrokeRecord changed: list the new member in scenarios/codec.cpp, then update this size");
+              "HammerResult/StrokeRecord changed: list the new member in io/codec.cpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 248 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
-              "BedState/BedInfo/RelaxReport changed: list the new member in scenarios/codec.cpp, then update this size");
+              "BedState/BedInfo/RelaxReport changed: list the new member in io/codec.cpp, then update this size");
 
 namespace molesim::granular {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(Vec2, x, y)

@@ -1,6 +1,6 @@
 #pragma once
 // Exact byte serialisation of the run results and of the relaxed bed, for shipping them between MPI
-// ranks (scenarios/spread.hpp).  CBOR (nlohmann-json): every double is stored in a binary format
+// ranks (parallel/spread.hpp).  CBOR (nlohmann-json): every double is stored in a binary format
 // that round-trips bit for bit, so a result rebuilt on rank 0 is the result computed on its rank.
 #include <string>
 

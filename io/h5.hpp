@@ -14,7 +14,7 @@ void write(H5::Group& g, const std::string& name, const std::vector<double>& v);
 void write(H5::Group& g, const std::string& name, const std::vector<int>& v);
 void write2d(H5::Group& g, const std::string& name, const std::vector<double>& v, std::size_t rows, std::size_t cols);
 // (n, 3) rows (a[i], b[i], 0): planar points or vectors as the 3-vectors readers such as ParaView's Xdmf3
-// readers take straight from the file (scenarios/xdmf.hpp).  a and b must have the same length.
+// readers take straight from the file (io/xdmf.hpp).  a and b must have the same length.
 void write_xy0(H5::Group& g, const std::string& name, const std::vector<double>& a, const std::vector<double>& b);
 void attr(H5::H5Object& o, const std::string& name, const std::string& v);
 void attr(H5::H5Object& o, const std::string& name, double v);

@@ -118,7 +118,7 @@ int write_xdmf(const std::string& h5_path, const std::string& xmf_path) {
   std::ostringstream x;
   x << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
     << "<!-- molesim bed snapshots of " << std::filesystem::path(h5_path).filename().string()
-    << " (scenarios/xdmf.hpp); open with ParaView's File > Open (any of its XDMF readers) -->\n"
+    << " (io/xdmf.hpp); open with ParaView's File > Open (any of its XDMF readers) -->\n"
     << "<Xdmf Version=\"2.0\">\n<Domain>\n";
   for (const Series& s : series) {
     const std::string name = s.name.empty() ? (command.empty() ? "run" : command) : s.name;

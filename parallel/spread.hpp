@@ -5,7 +5,7 @@
 // same run.threads (see docs/parallel.md).  MPI is used only when app/main.cpp initialised it (the
 // process was started by mpirun/srun); otherwise everything here runs the tasks in this process.
 //
-// Results travel as byte strings: the caller serialises (scenarios/codec.hpp for the run results).
+// Results travel as byte strings: the caller serialises (io/codec.hpp for the run results).
 #include <cstddef>
 #include <functional>
 #include <string>

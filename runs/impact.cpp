@@ -123,7 +123,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   };
   record();
   long k = 0;
-  // Checkpoint: everything the loop below continues from (scenarios/checkpoint.hpp).  The set-up
+  // Checkpoint: everything the loop below continues from (io/checkpoint.hpp).  The set-up
   // above is repeated on resume (it is cheap and deterministic); its results are then overwritten.
   auto state_io = [&](Archive& a) {
     Archive st = a.sub("bed_state");

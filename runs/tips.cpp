@@ -51,7 +51,7 @@ double late_rms(const ImpactResult& r, double t0) {
 TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Progress& progress, Checkpoints* ck) {
   TipsResult out;
   // Every run of the study (the tips, then the wall contrast's two bottoms) is independent: one
-  // spread() task each, over the MPI ranks if any (scenarios/spread.hpp), rebuilt here in order.
+  // spread() task each, over the MPI ranks if any (parallel/spread.hpp), rebuilt here in order.
   // All runs are computed; a blow-up's serial semantics (stop there, keep the runs before it) are
   // applied to the results below, so the output is that of the serial loop.
   const auto list = tip_list(sc);

@@ -48,7 +48,7 @@ molesim_test(test_bed_io SOURCES test_bed_io.cpp LABEL granular)
 molesim_test(test_resume SOURCES test_resume.cpp LABEL resume sanitize)
 molesim_test(test_bad_scenarios SOURCES test_bad_scenarios.cpp LABEL scenario sanitize)
 
-# MPI (scenarios/spread.hpp): the API on 1 rank and on 2, and serial vs `mpirun -np 2` runs of the
+# MPI (parallel/spread.hpp): the API on 1 rank and on 2, and serial vs `mpirun -np 2` runs of the
 # tip study and of hammer.compare_tips, compared bit for bit.  Skipped only if mpirun is missing.
 add_executable(spread_check spread_check.cpp)
 target_link_libraries(spread_check PRIVATE molesim_runs)

@@ -1,7 +1,7 @@
-// scenarios/spread.hpp on however many ranks it is started with (ctest runs it plain and under
+// parallel/spread.hpp on however many ranks it is started with (ctest runs it plain and under
 // `mpirun -np 2`): the static round-robin assignment, results in order on every rank, local OpenMP
 // workers, errors re-thrown on every rank with their type (never a hang: ctest's timeout), and the
-// exact CBOR round trip of the results shipped between ranks (scenarios/codec.hpp).
+// exact CBOR round trip of the results shipped between ranks (io/codec.hpp).
 // A plain program, not Catch2: it must call MPI_Init itself, like app/main.cpp.
 #include <mpi.h>
 

@@ -1,4 +1,4 @@
-// Bed interchange (scenarios/bed_io.hpp): LAMMPS data files (atom_style sphere, 2D) and CSV.
+// Bed interchange (io/bed_io.hpp): LAMMPS data files (atom_style sphere, 2D) and CSV.
 // Round trips must reproduce the state bit for bit (the writers print the shortest exact decimal
 // form, and the LAMMPS density is chosen so that read_data's mass is ours); every malformed input
 // must give one InputError naming the file, the line and the defect; the molesim binary turns it

@@ -1,4 +1,4 @@
-// Coupled bed + mole runs (scenarios/hammer.hpp, coupling/mole_coupler.hpp) on a SMALL bed.
+// Coupled bed + mole runs (runs/hammer.hpp, coupling/mole_coupler.hpp) on a SMALL bed.
 // The mole alone is tested in test_three_mass.cpp; here only what needs the grains.
 //
 // ctest runs every TEST_CASE in its own process, so "one bed per file" means one bed per process:

@@ -1,4 +1,4 @@
-// Candidate effects that act on the mole (scenarios/setup.cpp mole_params, scenarios/hammer.cpp):
+// Candidate effects that act on the mole (scenarios/setup.cpp mole_params, runs/hammer.cpp):
 // hammer_restitution in the three-mass model alone, tether_drag and hull_friction in a hammering run
 // on a small bed (one bed per process, as in test_coupled.cpp).
 #include <catch2/catch.hpp>

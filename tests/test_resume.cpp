@@ -1,4 +1,4 @@
-// Checkpoints and `molesim resume` (scenarios/checkpoint.hpp): a run killed with SIGKILL after a
+// Checkpoints and `molesim resume` (io/checkpoint.hpp): a run killed with SIGKILL after a
 // checkpoint and resumed ends with results.h5 arrays IDENTICAL, byte for byte, to an uninterrupted
 // run at the same thread count (2), whose checkpoints are off - so this also shows that checkpoints do
 // not perturb a run.  And: resuming a finished run, or a directory without checkpoint, is one line on

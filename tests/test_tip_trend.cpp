@@ -1,5 +1,5 @@
 // The tip study's headline trend (paper Sec. 4, Figs. 9-10) on a small, fast bed: sharper cones go
-// deeper.  Three cones (120, 60, 30 deg) impact copies of ONE relaxed bed (scenarios/tips.hpp).
+// deeper.  Three cones (120, 60, 30 deg) impact copies of ONE relaxed bed (runs/tips.hpp).
 #include <catch2/catch.hpp>
 #include <omp.h>
 

@@ -38,7 +38,7 @@ molesim_fuzzer(fuzz_scenario INPUTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions_scen
 # the bed importers, one fuzzer per format (their regressions are replayed by tests/test_bed_io.cpp)
 if(MOLESIM_FUZZ)
   foreach(fmt lammps csv)
-    add_executable(fuzz_bed_${fmt} fuzz_bed_import.cpp ${PROJECT_SOURCE_DIR}/scenarios/bed_io.cpp)
+    add_executable(fuzz_bed_${fmt} fuzz_bed_import.cpp ${PROJECT_SOURCE_DIR}/io/bed_io.cpp)
     target_include_directories(fuzz_bed_${fmt} PRIVATE ${PROJECT_SOURCE_DIR})
     target_link_libraries(fuzz_bed_${fmt} PRIVATE molesim_granular)
     target_compile_options(fuzz_bed_${fmt} PRIVATE -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g)

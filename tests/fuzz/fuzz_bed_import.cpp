@@ -1,4 +1,4 @@
-// libFuzzer target for the bed importers (scenarios/bed_io.hpp); built twice, for LAMMPS data files
+// libFuzzer target for the bed importers (io/bed_io.hpp); built twice, for LAMMPS data files
 // and (with MOLESIM_FUZZ_CSV) for CSV.  The property checked is bed_oracle.hpp's; a violation
 // aborts, which libFuzzer reports as a crash.  How to run, and what it found: docs/interchange.md.
 #include <cstddef>
