@@ -1,7 +1,7 @@
 #pragma once
 // Switchable physics "effects" (LAMMPS-style units selected by name in the scenario file under
 // [effects.<name>]).  Each is off by default, as in the reference paper, and tested on its own
-// (tests/test_effects.cpp).  The sim-to-real diagnosis switches them on one at a time.
+// (tests/granular/test_effects.cpp).  The sim-to-real diagnosis switches them on one at a time.
 // Effects that live outside the granular contact law: reflecting_bottom (BottomWall::kind and
 // k_factor), hull_friction (Body::edge_mu / circle_mu), tether_drag (Body::drag_force) and
 // hammer_restitution (mole::MoleParams::e_hammer), all set in scenarios/setup.cpp.

@@ -13,7 +13,7 @@
 // snapshots' (n, 3) datasets xyz / vxyz / outline_xyz (z = 0), the vertex cells from vertex_cells.
 // Earlier descriptors made (x, y, 0) from the x and y columns with XDMF 2 JOIN functions, which only the
 // legacy reader evaluates: the Xdmf3 readers skipped them ("Skipping unrecognized array type") and showed
-// an empty scene.  tests/viz/pv_check_xdmf.py checks all three readers against the HDF5 data.
+// an empty scene.  tests/app/viz/pv_check_xdmf.py checks all three readers against the HDF5 data.
 #include <string>
 
 namespace molesim::io {

@@ -33,9 +33,9 @@ endfunction()
 
 file(GLOB _shipped_scenarios ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
 molesim_fuzzer(fuzz_scenario INPUTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions_scenario
-               ${PROJECT_SOURCE_DIR}/tests/bad_scenarios ${_shipped_scenarios})
+               ${PROJECT_SOURCE_DIR}/tests/app/bad_scenarios ${_shipped_scenarios})
 
-# the bed importers, one fuzzer per format (their regressions are replayed by tests/test_bed_io.cpp)
+# the bed importers, one fuzzer per format (their regressions are replayed by tests/io/test_bed_io.cpp)
 if(MOLESIM_FUZZ)
   foreach(fmt lammps csv)
     add_executable(fuzz_bed_${fmt} fuzz_bed_import.cpp ${PROJECT_SOURCE_DIR}/io/bed_io.cpp)

@@ -26,7 +26,7 @@ compare() {  # serial vs MPI: HDF5 bit for bit (h5diff without tolerance compare
   # serial run may have built it, the MPI run then reads it from the cache)
   /usr/bin/python3 -c 'import json, sys; a, b = (json.load(open(p))["mpi_ranks"] for p in sys.argv[1:3]); assert (a, b) == (1, 2), (a, b)' \
     "$work/serial/summary.json" "$work/mpi/summary.json" || fail "mpi_ranks"
-  /usr/bin/python3 "$src/tests/compare_summaries.py" "$work/serial/summary.json" "$work/mpi/summary.json" \
+  /usr/bin/python3 "$src/tests/app/compare_summaries.py" "$work/serial/summary.json" "$work/mpi/summary.json" \
     mpi_ranks "${WALL_FIELDS[@]}" bed_from_cache || fail "summary.json differ"
   # only rank 0 writes: the same files as the serial run, no stray temporaries from other ranks
   [ "$(ls "$work/mpi")" = "$(ls "$work/serial")" ] || fail "files differ: $(ls "$work/mpi") vs $(ls "$work/serial")"

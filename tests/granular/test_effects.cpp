@@ -55,13 +55,8 @@ TEST_CASE("rotation effect off (the paper's default): no spin, the disc slides t
 
 #include "granular/deposition.hpp"
 #include "granular/effect_hertz.hpp"
-#include "runs/bed.hpp"
-#include "runs/threads.hpp"
-#include "scenarios/setup.hpp"
 
 namespace {
-using molesim::scenarios::Scenario;
-
 // Surface gap of discs 0 and 1 (by original id) in a two-disc state.
 double pair_gap(const BedState& s) {
   const std::size_t a = idx(s, 0), b = idx(s, 1);
@@ -263,97 +258,4 @@ TEST_CASE("overburden effect: the bottom reaction rises by load x width", "[gran
     CHECK(s.y()[i] + s.r[i] > s.surface_y - 4.0 * kLarge.radius);
   }
   CHECK(total == Approx(3.0 * dp.width).epsilon(1e-12));
-}
-
-TEST_CASE("tether drag effect: a penetrator in free space decelerates at F/m and stops without chatter", "[granular][effects]") {
-  BedModel m = free_space_model();
-  Scenario sc = Scenario::defaults();
-  sc.set("penetrator.shape=\"disc\"");
-  sc.set("penetrator.mass=0.1");
-  sc.set("effects.tether_drag.enabled=true");
-  Body b = molesim::scenarios::penetrator_body(sc);
-  REQUIRE(b.drag_force == 0.5);
-  b.gravity = false;
-  BedState s = make_state({{kSmall, 0.01, 0.0005, 0.0, 0.0}});  // one disc far away, at rest on the wall
-  const std::size_t k = s.add_body();
-  s.body(k)[BX] = 0.05;
-  s.body(k)[BY] = 1.0;
-  s.body(k)[BVY] = -1.0;
-  Simulation sim(m, {b}, s, Integrator::RK4, 1e-5);
-  sim.advance(0.1);
-  const double a = b.drag_force / b.mass;  // 5 m/s^2 while |v| >> v_reg (tanh = 1)
-  CHECK(s.body(k)[BVY] == Approx(-1.0 + a * 0.1).epsilon(1e-6));
-  double vmax_after = 0.0;
-  for (int i = 0; i < 200; ++i) {  // stops at t = 0.2 s; then must stay at rest
-    sim.advance(1e-3);
-    if (s.t > 0.21) vmax_after = std::max(vmax_after, std::abs(s.body(k)[BVY]));
-    CHECK(s.body(k)[BVY] <= 1e-12);  // never reverses
-  }
-  CHECK(vmax_after < 1e-6);
-}
-
-TEST_CASE("reflecting bottom effect: the rebound equals the standard wall's, not the absorbing one's", "[granular][effects]") {
-  // A disc dropped on the bottom: bed.bottom = absorbing + the effect must give the standard wall's
-  // rebound exactly; the absorbing wall (Eq. 10) returns almost nothing.  k_factor = 4 halves the
-  // contact time of the undamped wall (t_c = pi sqrt(m / (4k))).
-  auto rebound = [](const std::vector<std::string>& sets, double* t_contact) {
-    Scenario sc = Scenario::defaults();
-    for (const auto& a : sets) sc.set(a);
-    BedModel m = molesim::scenarios::bed_model(sc);
-    BedState s = make_state({{kSmall, 0.01, kSmall.radius + 1e-5, 0.0, -0.5}});
-    Simulation sim(m, {}, s, Integrator::RK4, 2e-6);
-    if (m.bottom.kind == BottomKind::Absorbing) sim.freeze_wall_preload();
-    double t_in = -1.0, t_out = -1.0;
-    for (int i = 0; i < 5000 && t_out < 0.0; ++i) {
-      sim.step();
-      const bool touch = s.y()[0] < s.r[0];
-      if (touch && t_in < 0.0) t_in = s.t;
-      if (!touch && t_in >= 0.0) t_out = s.t;
-    }
-    if (t_contact) *t_contact = t_out - t_in;
-    return s.vy()[0];
-  };
-  const double v_std = rebound({"bed.bottom=\"standard\""}, nullptr);
-  const double v_eff = rebound({"bed.bottom=\"absorbing\"", "effects.reflecting_bottom.enabled=true"}, nullptr);
-  const double v_abs = rebound({"bed.bottom=\"absorbing\""}, nullptr);
-  std::printf("[reflecting bottom] rebound: standard %.5f, absorbing + effect %.5f, absorbing %.5f m/s\n", v_std, v_eff, v_abs);
-  CHECK(v_std > 0.05);
-  CHECK(v_eff == v_std);
-  CHECK(v_abs < 0.1 * v_std);
-  double t1 = 0.0, t4 = 0.0;
-  rebound({"material.eta_n=0", "effects.reflecting_bottom.enabled=true"}, &t1);
-  rebound({"material.eta_n=0", "effects.reflecting_bottom.enabled=true", "effects.reflecting_bottom.k_factor=4"}, &t4);
-  CHECK(t1 == Approx(std::numbers::pi * std::sqrt(kSmall.mass / 1.5e3)).epsilon(0.01));
-  CHECK(t4 == Approx(0.5 * t1).epsilon(0.01));
-}
-
-TEST_CASE("hull friction effect: a body sliding over a grain feels mu_hull F_n", "[granular][effects]") {
-  // A prescribed disc penetrator slides along +x over a disc resting on the wall, pressing it with a
-  // small overlap: the grain-body tangential force is in Eq. 4's Coulomb branch, so F_t / F_n = mu.
-  auto ratio = [](const std::vector<std::string>& sets) {
-    Scenario sc = Scenario::defaults();
-    sc.set("penetrator.shape=\"disc\"");
-    for (const auto& a : sets) sc.set(a);
-    BedModel m = molesim::scenarios::bed_model(sc);
-    m.bottom.kind = BottomKind::Standard;
-    Body b = molesim::scenarios::penetrator_body(sc);
-    b.motion = BodyMotion::Prescribed;
-    const double R = b.circle_radius, r = kSmall.radius;
-    BedState s = make_state({{kSmall, 0.05, r, 0.0, 0.0}});
-    const std::size_t k = s.add_body();
-    s.body(k)[BX] = 0.05 - 0.3 * R;  // contact off-centre: normal tilted
-    s.body(k)[BY] = r + std::sqrt(std::pow(R + r - 1e-7, 2) - std::pow(0.3 * R, 2));
-    s.body(k)[BVX] = 0.5;
-    Simulation sim(m, {b}, s, Integrator::RK4, 1e-6);
-    sim.step();
-    const auto& L = sim.forces().body[0];
-    const double dx = 0.05 - s.body(k)[BX], dy = s.y()[0] - s.body(k)[BY], d = std::hypot(dx, dy);
-    const double nx = dx / d, ny = dy / d;
-    const double fn = -(L.fx * nx + L.fy * ny), ft = std::abs(-L.fx * ny + L.fy * nx);
-    return ft / fn;
-  };
-  const double r_off = ratio({}), r_on = ratio({"effects.hull_friction.enabled=true", "effects.hull_friction.mu=0.2"});
-  std::printf("[hull friction] F_t/F_n: off %.5f (penetrator.mu 0.674), on %.5f (0.2)\n", r_off, r_on);
-  CHECK(r_off == Approx(0.674).epsilon(1e-3));
-  CHECK(r_on == Approx(0.2).epsilon(1e-3));
 }

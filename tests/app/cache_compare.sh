@@ -18,7 +18,7 @@ args=(impact "$src/scenarios/tip_study.toml" --set bed.particles=800 --set bed.w
 [ "$(from_cache "$work/built/summary.json")" = False ] || fail "the first run did not build its bed"
 [ "$(from_cache "$work/cached/summary.json")" = True ] || fail "the second run did not read the cache"
 h5diff "$work/built/results.h5" "$work/cached/results.h5" || fail "results.h5 differ (h5diff above)"
-/usr/bin/python3 "$src/tests/compare_summaries.py" "$work/built/summary.json" "$work/cached/summary.json" \
+/usr/bin/python3 "$src/tests/app/compare_summaries.py" "$work/built/summary.json" "$work/cached/summary.json" \
   wall_s impact_wall_s bed_build_wall_s bed_from_cache || fail "summary.json differ"
 n1=$(ls "$MOLESIM_CACHE/beds" | wc -l)
 "$bin" "${args[@]/run.threads=1/run.threads=2}" --out "$work/t2" || fail "2-thread run"

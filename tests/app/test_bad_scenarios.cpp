@@ -1,4 +1,4 @@
-// The regression set of malformed scenarios (tests/bad_scenarios/*.toml, plus bad --set syntax and
+// The regression set of malformed scenarios (tests/app/bad_scenarios/*.toml, plus bad --set syntax and
 // missing or unreadable files here): each gives exit code 2 and exactly ONE line on stderr that names
 // what the file's "# expect:" line lists (key, value, allowed range), and a run command refuses it
 // before building a bed or creating its --out directory.  Inputs found by fuzzing the parser
@@ -89,9 +89,9 @@ void check_one_line(const Run& r, const std::vector<std::string>& want) {
 
 }  // namespace
 
-TEST_CASE("bad scenarios: every file of tests/bad_scenarios gives one line naming the key and exit 2", "[scenario][cli][bad]") {
+TEST_CASE("bad scenarios: every file of tests/app/bad_scenarios gives one line naming the key and exit 2", "[scenario][cli][bad]") {
   TempDir d;
-  const fs::path dir = fs::path(MOLESIM_SOURCE_DIR) / "tests" / "bad_scenarios";
+  const fs::path dir = fs::path(MOLESIM_SOURCE_DIR) / "tests" / "app" / "bad_scenarios";
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().extension() == ".toml") files.push_back(e.path());

@@ -10,7 +10,6 @@
 #include <sstream>
 #include <string>
 
-#include "coupling/penetrator.hpp"
 #include "granular/deposition.hpp"
 #include "granular/simulation.hpp"
 #include "granular_test_util.hpp"
@@ -223,8 +222,17 @@ double iterate_growth(Integrator integ, double h, double w2, double c, int steps
 
 TEST_CASE("dt check: a tip body with k_factor 100 refuses Verlet at 30 us, RK4 passes", "[granular][timestep]") {
   const BedModel model;  // paper constants: k = 1e3, eta_n = 1e4
-  molesim::mole::TipSpec spec;  // cone60, 20 mm base
-  const Body tip = molesim::coupling::make_tip_body(spec, 0.02, 0.1, 0.674, 100.0, BodyMotion::Vertical);
+  // a 60 deg cone of 20 mm base on a 20 mm body, 0.1 kg, tip-grain k = 100 x grain k (only its mass
+  // and k_factor enter the limits; the outline is the one mole::tip_outline gives, written out here so
+  // that this test needs nothing but granular/)
+  Body tip;
+  tip.name = "cone60";
+  const double half = 0.01, len = half / std::tan(std::numbers::pi / 6.0);
+  tip.vertices = {{0.0, -len}, {half, 0.0}, {half, 0.02}, {-half, 0.02}, {-half, 0.0}};
+  tip.edge_mu.assign(tip.vertices.size(), 0.674);
+  tip.mass = 0.1;
+  tip.k_factor = 100.0;
+  tip.motion = BodyMotion::Vertical;
   const std::vector<Body> bodies{tip};
   const TimeStepLimits lim = time_step_limits(model, {kSmall, kLarge}, bodies);
   const double m_r = 1.0 / (1.0 / kSmall.mass + 1.0 / tip.mass), w2 = 100.0 * model.grain.k / m_r, c = model.grain.eta_n;

@@ -7,7 +7,7 @@
 # another one the test is skipped (exit 77), since another compiler may round differently.
 set -uo pipefail
 bin="$1"; src="$2"; work="$3"; toolchain="$4"; mode="$5"
-here="$src/tests/checksums"; golden="$here/golden.txt"
+here="$src/tests/app/checksums"; golden="$here/golden.txt"
 fail() { echo "FAILED: $*"; exit 1; }
 if [ "$mode" = check ]; then
   recorded="$(sed -n 's/^# toolchain: //p' "$golden")"

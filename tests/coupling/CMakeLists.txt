@@ -1,0 +1,2 @@
+# Tip outlines as bed bodies (mole tips -> granular bodies): molesim_coupling.
+molesim_test(test_geometry SOURCES test_geometry.cpp LINK molesim_coupling LABEL coupling sanitize)

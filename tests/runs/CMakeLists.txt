@@ -1,0 +1,6 @@
+# The runners on small beds: the coupled hammering mole, effects on the mole, body placement, the tip
+# trend of a tip study: molesim_runs.
+molesim_test(test_coupled SOURCES test_coupled.cpp LINK molesim_runs LABEL coupled)
+molesim_test(test_effects_coupled SOURCES test_effects_coupled.cpp LINK molesim_runs LABEL coupled)
+molesim_test(test_placement SOURCES test_placement.cpp LINK molesim_runs LABEL runs)
+molesim_test(test_tip_trend SOURCES test_tip_trend.cpp LINK molesim_runs LABEL runs)
