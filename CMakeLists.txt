@@ -64,7 +64,7 @@ configure_file(${PROJECT_SOURCE_DIR}/runs/bed_builder_version.hpp.in
 
 # Dependency direction: app -> diagnosis -> runs -> coupling -> {granular, mole}; beside the chain,
 # runs use io (result formats, the bed cache), parallel (the MPI spread) and scenarios (the one
-# translation of scenario keys to models).  docs/architecture.md has the picture.
+# translation of scenario keys to models); analysis (summaries, fits, rankings) reads io's records.  docs/architecture.md has the picture.
 add_subdirectory(granular)
 add_subdirectory(mole)
 add_subdirectory(coupling)
@@ -72,6 +72,7 @@ add_subdirectory(scenarios)
 add_subdirectory(io)
 add_subdirectory(parallel)
 add_subdirectory(runs)
+add_subdirectory(analysis)
 add_subdirectory(diagnosis)
 add_subdirectory(app)
 

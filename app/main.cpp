@@ -17,6 +17,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "analysis/summary.hpp"
 #include "diagnosis/data.hpp"
 #include "diagnosis/diagnose.hpp"
 #include "diagnosis/report.hpp"
@@ -169,31 +170,9 @@ void plot(const std::string& dir, const std::string& kind, bool quiet) {
 }
 
 json base_summary(const Scenario& sc, const std::string& command, const BedInfo& bi) {
-  return {{"command", command}, {"scenario_file", sc.origin}, {"bed_file", bi.bed_file}, {"bed_cache", bi.cache_file},
-          {"bed_from_cache", bi.from_cache}, {"bed_relax_time_s", bi.relax.time},
-          {"bed_relax_converged", bi.relax.converged}, {"bed_build_wall_s", bi.build_wall_s},
-          {"mpi_ranks", spread_size()}};
-}
-
-
-// Penetration phase (Ciamarra et al. 2004: nearly constant deceleration): least-squares line through
-// v(t) over the samples with 0.2 v0 < v < 0.8 v0 before the first stop; deceleration = -slope, and R^2.
-json penetration_fit(const ImpactResult& r) {
-  if (r.velocity.empty()) return nullptr;
-  const double v0 = r.velocity.front();
-  double n = 0, st = 0, sv = 0, stt = 0, stv = 0, svv = 0, t0 = -1, t1 = -1;
-  for (std::size_t k = 0; k < r.t.size(); ++k) {
-    const double v = r.velocity[k];
-    if (v <= 0.2 * v0) break;
-    if (v >= 0.8 * v0) continue;
-    if (t0 < 0) t0 = r.t[k];
-    t1 = r.t[k];
-    n += 1; st += r.t[k]; sv += v; stt += r.t[k] * r.t[k]; stv += r.t[k] * v; svv += v * v;
-  }
-  if (n < 3) return nullptr;
-  const double cov = stv - st * sv / n, vt = stt - st * st / n, vv = svv - sv * sv / n;
-  const double slope = cov / vt;
-  return {{"from_s", t0}, {"to_s", t1}, {"deceleration_mps2", -slope}, {"r_squared", vv > 0 ? cov * cov / (vt * vv) : 1.0}};
+  json s = molesim::analysis::bed_json(bi);
+  s.update({{"command", command}, {"scenario_file", sc.origin}, {"mpi_ranks", spread_size()}});
+  return s;
 }
 
 // What every run command does first: load and validate the scenario, create DIR, build or load the
@@ -299,10 +278,8 @@ int cmd_impact(const Common& o, Prepared p) {
   if (!spread_is_root()) return r.incomplete.empty() ? 0 : kExitBlowUp;
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "impact", p.bed_info);
-  s["penetration_phase"] = penetration_fit(r);
-  s.update({{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth},
-            {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps},
-            {"wall_s", wall}, {"impact_wall_s", r.wall_s}, {"tip_length_m", r.tip_length}});
+  s.update(molesim::analysis::impact_json(r));
+  s["wall_s"] = wall;
   write_outputs(o, sc, "impact", [&](H5::Group& root) { write_impact(root, r); }, s, r.incomplete);
   if (p.ck) p.ck->finish();  // also after a blow-up: a resume would only repeat it
   if (!r.incomplete.empty()) {
@@ -328,7 +305,8 @@ int cmd_tips(const Common& o, Prepared p) {
   if (!spread_is_root()) return tr.incomplete.empty() ? 0 : kExitBlowUp;
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "tips", p.bed_info);
-  s.update(tr.summary);
+  const json ts = molesim::analysis::tips_json({&tr.tips, &tr.list, &tr.masses, &tr.wall_contrast});
+  s.update(ts);
   s["particles"] = p.bed.n;
   s["wall_s"] = wall;
   write_outputs(o, sc, "tips", [&](H5::Group& root) {
@@ -352,45 +330,18 @@ int cmd_tips(const Common& o, Prepared p) {
   }
   if (!o.quiet) {
     std::printf("%-8s %9s %14s %13s\n", "tip", "angle", "final depth", "tip length");
-    for (const auto& j : tr.summary["tips"]) {
+    for (const auto& j : ts["tips"]) {
       std::string a = j["angle_deg"].is_null() ? "-" : std::to_string(static_cast<int>(j["angle_deg"].get<double>()));
       std::printf("%-8s %9s %11.2f mm %10.2f mm\n", j["name"].get<std::string>().c_str(), a.c_str(),
                   1e3 * j["final_depth_m"].get<double>(), 1e3 * j["tip_length_m"].get<double>());
     }
     std::printf("depth increases as the angle decreases: %s   (%.1f s wall)\n",
-                tr.summary["depth_increases_as_angle_decreases"].get<bool>() ? "yes" : "NO", wall);
+                ts["depth_increases_as_angle_decreases"].get<bool>() ? "yes" : "NO", wall);
   }
   if (sc.b("run.plot") && !o.no_plot) plot(o.out, "tips", o.quiet);
   return 0;
 }
 
-
-json stroke_json(const HammerResult& r) {
-  json a = json::array();
-  for (const auto& s : r.strokes)
-    a.push_back({{"index", s.index}, {"depth_m", s.depth}, {"progress_m", s.progress}, {"recoil_m", s.recoil},
-                 {"casing_peak_velocity_mps", s.v_peak}, {"energy_closure", s.closure}, {"duration_s", s.duration},
-                 {"at_rest", s.at_rest}, {"released_J", s.released}, {"work_bed_J", s.work_bed},
-                 {"work_bed_bedside_J", s.work_bed_bedside}, {"max_overlap_fraction", s.max_overlap_fraction}});
-  return a;
-}
-
-json hammer_json(const HammerResult& r) {
-  double worst_closure = 0.0, worst_overlap = 0.0, min_prog = 1e300;
-  bool stair = true;
-  for (const auto& s : r.strokes) {
-    worst_closure = std::max(worst_closure, s.closure);
-    worst_overlap = std::max(worst_overlap, s.max_overlap_fraction);
-    min_prog = std::min(min_prog, s.progress);
-    stair = stair && s.progress >= -s.recoil - 1e-12;
-  }
-  json j = {{"name", r.name}, {"initial_depth_m", r.initial_depth}, {"final_depth_m", r.final_depth},
-            {"mean_progress_per_stroke_m", r.mean_progress}, {"max_energy_closure", worst_closure},
-            {"max_overlap_fraction", worst_overlap}, {"min_progress_m", min_prog},
-            {"slice_fraction", r.slice_fraction}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps}, {"run_wall_s", r.wall_s}};
-  j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
-  return j;
-}
 
 int cmd_hammer(const Common& o, Prepared p) {
   const Scenario& sc = p.sc;
@@ -433,44 +384,10 @@ int cmd_hammer(const Common& o, Prepared p) {
   const double wall = seconds_since(p.t0);
   json s = base_summary(sc, "hammer", p.bed_info);
   if (runs.size() == 1) {
-    s.update(hammer_json(runs[0]));
-    s["strokes"] = stroke_json(runs[0]);
+    s.update(molesim::analysis::hammer_json(runs[0]));
+    s["strokes"] = molesim::analysis::strokes_json(runs[0]);
   } else {
-    json arr = json::array();
-    for (const auto& r : runs) {
-      json j = hammer_json(r);
-      j["strokes"] = stroke_json(r);
-      arr.push_back(j);
-    }
-    s["tips"] = arr;
-    // multi-cycle ranking vs the single-impact finding (depth grows as the cone angle shrinks)
-    std::vector<std::pair<double, double>> cones;
-    for (const auto& r : runs)
-      if (!std::isnan(r.angle_deg)) cones.emplace_back(r.angle_deg, r.mean_progress);
-    std::sort(cones.begin(), cones.end(), [](auto a, auto b) { return a.first > b.first; });
-    json disagree = json::array();
-    for (std::size_t k = 1; k < cones.size(); ++k)
-      if (!(cones[k].second > cones[k - 1].second))
-        disagree.push_back({{"sharper_deg", cones[k].first}, {"blunter_deg", cones[k - 1].first},
-                            {"progress_sharper_m", cones[k].second}, {"progress_blunter_m", cones[k - 1].second}});
-    s["ranking_agrees_with_single_impact"] = disagree.empty();
-    // single impact: the ogive goes about as deep as the 25 deg cone (paper Fig. 13); over many strokes?
-    const HammerResult* og = nullptr;
-    const HammerResult* c25 = nullptr;
-    for (const auto& r : runs) {
-      if (r.name == "ogive") og = &r;
-      if (r.name == "cone25") c25 = &r;
-    }
-    if (og && c25) {
-      json oc = {{"ogive_progress_m", og->mean_progress}, {"cone25_progress_m", c25->mean_progress},
-                {"ratio", og->mean_progress / c25->mean_progress}};
-      // the cone whose progress is closest to the ogive's
-      double best = 1e300;
-      for (const auto& c : cones)
-        if (std::abs(c.second - og->mean_progress) < best) { best = std::abs(c.second - og->mean_progress); oc["closest_cone_deg"] = c.first; }
-      s["ogive_vs_cone25"] = oc;
-    }
-    s["ranking_disagreements"] = disagree;
+    s.update(molesim::analysis::hammer_tips_json(runs));
   }
   s["wall_s"] = wall;
   write_outputs(o, sc, "hammer", [&](H5::Group& root) {

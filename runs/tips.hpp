@@ -1,7 +1,7 @@
 #pragma once
 // The tip study (paper Sec. 4, Figs. 9-13): every tip from one shared initial bed.
-#include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "granular/state.hpp"
@@ -17,7 +17,8 @@ namespace molesim::runs {
 struct TipsResult {
   std::vector<io::ImpactResult> tips;
   std::vector<io::ImpactResult> wall_contrast;  // standard, absorbing (if requested)
-  nlohmann::json summary;                   // tips[], trend checks, wall contrast
+  std::vector<std::pair<std::string, double>> list;  // (kind, angle_deg) of each tip run, as tip_list()
+  std::vector<double> masses;               // kg, the penetrator of each tip run
   std::string incomplete;                   // empty, or the blow-up that stopped the study
 };
 

@@ -30,9 +30,9 @@ function(molesim_test name)
 endfunction()
 
 # Grouped by layer, each folder's tests linking only that layer (tests/granular links nothing but
-# granular/): granular, mole, coupling, scenarios, io, runs, parallel, diagnosis, and app (the molesim
+# granular/): granular, mole, coupling, scenarios, io, runs, parallel, analysis, diagnosis, and app (the molesim
 # command as a user runs it).
-foreach(layer granular mole coupling scenarios io runs parallel diagnosis app)
+foreach(layer granular mole coupling scenarios io runs parallel analysis diagnosis app)
   add_subdirectory(${layer})
 endforeach()
 
