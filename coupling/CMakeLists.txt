@@ -1,6 +1,7 @@
 add_library(molesim_coupling
   penetrator.cpp
   mole_coupler.cpp
+  native_bed.cpp
 )
 target_include_directories(molesim_coupling PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(molesim_coupling PUBLIC molesim_granular molesim_mole)

@@ -37,31 +37,33 @@ granular::Body make_casing_body(const CasingGeometry& g, double slice_mass) {
   return b;
 }
 
-MoleCoupler::MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole)
+MoleCoupler::MoleCoupler(Bed& bed, std::size_t casing, mole::MoleIntegrator& mole)
     : bed_(bed), casing_(casing), mole_(mole) {
-  y_ref_ = bed_.state().body(casing_)[granular::BY];
+  y_ref_ = bed_.pose(casing_).y;
 }
 
-MoleCoupler::MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole, double y_ref)
+MoleCoupler::MoleCoupler(Bed& bed, std::size_t casing, mole::MoleIntegrator& mole, double y_ref)
     : bed_(bed), casing_(casing), mole_(mole), y_ref_(y_ref) {}
 
 void MoleCoupler::sync(const mole::MoleState& ms) {
-  double* bq = bed_.state().body(casing_);
-  bq[granular::BY] = y_ref_ - ms.z_c;
-  bq[granular::BVY] = -ms.v_c;
-  bq[granular::BVX] = 0.0;
-  bq[granular::BW] = 0.0;
+  // the casing moves along the mole's axis only: x and the angle stay where they are
+  BodyPose p = bed_.pose(casing_);
+  p.y = y_ref_ - ms.z_c;
+  p.vy = -ms.v_c;
+  p.vx = 0.0;
+  p.omega = 0.0;
+  bed_.set_pose(casing_, p);
 }
 
 double MoleCoupler::step(mole::MoleState& ms, double f_extra) {
   sync(ms);                                   // 1. casing kinematics into the bed
   bed_.step();                                // 2. bed step, step-averaged grain force
-  f_last_ = -bed_.body_mean_force(casing_).y; //    upward force on the casing acts along -z
+  f_last_ = -bed_.load(casing_).fy;           //    upward force on the casing acts along -z
   mole_.advance(ms, bed_.dt(), f_last_ + f_extra);  // 3. mole over the same dt (CVODE, impacts)
   sync(ms);                                   // 4. casing motion back to the bed
   return f_last_;
 }
 
-double MoleCoupler::bed_work() const { return bed_.state().body(casing_)[granular::BWORK]; }
+double MoleCoupler::bed_work() const { return bed_.load(casing_).work; }
 
 }  // namespace molesim::coupling

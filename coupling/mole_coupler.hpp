@@ -20,7 +20,8 @@
 // by f for the slice: masses, spring stiffnesses, damper, tether force (hence forces and energies);
 // lengths, velocities, times and accelerations are unchanged (all frequencies k/m are preserved).
 // Bed forces on the slice casing are used as they are; to quote a 3D force or energy divide by f.
-#include "granular/simulation.hpp"
+#include "coupling/bed.hpp"
+#include "granular/model.hpp"
 #include "mole/three_mass.hpp"
 #include "mole/tip.hpp"
 
@@ -47,11 +48,11 @@ granular::Body make_casing_body(const CasingGeometry& g, double slice_mass);
 
 class MoleCoupler {
  public:
-  // `casing` is the index of the casing body in the bed (motion must be Prescribed).  The current
-  // casing position defines z_c = 0.
-  MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole);
+  // `bed` is any engine behind the bed interface (bed.hpp); `casing` is the index of the casing body
+  // in it (motion must be prescribed).  The current casing position defines z_c = 0.
+  MoleCoupler(Bed& bed, std::size_t casing, mole::MoleIntegrator& mole);
   // The same with z_c = 0 at bed height y_ref (a resumed run: the casing has moved since the start).
-  MoleCoupler(granular::Simulation& bed, std::size_t casing, mole::MoleIntegrator& mole, double y_ref);
+  MoleCoupler(Bed& bed, std::size_t casing, mole::MoleIntegrator& mole, double y_ref);
   // One coupled step of the bed's dt.  Returns the bed force on the casing along +z (N, slice).
   // f_extra (N, slice, +z) is a further external force on the casing held over the step with the
   // bed force (the tether_drag effect); the mole books its work with the bed's in W_ext.
@@ -64,7 +65,7 @@ class MoleCoupler {
   double y_ref() const { return y_ref_; }
 
  private:
-  granular::Simulation& bed_;
+  Bed& bed_;
   std::size_t casing_;
   mole::MoleIntegrator& mole_;
   double y_ref_ = 0.0;

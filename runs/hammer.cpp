@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "coupling/mole_coupler.hpp"
+#include "coupling/native_bed.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/deposition.hpp"
 #include "io/checkpoint.hpp"
@@ -162,7 +163,8 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
 
   mole::MoleIntegrator mole(ps);
   const mole::MoleGeometry geom = mole::geometry(ps);
-  coupling::MoleCoupler coupler(sim, b, mole, y_ref);
+  coupling::NativeBed bed_view(sim);  // the coupling sees the bed only through coupling/bed.hpp
+  coupling::MoleCoupler coupler(bed_view, b, mole, y_ref);
   res.initial_depth = sc.f("mole.initial_depth");
   const double dt = sim.dt();
   const long sample_every = std::max(1L, std::lround(sc.f("hammer.sample_every") / dt));

@@ -1,0 +1,39 @@
+#pragma once
+// The one narrow interface through which the coupling sees the granular bed, whatever engine runs the
+// grains (the native DEM of granular/, or another engine behind the same interface).  What crosses it
+// is what a co-simulation of a rigid body in a bed needs and nothing else:
+//   in:  the pose and velocity of a prescribed body (set before each step), an external force on it;
+//   one step of the bed's fixed dt;
+//   out: the step-averaged grain force on the body, its time integral (impulse) and the work of the
+//        grains on it since the start (cumulative, from the engine's own quadrature),
+//        the bed's time, and the kinetic energy of the grains (rest checks).
+// A virtual call per bed step (not per pair): the cost is nil against the step itself.
+#include <cstddef>
+
+namespace molesim::coupling {
+
+struct BodyPose {  // bed frame: x along the surface, y up (m, rad, m/s, rad/s)
+  double x = 0.0, y = 0.0, theta = 0.0;
+  double vx = 0.0, vy = 0.0, omega = 0.0;
+};
+
+struct BodyLoad {  // grains on the body (N, N s, J); +y up
+  double fx = 0.0, fy = 0.0;          // step average over the last step
+  double impulse_x = 0.0, impulse_y = 0.0;  // since the start
+  double work = 0.0;                  // since the start
+};
+
+class Bed {
+ public:
+  virtual ~Bed() = default;
+  virtual double dt() const = 0;
+  virtual double time() const = 0;
+  virtual BodyPose pose(std::size_t body) const = 0;
+  // A prescribed body moves as set here over the next step (constant velocity).
+  virtual void set_pose(std::size_t body, const BodyPose& p) = 0;
+  virtual void step() = 0;
+  virtual BodyLoad load(std::size_t body) const = 0;
+  virtual double grain_kinetic_energy() const = 0;
+};
+
+}  // namespace molesim::coupling
