@@ -20,7 +20,8 @@ namespace molesim::granular {
 inline constexpr std::size_t kBodyBlock = 9;
 enum BodySlot : std::size_t { BX = 0, BY, BTH, BVX, BVY, BW, BIX, BIY, BWORK };
 
-// A new member must also go into the checkpoint (archive(Archive&, BedState&) in io/checkpoint.cpp).
+// A new member must also go into its field list, fields(A&, BedState&) in io/fields.hpp (checkpoints,
+// the MPI codec and the bed cache all use it).
 struct BedState {
   std::size_t n = 0;            // discs
   std::size_t n_bodies = 0;

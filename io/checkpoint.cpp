@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "io/fields.hpp"
 #include "io/h5.hpp"
 #include "scenarios/scenario.hpp"
 
@@ -124,21 +125,7 @@ void Archive::operator()(const std::string& name, std::vector<std::vector<std::u
   }
 }
 
-void archive(Archive& a, granular::BedState& s) {
-  a("n", s.n);
-  a("n_bodies", s.n_bodies);
-  a("t", s.t);
-  a("q", s.q);
-  a("r", s.r);
-  a("m", s.m);
-  a("inv_m", s.inv_m);
-  a("inv_I", s.inv_I);
-  a("wall_preload", s.wall_preload);
-  a("id", s.id);
-  a("species", s.species);
-  a("body_force_ext", s.body_force_ext);
-  a("surface_y", s.surface_y);
-}
+void archive(Archive& a, granular::BedState& s) { fields(a, s); }
 
 void archive(Archive& a, granular::Simulation::Memory& m) {
   Archive nl = a.sub("neighbours");
@@ -193,118 +180,15 @@ void archive(Archive& a, granular::Simulation::Memory& m) {
   a("steps", m.steps);
 }
 
-void archive(Archive& a, mole::MoleState& s) {
-  a("t", s.t);
-  a("z_h", s.z_h);
-  a("v_h", s.v_h);
-  a("z_c", s.z_c);
-  a("v_c", s.v_c);
-  a("z_s", s.z_s);
-  a("v_s", s.v_s);
-  a("hammer_on_anvil", s.hammer_on_anvil);
-  a("suppressor_on_stop", s.suppressor_on_stop);
-  a("e_drive_ref", s.e_drive_ref);
-  a("e_kin_ref", s.e_kin_ref);
-  a("e_brake_ref", s.e_brake_ref);
-  a("w_damper", s.w_damper);
-  a("w_impact", s.w_impact);
-  a("w_gravity", s.w_gravity);
-  a("w_external", s.w_external);
-  a("w_tether", s.w_tether);
-  a("n_hammer_impacts", s.n_hammer_impacts);
-  a("n_return_impacts", s.n_return_impacts);
-}
+void archive(Archive& a, mole::MoleState& s) { fields(a, s); }
 
-void archive(Archive& a, Snapshot& s) {
-  a("t", s.t);
-  a("x", s.x);
-  a("y", s.y);
-  a("r", s.r);
-  a("vx", s.vx);
-  a("vy", s.vy);
-  a("force", s.force);
-  a("id", s.id);
-  a("outline_x", s.outline_x);
-  a("outline_y", s.outline_y);
-}
+void archive(Archive& a, Snapshot& s) { fields(a, s); }
 
-void archive(Archive& a, ImpactResult& r) {
-  a("name", r.name);
-  a("angle_deg", r.angle_deg);
-  a("tip_length", r.tip_length);
-  a("surface_y", r.surface_y);
-  a("t", r.t);
-  a("depth", r.depth);
-  a("velocity", r.velocity);
-  a("force", r.force);
-  a("tip_depth", r.tip_depth);
-  a("probe_depth", r.probe_depth);
-  a("probe_vy", r.probe_vy);
-  a("final_depth", r.final_depth);
-  a("max_depth", r.max_depth);
-  a("stop_time", r.stop_time);
-  a("stopped", r.stopped);
-  a("passed_through", r.passed_through);
-  a("settled", r.settled);
-  a("settle_time", r.settle_time);
-  a("incomplete", r.incomplete);
-  a("steps", r.steps);
-  a("wall_s", r.wall_s);
-  a("particles", r.particles);
-  a("bottom", r.bottom);
-  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { archive(e, s); });
-}
+void archive(Archive& a, ImpactResult& r) { fields(a, r); }
 
-void archive(Archive& a, HammerResult& r) {
-  a("name", r.name);
-  a("angle_deg", r.angle_deg);
-  a("initial_depth", r.initial_depth);
-  a("final_depth", r.final_depth);
-  a("mean_progress", r.mean_progress);
-  a("slice_fraction", r.slice_fraction);
-  a("particles", r.particles);
-  a("steps", r.steps);
-  a("wall_s", r.wall_s);
-  a("incomplete", r.incomplete);
-  a("settled", r.settled);
-  a("settle_time", r.settle_time);
-  a.list("snapshots", r.snapshots, [](Archive& e, Snapshot& s) { archive(e, s); });
-  a.list("strokes", r.strokes, [](Archive& e, StrokeRecord& s) {
-    e("index", s.index);
-    e("depth", s.depth);
-    e("progress", s.progress);
-    e("recoil", s.recoil);
-    e("v_peak", s.v_peak);
-    e("duration", s.duration);
-    e("at_rest", s.at_rest);
-    e("released", s.released);
-    e("d_kinetic", s.d_kinetic);
-    e("d_brake", s.d_brake);
-    e("damper", s.damper);
-    e("impacts", s.impacts);
-    e("work_gravity", s.work_gravity);
-    e("work_bed", s.work_bed);
-    e("work_bed_bedside", s.work_bed_bedside);
-    e("closure", s.closure);
-    e("closure_J", s.closure_J);
-    e("max_overlap_fraction", s.max_overlap_fraction);
-    e("work_tether_drag", s.work_tether_drag);
-  });
-  for (const auto& [name, v] : std::initializer_list<std::pair<const char*, std::vector<double>*>>{
-           {"t", &r.t}, {"z_h", &r.z_h}, {"z_c", &r.z_c}, {"z_s", &r.z_s}, {"v_h", &r.v_h}, {"v_c", &r.v_c},
-           {"v_s", &r.v_s}, {"a_h", &r.a_h}, {"a_c", &r.a_c}, {"a_s", &r.a_s}, {"f_bed", &r.f_bed},
-           {"f_drive", &r.f_drive}, {"f_brake", &r.f_brake}, {"stroke", &r.stroke}})
-    a(name, *v);
-}
+void archive(Archive& a, HammerResult& r) { fields(a, r); }
 
-void archive(Archive& a, BedInfo& b) {
-  a("cache_file", b.cache_file);
-  a("bed_file", b.bed_file);
-  a("from_cache", b.from_cache);
-  a("relax_time", b.relax.time);
-  a("relax_converged", b.relax.converged);
-  a("build_wall_s", b.build_wall_s);
-}
+void archive(Archive& a, BedInfo& b) { fields(a, b); }
 
 // ---------------------------------------------------------------------------------------------
 

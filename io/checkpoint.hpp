@@ -27,11 +27,7 @@
 #include "granular/simulation.hpp"
 #include "granular/state.hpp"
 #include "mole/three_mass.hpp"
-#include "runs/hammer.hpp"
-#include "runs/impact.hpp"
-#include "runs/bed.hpp"
-#include "runs/threads.hpp"
-#include "scenarios/setup.hpp"
+#include "io/results.hpp"
 
 namespace molesim::io {
 

@@ -2,61 +2,100 @@
 
 #include <nlohmann/json.hpp>
 
-// Every member must be listed: a member left out would silently be lost between ranks and the MPI run
-// would differ from the serial one.  The size checks make a new member a compile error here.
-static_assert(sizeof(molesim::io::ImpactResult) == 376 && sizeof(molesim::io::Snapshot) == 224,
-              "ImpactResult/Snapshot changed: list the new member in io/codec.cpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 528 && sizeof(molesim::io::StrokeRecord) == 152,
-              "HammerResult/StrokeRecord changed: list the new member in io/codec.cpp, then update this size");
-static_assert(sizeof(molesim::granular::BedState) == 248 && sizeof(molesim::io::BedInfo) == 120 &&
-                  sizeof(molesim::granular::RelaxReport) == 40,
-              "BedState/BedInfo/RelaxReport changed: list the new member in io/codec.cpp, then update this size");
-
-namespace molesim::granular {
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(Vec2, x, y)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxReport, converged, time, kinetic_per_disc, threshold, steps)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(BedState, n, n_bodies, t, q, r, m, inv_m, inv_I, wall_preload, id, species,
-                                   body_force_ext, surface_y)
-}  // namespace molesim::granular
-
-namespace molesim::io {
-using namespace molesim::scenarios;
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(Snapshot, t, x, y, r, vx, vy, force, id, outline_x, outline_y)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ImpactResult, name, angle_deg, tip_length, surface_y, t, depth, velocity, force,
-                                   tip_depth, probe_depth, probe_vy, final_depth, max_depth, stop_time, stopped,
-                                   passed_through, settled, settle_time, incomplete, steps, wall_s, particles, bottom, snapshots)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(StrokeRecord, index, depth, progress, recoil, v_peak, duration, at_rest, released,
-                                   d_kinetic, d_brake, damper, impacts, work_gravity, work_bed, work_bed_bedside,
-                                   closure, closure_J, max_overlap_fraction, work_tether_drag)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(HammerResult, name, angle_deg, initial_depth, final_depth, mean_progress,
-                                   slice_fraction, settled, settle_time, particles, steps, wall_s, strokes, incomplete, t, z_h, z_c, z_s, v_h, v_c, v_s,
-                                   a_h, a_c, a_s, f_bed, f_drive, f_brake, stroke, snapshots)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(BedInfo, cache_file, bed_file, from_cache, relax, build_wall_s)
-}  // namespace molesim::io
+#include "io/fields.hpp"
 
 namespace molesim::io::codec {
 
 namespace {
-std::string to_bytes(const nlohmann::json& j) {
+
+// The field lists of io/fields.hpp over a JSON object, sent as CBOR: doubles as IEEE binary64 (NaN
+// and -0 included), integers as integers, so a record rebuilt from the bytes is the record, bit for bit.
+class JsonArchive {
+ public:
+  JsonArchive(nlohmann::json& j, bool saving) : j_(j), saving_(saving) {}
+  bool saving() const { return saving_; }
+  template <class T>
+  void operator()(const char* name, T& v) {
+    if (saving_)
+      j_[name] = v;
+    else
+      j_.at(name).get_to(v);
+  }
+  void operator()(const char* name, std::vector<granular::Vec2>& v) {
+    std::vector<double> xy;
+    if (saving_)
+      for (const auto& p : v) xy.insert(xy.end(), {p.x, p.y});
+    (*this)(name, xy);
+    if (!saving_) {
+      v.resize(xy.size() / 2);
+      for (std::size_t k = 0; k < v.size(); ++k) v[k] = {xy[2 * k], xy[2 * k + 1]};
+    }
+  }
+  template <class T, class F>
+  void list(const char* name, std::vector<T>& v, F&& each) {
+    nlohmann::json& arr = j_[name];
+    if (saving_) {
+      arr = nlohmann::json::array();
+      for (auto& x : v) {
+        nlohmann::json e = nlohmann::json::object();
+        JsonArchive a(e, true);
+        each(a, x);
+        arr.push_back(std::move(e));
+      }
+    } else {
+      v.assign(arr.size(), T{});
+      for (std::size_t k = 0; k < v.size(); ++k) {
+        JsonArchive a(arr[k], false);
+        each(a, v[k]);
+      }
+    }
+  }
+
+ private:
+  nlohmann::json& j_;
+  bool saving_;
+};
+
+template <class T>
+std::string encode_one(const T& x) {
+  nlohmann::json j = nlohmann::json::object();
+  JsonArchive a(j, true);
+  fields(a, const_cast<T&>(x));  // saving only reads x
   std::string s;
   nlohmann::json::to_cbor(j, s);
   return s;
 }
+
+template <class T>
+T decode_one(nlohmann::json j) {
+  T x;
+  JsonArchive a(j, false);
+  fields(a, x);
+  return x;
+}
+
 }  // namespace
 
-std::string encode(const ImpactResult& r) { return to_bytes(r); }
-ImpactResult decode_impact(const std::string& bytes) { return nlohmann::json::from_cbor(bytes).get<ImpactResult>(); }
-std::string encode(const HammerResult& r) { return to_bytes(r); }
-HammerResult decode_hammer(const std::string& bytes) { return nlohmann::json::from_cbor(bytes).get<HammerResult>(); }
+std::string encode(const ImpactResult& r) { return encode_one(r); }
+ImpactResult decode_impact(const std::string& bytes) { return decode_one<ImpactResult>(nlohmann::json::from_cbor(bytes)); }
+std::string encode(const HammerResult& r) { return encode_one(r); }
+HammerResult decode_hammer(const std::string& bytes) { return decode_one<HammerResult>(nlohmann::json::from_cbor(bytes)); }
 
 std::string encode(const granular::BedState& bed, const BedInfo& info) {
-  return to_bytes(nlohmann::json{{"bed", bed}, {"info", info}});
+  nlohmann::json j = {{"bed", nlohmann::json::object()}, {"info", nlohmann::json::object()}};
+  JsonArchive b(j["bed"], true), i(j["info"], true);
+  fields(b, const_cast<granular::BedState&>(bed));
+  fields(i, const_cast<BedInfo&>(info));
+  std::string s;
+  nlohmann::json::to_cbor(j, s);
+  return s;
 }
 
 void decode(const std::string& bytes, granular::BedState& bed, BedInfo& info) {
-  const nlohmann::json j = nlohmann::json::from_cbor(bytes);
-  j.at("bed").get_to(bed);
-  j.at("info").get_to(info);
+  nlohmann::json j = nlohmann::json::from_cbor(bytes);
+  JsonArchive b(j.at("bed"), false), i(j.at("info"), false);
+  fields(b, bed);
+  fields(i, info);
 }
 
 }  // namespace molesim::io::codec

@@ -5,11 +5,7 @@
 #include <string>
 
 #include "granular/state.hpp"
-#include "runs/hammer.hpp"
-#include "runs/impact.hpp"
-#include "runs/bed.hpp"
-#include "runs/threads.hpp"
-#include "scenarios/setup.hpp"
+#include "io/results.hpp"
 
 namespace molesim::io::codec {
 

@@ -24,7 +24,7 @@ namespace molesim::runs {
 // Run one impact of `body` into a copy of `bed` with the scenario's run/bed/material settings.
 // A blow-up stops it at once: the samples and snapshots before it are kept, `incomplete` says why.
 // With a checkpoint slot: continues from its state (or returns its stored result) and checkpoints
-// when due.  A new member of io::ImpactResult must also go into archive(Archive&, ImpactResult&) (io/checkpoint.cpp).
+// when due.  A new member of io::ImpactResult goes into its field list (io/fields.hpp).
 // bed_settled: the caller has already settled `bed` under the scenario's effects (settle_under_effects),
 // e.g. once for many runs that share it; the runner then does not settle it again.
 io::ImpactResult run_impact(const scenarios::Scenario& sc, granular::BedState bed, const granular::Body& body,

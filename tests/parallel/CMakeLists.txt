@@ -1,7 +1,7 @@
 # MPI (parallel/spread.hpp): the API on 1 rank and on 2, and serial vs `mpirun -np 2` runs of the
 # tip study and of hammer.compare_tips, compared bit for bit.  Skipped only if mpirun is missing.
 add_executable(spread_check spread_check.cpp)
-target_link_libraries(spread_check PRIVATE molesim_runs)
+target_link_libraries(spread_check PRIVATE molesim_io molesim_parallel)
 add_test(NAME spread_serial COMMAND spread_check)
 foreach(mode spread tips hammer input)
   if(mode STREQUAL spread)

@@ -21,7 +21,6 @@
 
 using namespace molesim::scenarios;
 using namespace molesim::io;
-using namespace molesim::runs;
 using namespace molesim::parallel;
 
 namespace {
