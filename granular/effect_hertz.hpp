@@ -1,12 +1,23 @@
 #pragma once
 // Hertz effect: the spring of Eq. 3 as F_s = k d_ref (delta/d_ref)^n (n = 1.5: Hertz's law for
 // elastic spheres; n = 1 is Hooke's k delta).  The damping term of Eq. 3 is unchanged.
+// d_ref = ref_overlap * min(r_i, r_j) (the disc radius at the wall), so the two laws agree at
+// delta = d_ref.  Grain-grain and grain-standard-wall contacts; the penetrator contact (k scaled by
+// Body::k_factor, a numerical rigid-body law) stays Hookean.
+// Hook: the effect branch (Fx) of the pair kernel and the standard bottom wall (granular/forces.cpp),
+// the frozen wall preload (Simulation::freeze_wall_preload) and the time-step check (tangent
+// stiffness).  Energy: hertz_energy, in elastic_energy.  Scenario side: scenarios/effects/hertz.cpp.
 #include <cmath>
 
 #include "granular/contact_law.hpp"
-#include "granular/effects.hpp"
 
 namespace molesim::granular {
+
+struct HertzEffect {
+  bool enabled = false;
+  double exponent = 1.5;
+  double ref_overlap = 0.02;
+};
 
 inline double hertz_spring(double k, double delta, double d_ref, double n) {
   const double x = delta / d_ref;

@@ -10,7 +10,7 @@
 #include "granular/contact_law.hpp"
 #include "granular/effect_cohesion.hpp"
 #include "granular/effect_hertz.hpp"
-#include "granular/effect_rolling.hpp"
+#include "granular/effect_rolling_resistance.hpp"
 
 namespace molesim::granular {
 

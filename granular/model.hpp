@@ -58,8 +58,9 @@ struct Body {
   BodyMotion motion = BodyMotion::Vertical;
   double k_factor = 100.0;     // tip-grain stiffness = k_factor * grain k (paper: "two orders higher")
   bool gravity = true;         // gravity acts on the body
-  // Tether drag effect (Vertical/Free bodies): F = -drag_force tanh(|v|/drag_vreg) v/|v|, evaluated
-  // with the body velocity of every force evaluation (granular/effect_tether.hpp).
+  // Tether drag effect: F = -drag_force tanh(|v|/drag_vreg) v/|v| (granular/effect_tether_drag.hpp),
+  // applied by the Simulation to Vertical/Free bodies with the body velocity of every force
+  // evaluation; a Prescribed body's drag is applied by whoever prescribes its motion.
   double drag_force = 0.0;     // N (0: off)
   double drag_vreg = 1e-3;     // m/s
   double bounding_radius() const;

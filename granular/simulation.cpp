@@ -9,7 +9,7 @@
 #include <utility>
 
 #include "granular/effect_hertz.hpp"
-#include "granular/effect_tether.hpp"
+#include "granular/effect_tether_drag.hpp"
 
 namespace molesim::granular {
 
@@ -34,11 +34,11 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
   check_time_step(integ_, dt_, time_step_limits(model_, species_of(s_), bodies_));
   for (const auto& b : bodies_) {  // tether drag: its near-rest slope is a damping rate F / (m v_reg)
     if (!(b.drag_force > 0.0) || b.motion == BodyMotion::Prescribed) continue;
-    const double z = dt_ * b.drag_force / (b.mass * b.drag_vreg);
+    const double z = tether_drag_rate(dt_, b.drag_force, b.mass, b.drag_vreg);
     if (!(b.drag_vreg > 0.0) || z >= 2.0)
       throw std::invalid_argument("tether drag on body '" + b.name + "': dt F / (m v_reg) = " + std::to_string(z) +
                                   " is not below 2 (unstable near rest); allowed: v_reg > " +
-                                  std::to_string(dt_ * b.drag_force / (2.0 * b.mass)) + " m/s");
+                                  std::to_string(tether_drag_min_vreg(dt_, b.drag_force, b.mass)) + " m/s");
   }
   work_.threads = std::max(1, threads);
   r_min_ = s_.r.empty() ? 0.0 : *std::min_element(s_.r.begin(), s_.r.end());
@@ -377,31 +377,10 @@ void Simulation::freeze_wall_preload() {
   }
 }
 
-// Overburden effect: the box is cut into columns one largest-disc diameter wide; the highest disc
-// (by its top, y + r) of each occupied column carries an equal share of load * width, so the total
-// surcharge is exactly load * width.  Called at every neighbour-list rebuild (after any re-ordering):
-// a disc has then moved at most skin/2 since its column's top was found.
+// Overburden effect (granular/effect_overburden.hpp): the surface discs and their loads, found again
+// at every neighbour-list rebuild (after any re-ordering).
 void Simulation::refresh_surface_load() {
-  surface_load_.clear();
-  if (!model_.effects.overburden.enabled || s_.n == 0) return;
-  const double rmax = r_max_;
-  const int nc = std::max(1, static_cast<int>(std::floor(model_.width / (2.0 * rmax))));
-  const double cw = model_.width / nc;
-  std::vector<long> top(static_cast<std::size_t>(nc), -1);
-  std::vector<double> ytop(static_cast<std::size_t>(nc), -1e300);
-  const double* x = s_.x();
-  const double* y = s_.y();
-  for (std::size_t i = 0; i < s_.n; ++i) {
-    double xi = std::fmod(x[i], model_.width);
-    if (xi < 0.0) xi += model_.width;
-    const auto c = static_cast<std::size_t>(std::min(nc - 1, static_cast<int>(xi / cw)));
-    if (y[i] + s_.r[i] > ytop[c]) { ytop[c] = y[i] + s_.r[i]; top[c] = static_cast<long>(i); }
-  }
-  long occupied = 0;
-  for (long t : top) occupied += t >= 0;
-  const double share = model_.effects.overburden.load * model_.width / static_cast<double>(occupied);
-  for (long t : top)
-    if (t >= 0) surface_load_.emplace_back(static_cast<std::uint32_t>(t), share);
+  overburden_surface_load(model_.effects.overburden, model_.width, r_max_, s_.n, s_.x(), s_.y(), s_.r.data(), surface_load_);
 }
 
 double Simulation::kinetic_energy() const {

@@ -7,6 +7,7 @@
 #include "coupling/mole_coupler.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/deposition.hpp"
+#include "granular/effect_tether_drag.hpp"
 #include "io/checkpoint.hpp"
 #include "runs/bed.hpp"
 #include "runs/threads.hpp"
@@ -71,10 +72,10 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   res.slice_fraction = map.fraction();
   const mole::MoleParams p3 = mole_params(sc);
   const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
-  coupling::CasingGeometry geo{tip, sc.f("mole.length"), grain_body_mu(sc, "mole.hull_mu"), grain_body_mu(sc, "mole.tip_mu"),
+  coupling::CasingGeometry geo{tip, sc.f("mole.length"), sc.f("mole.hull_mu"), sc.f("mole.tip_mu"),
                               sc.f("penetrator.k_factor")};
   if (geo.length <= mole::tip_length(tip)) throw InputError("mole.length = " + std::to_string(geo.length) + ": must exceed the tip length");
-  granular::Body casing = coupling::make_casing_body(geo, ps.m_casing);
+  granular::Body casing = casing_body(sc, geo, ps.m_casing);  // with hull_friction and tether_drag
 
   // Effects that change the bed's equilibrium: settle the bed under them first (setup.hpp).
   {
@@ -169,15 +170,16 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const long nstrokes = sc.i("hammer.strokes");
   const double t_max = sc.f("hammer.stroke_max_time"), t_min = sc.f("hammer.min_stroke_time");
   const double v_rest = sc.f("hammer.rest_speed"), w_rest = sc.f("hammer.rest_window");
-  // tether_drag effect: F_d = -F f tanh(v_c / v_reg) on the casing (+z down; f the slice factor, as
-  // for mole.tether_force), from the casing velocity at the start of each coupled step and held over
-  // it with the bed force (the coupling's zero-order hold; stable as dt F / (m_c v_reg) = 0.05 << 2).
-  const bool drag_on = sc.b("effects.tether_drag.enabled");
-  const double drag_f = drag_on ? sc.f("effects.tether_drag.force") * map.fraction() : 0.0;
-  const double drag_v = sc.f("effects.tether_drag.v_reg");
-  if (drag_on && sim.dt() * drag_f / (ps.m_casing * drag_v) >= 2.0)
+  // tether_drag effect (granular/effect_tether_drag.hpp, set on the casing's Body, whose motion the
+  // mole prescribes): F_d = -F f tanh(v_c / v_reg) on the casing (+z down; f the slice factor, as for
+  // mole.tether_force), from the casing velocity at the start of each coupled step and held over it
+  // with the bed force (the coupling's zero-order hold; stable as dt F / (m_c v_reg) = 0.05 << 2).
+  const bool drag_on = casing.drag_force > 0.0;
+  const double drag_f = casing.drag_force * map.fraction();
+  const double drag_v = casing.drag_vreg;
+  if (drag_on && granular::tether_drag_rate(sim.dt(), drag_f, ps.m_casing, drag_v) >= 2.0)
     throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
-                     std::to_string(sim.dt() * drag_f / (2.0 * ps.m_casing)) + " m/s");
+                     std::to_string(granular::tether_drag_min_vreg(sim.dt(), drag_f, ps.m_casing)) + " m/s");
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
   const long snap_every = sc.i("hammer.snapshot_every");
   if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(sim, b));
@@ -199,7 +201,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     long k = 0;
     while (t_st < t_max) {
       double f_drag = 0.0;
-      if (drag_on) f_drag = -drag_f * std::tanh(ms.v_c / drag_v);
+      if (drag_on) f_drag = -granular::tether_drag_magnitude(drag_f, drag_v, ms.v_c);
       const double z_prev = ms.z_c;
       double f = 0.0;
       try {

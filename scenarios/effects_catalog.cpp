@@ -2,36 +2,25 @@
 
 #include <nlohmann/json.hpp>
 
+#include "scenarios/effects/unit.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {
 
-namespace {
-EffectInfo make(const std::string& name, bool impact, bool hammer) {
-  EffectInfo e;
-  e.name = name;
-  e.acts_on_impact = impact;
-  e.acts_on_hammer = hammer;
-  const std::string prefix = "effects." + name + ".";
-  for (const auto& k : schema()) {
-    if (k.key.rfind(prefix, 0) != 0) continue;
-    if (k.key == prefix + "enabled")
-      e.description = k.doc;
-    else
-      e.params.push_back(k.key);
-  }
-  return e;
-}
-}  // namespace
-
 const std::vector<EffectInfo>& effects_catalog() {
-  static const std::vector<EffectInfo> c = {
-      make("rotation", true, true),          make("rolling_resistance", true, true),
-      make("hertz", true, true),             make("cohesion", true, true),
-      make("hull_friction", true, true),     make("overburden", true, true),
-      make("tether_drag", true, true),       make("reflecting_bottom", true, true),
-      make("hammer_restitution", false, true),
-  };
+  static const std::vector<EffectInfo> c = [] {
+    std::vector<EffectInfo> out;
+    for (const auto& u : effect_units()) {
+      EffectInfo e;
+      e.name = u.name;
+      e.description = u.keys.front().doc;
+      for (std::size_t k = 1; k < u.keys.size(); ++k) e.params.push_back(u.keys[k].key);
+      e.acts_on_impact = u.acts_on_impact;
+      e.acts_on_hammer = u.acts_on_hammer;
+      out.push_back(std::move(e));
+    }
+    return out;
+  }();
   return c;
 }
 

@@ -1,8 +1,8 @@
 #pragma once
-// The library of candidate effects (LAMMPS-style units selected by name): each lives in the scenario
-// as [effects.<name>] with `enabled` and named parameters declared in schema.cpp (unit, range,
-// default).  The first parameter is the effect's main strength: the sim-to-real diagnosis fits it.
-// `molesim effects --json` prints this catalogue.
+// The catalogue of candidate effects, read from the registry (scenarios/effects/registry.cpp): each
+// lives in the scenario as [effects.<name>] with `enabled` and named parameters declared by its unit
+// (scenarios/effects/<name>.cpp: unit, range, default).  The first parameter is the effect's main
+// strength: the sim-to-real diagnosis fits it.  `molesim effects [--json]` prints this catalogue.
 #include <string>
 #include <vector>
 

@@ -1,7 +1,9 @@
-// The one list of scenario keys.  Defaults are the reference paper's where it gives them; where it
-// gives none (penetrator mass, impact speed) the default is ours and the doc says so.
+// The one list of scenario keys; the effects' keys come from their units (scenarios/effects/).
+// Defaults are the reference paper's where it gives them; where it gives none (penetrator mass,
+// impact speed) the default is ours and the doc says so.
 #include <sstream>
 
+#include "scenarios/effects/unit.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace molesim::scenarios {
@@ -22,7 +24,7 @@ KeySpec L(std::string k, std::vector<double> d, double lo, double hi, std::strin
 }
 
 std::vector<KeySpec> make_schema() {
-  return {
+  std::vector<KeySpec> keys = {
       // ---- run control
       F("run.dt", 3e-5, 1e-8, 1e-3, "s", "integration step; checked against Eq. 9 and the integrator's stability limit for the stiffest contact"),
       S("run.integrator", "rk4", {"rk4", "verlet"}, "rk4: the paper's fixed-step 4th-order Runge-Kutta (Boost.Odeint); verlet: velocity Verlet"),
@@ -120,29 +122,10 @@ std::vector<KeySpec> make_schema() {
       F("hammer.sample_every", 1e-4, 1e-7, 1.0, "s", "interval of the stored time series"),
       I("hammer.snapshot_every", 1, 0, 1000000, "", "bed snapshot (for plots and ParaView) after settling and at the end of every this many strokes (0 = none)"),
       B("hammer.compare_tips", false, "run the tip set of [tips] (cones and ogive), each from the same initial bed"),
-      // ---- effects
-      B("effects.rotation.enabled", false, "Eq. 8 rotation with omega x r in Eq. 2 (off in the paper)"),
-      F("effects.rotation.inertia_factor", 0.5, 0.01, 1.0, "", "disc moment of inertia I = factor * m r^2 (0.5: uniform disc)"),
-      B("effects.rolling_resistance.enabled", false, "rolling resistance: a torque -mu_r r_eff F_n opposing the relative rolling of two discs (a shape proxy); implies rotation"),
-      F("effects.rolling_resistance.mu_r", 0.1, 0.0, 1.0, "", "rolling friction coefficient mu_r"),
-      B("effects.hertz.enabled", false, "Hertzian normal law F = k d_ref (d/d_ref)^n instead of Hooke's k d (Eq. 3's spring), damping unchanged"),
-      F("effects.hertz.exponent", 1.5, 1.0, 2.5, "", "exponent n (1.5: Hertz; 1: Hooke, no effect)"),
-      F("effects.hertz.ref_overlap", 0.02, 1e-4, 0.5, "", "overlap d_ref (fraction of the smaller radius) at which the Hertz force equals Hooke's"),
-      B("effects.cohesion.enabled", false, "cohesion: a constant attraction between touching discs (and up to a small gap), as a liquid bridge or cement"),
-      F("effects.cohesion.bond_number", 10.0, 0.0, 1000.0, "", "attraction force / weight of a mean disc (Bond number)"),
-      F("effects.cohesion.range", 0.05, 0.0, 0.5, "", "the attraction acts up to this gap (fraction of the smaller radius)"),
-      B("effects.hull_friction.enabled", false, "grain-penetrator friction different from grain-grain: replaces penetrator.mu, mole.hull_mu and mole.tip_mu"),
-      F("effects.hull_friction.mu", 0.2, 0.0, 5.0, "", "grain-penetrator (skin) friction coefficient"),
-      B("effects.overburden.enabled", false, "a lithostatic surcharge on the free surface: each surface disc carries its share of a line load"),
-      F("effects.overburden.load", 3.0, 0.0, 1e4, "N/m", "surcharge per unit width of the free surface (the weight of ~2 cm of this sand is ~3 N/m)"),
-      B("effects.tether_drag.enabled", false, "tether drag: a force of constant magnitude opposing the penetrator's (casing's) motion, smoothed near rest"),
-      F("effects.tether_drag.force", 0.5, 0.0, 1e3, "N", "drag magnitude (3D value; the mole's share is scaled by the slice factor)"),
-      F("effects.tether_drag.v_reg", 1e-3, 1e-6, 1.0, "m/s", "smoothing speed: drag = force * tanh(v / v_reg)"),
-      B("effects.reflecting_bottom.enabled", false, "the standard Eq. 3/4 wall at the bottom instead of the absorbing one of Eq. 10"),
-      F("effects.reflecting_bottom.k_factor", 1.0, 0.01, 100.0, "", "wall stiffness / grain k"),
-      B("effects.hammer_restitution.enabled", false, "extra internal loss at the hammer-anvil impact (mole only)"),
-      F("effects.hammer_restitution.loss", 0.5, 0.0, 1.0, "", "fraction of the restitution lost: e = (1 - loss) * mole.e_hammer"),
   };
+  // ---- effects: each unit's keys (scenarios/effects/<name>.cpp), in registry order
+  for (const auto& u : effect_units()) keys.insert(keys.end(), u.keys.begin(), u.keys.end());
+  return keys;
 }
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include "coupling/penetrator.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/timestep.hpp"
+#include "scenarios/effects/unit.hpp"
 
 namespace molesim::scenarios {
 
@@ -27,36 +28,11 @@ granular::BedModel bed_model(const Scenario& sc, bool with_effects) {
   m.bottom.kind = sc.s("bed.bottom") == "standard" ? granular::BottomKind::Standard : granular::BottomKind::Absorbing;
   m.bottom.k_absorb = sc.f("bed.absorbing_k");
   m.bottom.backstop_fraction = sc.f("bed.backstop_fraction");
-  m.effects.rotation.enabled = sc.b("effects.rotation.enabled");
-  m.effects.rotation.inertia_factor = sc.f("effects.rotation.inertia_factor");
   m.skin = sc.f("bed.skin");
-  if (!with_effects) return m;
-  // The candidate effects (granular/effects.hpp).  Not part of the cached bed (bed_cache_key): the
-  // runners settle the cached bed under those that change its equilibrium (settle_under_effects).
-  if (sc.b("effects.rolling_resistance.enabled")) {
-    m.effects.rolling.enabled = true;
-    m.effects.rolling.mu_r = sc.f("effects.rolling_resistance.mu_r");
-    m.effects.rotation.enabled = true;  // rolling resistance acts on spins
-  }
-  if (sc.b("effects.hertz.enabled")) {
-    m.effects.hertz.enabled = true;
-    m.effects.hertz.exponent = sc.f("effects.hertz.exponent");
-    m.effects.hertz.ref_overlap = sc.f("effects.hertz.ref_overlap");
-  }
-  if (sc.b("effects.cohesion.enabled")) {
-    m.effects.cohesion.enabled = true;
-    // Bond number Bo = F_c / (mean disc weight); mean over the species by number fraction
-    m.effects.cohesion.force = sc.f("effects.cohesion.bond_number") * mean_disc_mass(sc) * m.gravity;
-    m.effects.cohesion.range = sc.f("effects.cohesion.range");
-  }
-  if (sc.b("effects.overburden.enabled")) {
-    m.effects.overburden.enabled = true;
-    m.effects.overburden.load = sc.f("effects.overburden.load");
-  }
-  if (sc.b("effects.reflecting_bottom.enabled")) {
-    m.bottom.kind = granular::BottomKind::Standard;
-    m.bottom.k_factor = sc.f("effects.reflecting_bottom.k_factor");
-  }
+  // The candidate effects (scenarios/effects/).  Only rotation is part of the cached bed
+  // (bed_cache_key): the runners settle the cached bed under those that change its equilibrium
+  // (settle_under_effects).
+  apply_effects(sc, Models{.bed = &m}, !with_effects);
   return m;
 }
 
@@ -92,14 +68,10 @@ mole::TipSpec tip_spec(const Scenario& sc) {
   return tip_spec(sc, sc.s("penetrator.shape"), sc.f("penetrator.angle_deg"), sc.f("penetrator.base_width"));
 }
 
-double grain_body_mu(const Scenario& sc, const std::string& key) {
-  return sc.b("effects.hull_friction.enabled") ? sc.f("effects.hull_friction.mu") : sc.f(key);
-}
-
 bool settle_needed(const Scenario& sc) {
-  return sc.b("effects.rolling_resistance.enabled") || sc.b("effects.hertz.enabled") || sc.b("effects.cohesion.enabled") ||
-         sc.b("effects.overburden.enabled") ||
-         (sc.b("effects.reflecting_bottom.enabled") && sc.f("effects.reflecting_bottom.k_factor") != 1.0);
+  for (const auto& u : effect_units())
+    if (!u.in_cached_bed && u.changes_bed_equilibrium && sc.b(u.keys.front().key) && u.changes_bed_equilibrium(sc)) return true;
+  return false;
 }
 
 
@@ -115,11 +87,10 @@ mole::MoleParams mole_params(const Scenario& sc) {
   p.c_brake = sc.f("mole.c_brake");
   p.return_gap = sc.f("mole.return_gap");
   p.e_hammer = sc.f("mole.e_hammer");
-  // hammer_restitution effect: extra internal loss at the hammer-anvil impact, e = (1 - loss) e_hammer
-  if (sc.b("effects.hammer_restitution.enabled")) p.e_hammer *= 1.0 - sc.f("effects.hammer_restitution.loss");
   p.e_return = sc.f("mole.e_return");
   p.tether_force = sc.f("mole.tether_force");
   p.gravity = sc.f("bed.gravity");
+  apply_effects(sc, Models{.mole = &p});
   try {
     p.validate();
   } catch (const std::invalid_argument& e) {
@@ -140,15 +111,18 @@ void preflight(const Scenario& sc) {
 
 granular::Body penetrator_body(const Scenario& sc) {
   granular::Body b = penetrator_shape(sc);
-  if (sc.b("effects.tether_drag.enabled")) {
-    b.drag_force = sc.f("effects.tether_drag.force");
-    b.drag_vreg = sc.f("effects.tether_drag.v_reg");
-  }
+  apply_effects(sc, Models{.body = &b});
+  return b;
+}
+
+granular::Body casing_body(const Scenario& sc, const coupling::CasingGeometry& geo, double slice_mass) {
+  granular::Body b = coupling::make_casing_body(geo, slice_mass);
+  apply_effects(sc, Models{.body = &b});
   return b;
 }
 
 granular::Body penetrator_shape(const Scenario& sc) {
-  const double mu = grain_body_mu(sc, "penetrator.mu");
+  const double mu = sc.f("penetrator.mu");
   const auto motion = sc.s("penetrator.motion") == "free" ? granular::BodyMotion::Free : granular::BodyMotion::Vertical;
   const bool by_density = sc.s("penetrator.mass_mode") == "density";
   if (sc.s("penetrator.shape") == "disc") {

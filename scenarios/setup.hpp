@@ -3,6 +3,7 @@
 // checks of a scenario that need no bed).
 #include <string>
 
+#include "coupling/mole_coupler.hpp"
 #include "granular/deposition.hpp"
 #include "granular/model.hpp"
 #include "granular/state.hpp"
@@ -21,16 +22,17 @@ granular::Integrator integrator(const Scenario& sc);
 mole::TipSpec tip_spec(const Scenario& sc);  // of [penetrator]
 // A tip of the given shape/angle/width with the [penetrator] ogive parameters.
 mole::TipSpec tip_spec(const Scenario& sc, const std::string& shape, double angle_deg, double base_width);
-// The penetrator of the [penetrator] section (with the tether_drag and hull_friction effects).
+// The penetrator of the [penetrator] section, with the effects on bodies (tether_drag, hull_friction).
 granular::Body penetrator_body(const Scenario& sc);
-granular::Body penetrator_shape(const Scenario& sc);  // the same without tether drag
-// Grain-body friction: effects.hull_friction.mu when that effect is on, else the key's value.
-double grain_body_mu(const Scenario& sc, const std::string& key);
-// The three-mass mole of [mole] (3D values), with the hammer_restitution effect.
+granular::Body penetrator_shape(const Scenario& sc);  // the same with the [penetrator] keys only, no effect
+// The mole's casing (coupling::make_casing_body) with the effects on bodies: hull_friction replaces
+// geo's hull and tip friction; tether_drag sets its drag (3D), which the hammering run applies.
+granular::Body casing_body(const Scenario& sc, const coupling::CasingGeometry& geo, double slice_mass);
+// The three-mass mole of [mole] (3D values), with the effects on the mole (hammer_restitution).
 mole::MoleParams mole_params(const Scenario& sc);
-// Effects that change the bed's static equilibrium (rolling_resistance, hertz, cohesion, overburden,
-// reflecting_bottom with k_factor != 1): the runners settle the cached bed under them
-// (runs/bed.hpp, settle_under_effects).
+// Is an effect on that changes the bed's static equilibrium (its unit's changes_bed_equilibrium,
+// scenarios/effects/)?  The runners then settle the cached bed under the effects (runs/bed.hpp,
+// settle_under_effects).
 bool settle_needed(const Scenario& sc);
 // Height (body frame) of the penetrator's lowest point below its origin (> 0), and the reference
 // point offset: depth is measured at the base (tips) or at the lowest point (discs).

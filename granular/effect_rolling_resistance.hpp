@@ -7,10 +7,18 @@
 // with Eq. 4's eta_t regularises it at w_rel -> 0 the way Eq. 4 regularises Coulomb friction (no
 // chatter of a disc at rest).  The torque on i is +M (returned, signed), on j -M: no net force, the
 // pair's angular momentum about the contact changes only by these internal couples.
+// Needs rotation (switched on by the Simulation when this is on).  Not applied at penetrator contacts.
+// Hook: the effect branch (Fx) of the pair kernel and the bottom wall (granular/forces.cpp).  Energy:
+// none (dissipative).  Scenario side: scenarios/effects/rolling_resistance.cpp.
 #include <algorithm>
 #include <cmath>
 
 namespace molesim::granular {
+
+struct RollingResistanceEffect {
+  bool enabled = false;
+  double mu_r = 0.1;
+};
 
 inline double rolling_torque(double mu_r, double eta_t, double m_r, double r_eff, double f_n, double w_rel) {
   const double cap = mu_r * std::max(f_n, 0.0);
