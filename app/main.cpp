@@ -666,18 +666,19 @@ int cmd_diagnose(const DiagOpts& o) {
   if (o.data.empty()) throw InputError("diagnose: --data DATA.h5|manifest.toml is required (or --selfcheck)");
   const dg::Dataset data = dg::read_data(o.data);
   if (root) prepare_out(o.out);
-  const dg::DiagnoseResult r = dg::diagnose(model, data, dopt);
+  const dg::Diagnosis r = dg::diagnose(model, data, dopt);
   if (!root) return 0;
-  json j = r.json;
+  const std::string model_origin = o.model.empty() ? "<built-in>" : o.model;
+  json j = dg::to_json(r);
   j["data"] = o.data;
-  j["model"] = o.model.empty() ? "<built-in>" : o.model;
+  j["model"] = model_origin;
   j["wall_s"] = seconds_since(t0);
   {
     h5::AtomicH5 f(o.out + "/diagnosis.h5");
     H5::Group top = f.root();
     h5::attr(top, "command", "diagnose");
     h5::attr(top, "scenario", model.to_toml());
-    for (const auto& s : r.series) {
+    for (const auto& s : dg::overlay_series(r)) {
       H5::Group g = top.createGroup(s.name);
       h5::write(g, "t", s.t);
       h5::write(g, "data", s.data);
@@ -687,12 +688,13 @@ int cmd_diagnose(const DiagOpts& o) {
     f.commit();
   }
   h5::write_text_atomic(o.out + "/diagnosis.json", j.dump(2) + "\n");
-  h5::write_text_atomic(o.out + "/report.md", dg::report_markdown(j, o.data, j["model"]));
+  h5::write_text_atomic(o.out + "/report.md", dg::report_markdown(r, o.data, model_origin));
   h5::write_text_atomic(o.out + "/scenario.toml", model.to_toml());
   if (!o.quiet) {
-    std::printf("verdict: %s", j["verdict"].get<std::string>().c_str());
-    if (!j["ranking"].empty()) std::printf("   best: %s (held-out shrink %.2f)", j["ranking"][0]["effect"].get<std::string>().c_str(), j["ranking"][0]["shrink"].get<double>());
-    std::printf("   (%d model runs, %.0f s) -> %s/report.md\n", j["model_runs"].get<int>(), seconds_since(t0), o.out.c_str());
+    const auto& ranking = r.verdict.ranking;
+    std::printf("verdict: %s", r.verdict.verdict.c_str());
+    if (!ranking.empty()) std::printf("   best: %s (held-out shrink %.2f)", ranking[0].effect.c_str(), ranking[0].gaps.shrink);
+    std::printf("   (%ld model runs, %.0f s) -> %s/report.md\n", r.model_runs, seconds_since(t0), o.out.c_str());
   }
   if (!o.no_plot) plot(o.out, "diagnosis", o.quiet);
   return 0;

@@ -1,6 +1,7 @@
 add_library(molesim_diagnosis
   data.cpp
   model_runs.cpp
+  lm.cpp
   diagnose.cpp
   selfcheck.cpp
   report.cpp

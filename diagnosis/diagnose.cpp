@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "diagnosis/lm.hpp"
 #include "diagnosis/model_runs.hpp"
 #include "scenarios/effects_catalog.hpp"
 
@@ -17,36 +18,13 @@ namespace molesim::diagnosis {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-using nlohmann::json;
 using scenarios::InputError;
 using scenarios::Scenario;
 
 namespace {
 
-enum Obs { kDepth = 0, kVelocity = 1, kStroke = 2 };
-const char* kObsName[] = {"depth", "velocity", "stroke_depth"};
 const char* kImpactPhase[] = {"approach", "entry", "penetration", "arrest", "rebound/collapse"};
 const char* kHammerPhase[] = {"early strokes", "middle strokes", "late strokes"};
-
-// One compared sample: a measured value of one observable at one time (or stroke) of one condition.
-struct Row {
-  int cond = 0, obs = kDepth, phase = 0, band = 0;
-  double t = 0.0;        // s (stroke index for kStroke)
-  double value = 0.0;    // measured, SI
-  double sigma = 1.0;    // measurement noise (SI)
-};
-
-struct Problem {
-  std::vector<Row> rows;
-  std::vector<std::string> cond_names;
-  std::vector<std::vector<std::string>> cond_sets;
-  std::vector<double> noise;           // per condition, depth noise used (m)
-  std::vector<bool> noise_estimated;
-  std::string command;
-  double max_depth = 0.0;
-  int nbands = 4;
-  std::vector<std::array<double, 4>> phase_times;  // per condition: contact, 0.8 v0, 0.2 v0, max depth
-};
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -156,6 +134,26 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
     }
     p.phase_times.push_back(pt);
   }
+  const long N = static_cast<long>(p.rows.size());
+  const std::size_t C = p.cond_names.size();
+  p.value.resize(N);
+  p.sigma.resize(N);
+  p.rows_in.assign(C, {});
+  for (long i = 0; i < N; ++i) {
+    const Row& row = p.rows[static_cast<std::size_t>(i)];
+    p.value(i) = row.value;
+    p.sigma(i) = row.sigma;
+    p.rows_in[static_cast<std::size_t>(row.cond)].push_back(i);
+  }
+  // leave one condition out: fold c holds condition c out (its rows are the test rows)
+  for (std::size_t c = 0; c < C; ++c) {
+    std::vector<long> tr, te;
+    for (long i = 0; i < N; ++i) (p.rows[static_cast<std::size_t>(i)].cond == static_cast<int>(c) ? te : tr).push_back(i);
+    p.train.push_back(tr);
+    p.test.push_back(te);
+  }
+  p.every.resize(p.rows.size());
+  std::iota(p.every.begin(), p.every.end(), 0L);
   return p;
 }
 
@@ -178,17 +176,9 @@ std::string fmt(double v) {
   return s;
 }
 
-struct Effect {
-  const scenarios::EffectInfo* info = nullptr;
-  std::string key;                // main strength key
-  double lo = 0, hi = 1, def = 0;
-  double null_value = std::nan("");  // strength at which the effect does nothing (NaN: a switch)
-  bool log_scale = false;
-};
-
-Effect make_effect(const scenarios::EffectInfo& e, const Scenario& model) {
-  Effect f;
-  f.info = &e;
+Candidate make_candidate(const scenarios::EffectInfo& e, const Scenario& model) {
+  Candidate f;
+  f.name = e.name;
   f.key = e.params.front();
   const auto* k = scenarios::find_key(f.key);
   f.lo = k->min;
@@ -201,8 +191,8 @@ Effect make_effect(const scenarios::EffectInfo& e, const Scenario& model) {
   return f;
 }
 
-std::vector<std::string> effect_sets(const Effect& e, double s) {
-  return {"effects." + e.info->name + ".enabled=true", e.key + "=" + fmt(std::clamp(s, e.lo, e.hi))};
+std::vector<std::string> effect_sets(const Candidate& e, double s) {
+  return {"effects." + e.name + ".enabled=true", e.key + "=" + fmt(std::clamp(s, e.lo, e.hi))};
 }
 
 // ---- linear algebra of the held-out check ---------------------------------------------------------
@@ -246,21 +236,6 @@ VectorXd recal(const MatrixXd& J, const VectorXd& r, const Prior& pr) {
   return b;
 }
 
-struct Folds {
-  std::vector<std::vector<long>> train, test;  // row indices per fold (fold = held-out condition)
-};
-
-Folds make_folds(const Problem& p, int nc) {
-  Folds f;
-  for (int c = 0; c < nc; ++c) {
-    std::vector<long> tr, te;
-    for (std::size_t i = 0; i < p.rows.size(); ++i) (p.rows[i].cond == c ? te : tr).push_back(static_cast<long>(i));
-    f.train.push_back(tr);
-    f.test.push_back(te);
-  }
-  return f;
-}
-
 MatrixXd rows_of(const MatrixXd& X, const std::vector<long>& idx) {
   MatrixXd out(static_cast<long>(idx.size()), X.cols());
   for (std::size_t k = 0; k < idx.size(); ++k) out.row(static_cast<long>(k)) = X.row(idx[k]);
@@ -273,7 +248,7 @@ VectorXd rows_of(const VectorXd& x, const std::vector<long>& idx) {
 }
 
 // Held-out residuals of r (weighted) after fitting the columns X on the other conditions.
-VectorXd heldout(const Folds& f, const MatrixXd& X, const VectorXd& r, const Prior& pr) {
+VectorXd heldout(const Problem& f, const MatrixXd& X, const VectorXd& r, const Prior& pr) {
   VectorXd e = r;
   for (std::size_t c = 0; c < f.test.size(); ++c) {
     if (X.cols() == 0 || f.train[c].empty()) continue;
@@ -288,12 +263,6 @@ double rms(const VectorXd& e, const std::vector<long>& idx) {
   double s = 0.0;
   for (long i : idx) s += e(i) * e(i);
   return std::sqrt(s / static_cast<double>(idx.size()));
-}
-
-std::vector<long> all_rows(const Problem& p) {
-  std::vector<long> v(p.rows.size());
-  std::iota(v.begin(), v.end(), 0L);
-  return v;
 }
 
 // ---- correlated residuals ---------------------------------------------------------------------------
@@ -323,22 +292,15 @@ double correlation_inflation(const Problem& p, const VectorXd& r) {
 
 // ---- the gap map -----------------------------------------------------------------------------------
 
-struct Cell {
-  int obs, phase, band;
-  std::vector<long> idx;
-  double chi2n = 0, z = 0, rms_si = 0, bias_si = 0, t0 = 0, t1 = 0, neff = 0;
-  bool significant = false;
-};
-
-std::vector<Cell> gap_map(const Problem& p, const VectorXd& rw, const VectorXd& r_si, double zcut) {
-  std::map<std::tuple<int, int, int>, Cell> cells;
+std::vector<GapCell> map_cells(const Problem& p, const VectorXd& rw, const VectorXd& r_si, double zcut) {
+  std::map<std::tuple<int, int, int>, GapCell> cells;
   for (std::size_t i = 0; i < p.rows.size(); ++i) {
     const Row& r = p.rows[i];
     auto& c = cells[{r.obs, r.phase, r.band}];
     c.obs = r.obs; c.phase = r.phase; c.band = r.band;
     c.idx.push_back(static_cast<long>(i));
   }
-  std::vector<Cell> out;
+  std::vector<GapCell> out;
   for (auto& [k, c] : cells) {
     const double n = static_cast<double>(c.idx.size());
     double s2 = 0, ssi = 0, ssi2 = 0, lag = 0, t0 = 1e300, t1 = -1e300;
@@ -368,91 +330,75 @@ std::vector<Cell> gap_map(const Problem& p, const VectorXd& rw, const VectorXd& 
   return out;
 }
 
-// Where a cell lies along the run: a time window (s), or for stroke depths the strokes (from 1; a
-// stroke-depth row's "time" is its stroke index).
-void window_json(json& j, const Cell& c) {
-  if (c.obs == kStroke) j["strokes"] = {std::lround(c.t0) + 1, std::lround(c.t1) + 1};
-  else j["time_window_s"] = {c.t0, c.t1};
+}  // namespace
+
+// ---- names of what the rows are grouped by ---------------------------------------------------------
+
+const char* observable_name(int obs) {
+  static const char* const kName[] = {"depth", "velocity", "stroke_depth"};
+  return kName[obs];
 }
 
-std::string phase_name(const Problem& p, int obs, int phase) {
-  (void)obs;
+std::string phase_name(const Problem& p, int phase) {
   return p.command == "impact" ? kImpactPhase[phase] : kHammerPhase[phase];
 }
 
-json band_json(const Problem& p, int band) {
+std::array<double, 2> depth_band(const Problem& p, int band) {
   const double w = p.max_depth / p.nbands;
   return {band * w, (band + 1) * w};
 }
 
-}  // namespace
+namespace {
 
-DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const DiagnoseOptions& opt) {
-  const Problem P = build_problem(data, opt.max_samples);
-  const int C = static_cast<int>(P.cond_names.size());
-  const long N = static_cast<long>(P.rows.size());
-  const int workers = opt.workers > 0 ? opt.workers : omp_get_max_threads();
-  ModelRunner runner(model, workers);
-  std::string stage;
-  long stage_base = 0;
-  runner.on_progress = [&](long done, long total) {  // counts the runs not taken from memory
-    if (opt.progress) opt.progress(stage, done - stage_base, total - stage_base);
-  };
-  auto batch = [&](const std::string& name, const std::vector<RunSpec>& specs, bool tolerate = false) {
-    stage = name;
-    stage_base = runner.runs_done();
-    return runner.run(specs, tolerate);
-  };
-  // every condition with extra sets
-  auto specs_for = [&](const std::vector<std::string>& extra, const std::vector<int>& conds = {}) {
-    std::vector<RunSpec> s;
+// ---- model predictions: the mean over an ensemble of beds -------------------------------------------
+// A DEM trajectory is chaotic: any change of a parameter moves one run by about the bed-to-bed
+// scatter, so a finite difference, a fingerprint or a strength scan made of single runs is largely
+// chaos.  Every prediction is therefore the mean over M = opt.ensemble beds (seeds s, s+1, ...,
+// s+M-1, s the model's bed.seed), the SAME beds at every parameter point (common random numbers: the
+// chaos in the difference of two points falls as 1/sqrt(M)).  A bed read from a file (bed.file) has
+// no seed: M = 1.
+struct Point {
+  std::vector<std::string> extra;  // sets on top of each condition's
+  std::vector<int> conds;          // the conditions run (empty: all); rows of the others stay 0
+};
+struct Eval {
+  VectorXd y;                      // the ensemble mean on the rows
+  std::vector<VectorXd> members;   // each bed's prediction
+  std::string refused;             // a run the model refused (tolerant batches): no prediction
+};
+
+class Predictor {
+ public:
+  Predictor(const Scenario& model, const Problem& P, const DiagnoseOptions& opt)
+      : P_(P), runner_(model, opt.workers > 0 ? opt.workers : omp_get_max_threads()), progress_(opt.progress) {
+    runner_.on_progress = [this](long done, long total) {  // counts the runs not taken from memory
+      if (progress_) progress_(stage_, done - stage_base_, total - stage_base_);
+    };
+    // validate every condition's overrides before any run (one-line error naming the run)
+    const int C = static_cast<int>(P_.cond_names.size());
     for (int c = 0; c < C; ++c) {
-      if (!conds.empty() && std::find(conds.begin(), conds.end(), c) == conds.end()) continue;
-      RunSpec r;
-      r.command = P.command;
-      r.sets = P.cond_sets[static_cast<std::size_t>(c)];
-      r.sets.insert(r.sets.end(), extra.begin(), extra.end());
-      s.push_back(r);
+      try {
+        runner_.resolve(specs_for({}, c));
+      } catch (const InputError& e) {
+        throw InputError("--data run '" + P_.cond_names[static_cast<std::size_t>(c)] + "': " + e.what());
+      }
     }
-    return s;
-  };
-  // validate every condition's overrides before any run (one-line error naming the run)
-  for (int c = 0; c < C; ++c) {
-    try {
-      runner.resolve(specs_for({}, {c}).front());
-    } catch (const InputError& e) {
-      throw InputError("--data run '" + P.cond_names[static_cast<std::size_t>(c)] + "': " + e.what());
-    }
+    const Scenario first = runner_.resolve(specs_for({}, 0));
+    seed0_ = first.i("bed.seed");
+    M_ = first.s("bed.file").empty() ? std::max(1, opt.ensemble) : 1;
   }
-  VectorXd value(N), sigma(N);
-  std::vector<std::vector<long>> rows_in(static_cast<std::size_t>(C));  // row indices per condition
-  for (long i = 0; i < N; ++i) {
-    value(i) = P.rows[static_cast<std::size_t>(i)].value;
-    sigma(i) = P.rows[static_cast<std::size_t>(i)].sigma;
-    rows_in[static_cast<std::size_t>(P.rows[static_cast<std::size_t>(i)].cond)].push_back(i);
-  }
+  Predictor(const Predictor&) = delete;  // the runner's progress callback points at this object
+  Predictor& operator=(const Predictor&) = delete;
 
-  // ---- model predictions: the mean over an ensemble of beds -----------------------------------
-  // A DEM trajectory is chaotic: any change of a parameter moves one run by about the bed-to-bed
-  // scatter, so a finite difference, a fingerprint or a strength scan made of single runs is largely
-  // chaos.  Every prediction is therefore the mean over M = opt.ensemble beds (seeds s, s+1, ...,
-  // s+M-1, s the model's bed.seed), the SAME beds at every parameter point (common random numbers: the
-  // chaos in the difference of two points falls as 1/sqrt(M)).  A bed read from a file (bed.file) has
-  // no seed: M = 1.
-  const Scenario first = runner.resolve(specs_for({}, {0}).front());
-  const long seed0 = first.i("bed.seed");
-  const int M = first.s("bed.file").empty() ? std::max(1, opt.ensemble) : 1;
-  struct Point {
-    std::vector<std::string> extra;  // sets on top of each condition's
-    std::vector<int> conds;          // the conditions run (empty: all); rows of the others stay 0
-  };
-  struct Eval {
-    VectorXd y;                      // the ensemble mean on the rows
-    std::vector<VectorXd> members;   // each bed's prediction
-    std::string refused;             // a run the model refused (tolerant batches): no prediction
-  };
-  auto evaluate = [&](const std::string& name, const std::vector<Point>& pts, bool tolerate, int members = -1) {
-    if (members < 0) members = M;
+  int beds() const { return M_; }
+  long runs_done() const { return runner_.runs_done(); }
+  double sim_wall_s() const { return runner_.sim_wall_s(); }
+
+  // The model at every point (`members` beds each, default M), as one batch of runs named `name`.
+  std::vector<Eval> evaluate(const std::string& name, const std::vector<Point>& pts, bool tolerate, int members = -1) {
+    if (members < 0) members = M_;
+    const int C = static_cast<int>(P_.cond_names.size());
+    const long N = static_cast<long>(P_.rows.size());
     std::vector<RunSpec> specs;
     std::vector<std::vector<int>> cs;
     for (const Point& pt : pts) {
@@ -461,13 +407,15 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
         for (int q = 0; q < C; ++q) c.push_back(q);
       for (int cond : c)
         for (int q = 0; q < members; ++q) {
-          auto v = specs_for(pt.extra, {cond});
-          if (M > 1 || members > 1) v.front().sets.push_back("bed.seed=" + std::to_string(seed0 + q));
-          specs.push_back(v.front());
+          RunSpec s = specs_for(pt.extra, cond);
+          if (M_ > 1 || members > 1) s.sets.push_back("bed.seed=" + std::to_string(seed0_ + q));
+          specs.push_back(s);
         }
       cs.push_back(c);
     }
-    const std::vector<Trace> tr = batch(name, specs, tolerate);
+    stage_ = name;
+    stage_base_ = runner_.runs_done();
+    const std::vector<Trace> tr = runner_.run(specs, tolerate);
     std::vector<Eval> out(pts.size());
     std::size_t k = 0;
     for (std::size_t p = 0; p < pts.size(); ++p) {
@@ -479,8 +427,8 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
             if (e.refused.empty()) e.refused = tr[k].error;
             continue;
           }
-          for (long i : rows_in[static_cast<std::size_t>(cond)]) {
-            const Row& r = P.rows[static_cast<std::size_t>(i)];
+          for (long i : P_.rows_in[static_cast<std::size_t>(cond)]) {
+            const Row& r = P_.rows[static_cast<std::size_t>(i)];
             e.members[static_cast<std::size_t>(q)](i) = sample_obs(tr[k], r.obs, r.t);
           }
         }
@@ -488,244 +436,256 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       for (const auto& m : e.members) e.y += m / static_cast<double>(members);
     }
     return out;
-  };
+  }
 
-  // ---- the calibration parameters (fitted in log, within a factor calib_range of the model's) ----
-  const std::size_t np = opt.calibrate.size();
-  std::vector<double> lo(np), hi(np);
-  VectorXd theta(static_cast<long>(np));
-  for (std::size_t j = 0; j < np; ++j) {
-    const auto* k = scenarios::find_key(opt.calibrate[j]);
-    if (!k || k->type != scenarios::KType::Float)
-      throw InputError("--calibrate '" + opt.calibrate[j] + "': not a float scenario key");
-    if (!(model.f(opt.calibrate[j]) > 0)) throw InputError("--calibrate '" + opt.calibrate[j] + "': its model value must be > 0 (fitted in log)");
-    theta(static_cast<long>(j)) = std::log(model.f(opt.calibrate[j]));
+ private:
+  // one condition with extra sets
+  RunSpec specs_for(const std::vector<std::string>& extra, int c) const {
+    RunSpec r;
+    r.command = P_.command;
+    r.sets = P_.cond_sets[static_cast<std::size_t>(c)];
+    r.sets.insert(r.sets.end(), extra.begin(), extra.end());
+    return r;
+  }
+  const Problem& P_;
+  ModelRunner runner_;
+  std::function<void(const std::string&, long, long)> progress_;
+  std::string stage_;
+  long stage_base_ = 0;
+  long seed0_ = 0;
+  int M_ = 1;
+};
+
+std::vector<std::string> concat(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// ---- the calibration parameters (fitted in log, within a factor calib_range of the model's) --------
+
+Parameters parameter_space(const Scenario& model, const DiagnoseOptions& opt) {
+  Parameters par;
+  par.names = opt.calibrate;
+  par.prior_sigma = opt.prior_sigma;
+  const long np = static_cast<long>(opt.calibrate.size());
+  par.theta0.resize(np);
+  par.lo.resize(np);
+  par.hi.resize(np);
+  for (long j = 0; j < np; ++j) {
+    const std::string& name = opt.calibrate[static_cast<std::size_t>(j)];
+    const auto* k = scenarios::find_key(name);
+    if (!k || k->type != scenarios::KType::Float) throw InputError("--calibrate '" + name + "': not a float scenario key");
+    if (!(model.f(name) > 0)) throw InputError("--calibrate '" + name + "': its model value must be > 0 (fitted in log)");
+    par.theta0(j) = std::log(model.f(name));
     // the calibration stays within a factor calib_range of the model's value (and the key's range)
-    lo[j] = std::max(std::log(std::max(k->min, 1e-300)), theta(static_cast<long>(j)) - std::log(opt.calib_range));
-    hi[j] = std::min(std::log(k->max), theta(static_cast<long>(j)) + std::log(opt.calib_range));
+    par.lo(j) = std::max(std::log(std::max(k->min, 1e-300)), par.theta0(j) - std::log(opt.calib_range));
+    par.hi(j) = std::min(std::log(k->max), par.theta0(j) + std::log(opt.calib_range));
   }
-  auto theta_sets = [&](const VectorXd& th) {
-    std::vector<std::string> s;
-    for (std::size_t j = 0; j < np; ++j) s.push_back(opt.calibrate[j] + "=" + fmt(std::exp(std::clamp(th(static_cast<long>(j)), lo[j], hi[j]))));
-    return s;
-  };
-  auto concat = [](std::vector<std::string> a, const std::vector<std::string>& b) { a.insert(a.end(), b.begin(), b.end()); return a; };
-  const double h = 0.1;  // finite-difference step in log-parameter (10 %)
-  // A Gaussian prior on the log-parameters around the model's values (prior_sigma 0.25: +-28 %): the
-  // calibration must not absorb an unmodelled effect into an unphysical stiffness or friction
-  // (Brynjarsdottir & O'Hagan 2014: parameters and discrepancy are confounded without realistic priors).
-  const VectorXd theta0 = theta;
+  return par;
+}
 
-  // ---- the model's own scatter: the same model on max(M, 4) beds (seeds s, s+1, ...) ------------
-  // That scatter, not only the measurement noise, is the resolution of any comparison.
-  // sigma_model^2 = the sample variance over the beds, pooled over the rows of one observable x phase;
-  // a residual (data - the mean of M realisations) then has the variance
-  // sigma_noise^2 + (1 + 1/M) sigma_model^2 (reality is one more realisation about the same mean).
-  VectorXd sig_model = VectorXd::Zero(N);
-  {
-    const int nbeds = std::max(M, 4);
-    const std::vector<VectorXd> ys = evaluate("bed-to-bed scatter", {{theta_sets(theta), {}}}, false, nbeds).front().members;
-    // pooled over the conditions of one observable x phase: (nbeds - 1) C degrees of freedom (9 for
-    // three conditions), enough for a point estimate (a 90 % upper bound, x2.2 in variance, made every
-    // clearly detectable effect of the self-check vanish into the scatter)
-    std::map<std::pair<int, int>, std::pair<double, int>> pool;
-    std::map<std::pair<int, int>, std::set<int>> conds_in;
-    for (long i = 0; i < N; ++i) {
-      double m = 0;
-      for (int q = 0; q < nbeds; ++q) m += ys[static_cast<std::size_t>(q)](i) / nbeds;
-      double v = 0;
-      for (int q = 0; q < nbeds; ++q) v += (ys[static_cast<std::size_t>(q)](i) - m) * (ys[static_cast<std::size_t>(q)](i) - m);
-      const Row& r = P.rows[static_cast<std::size_t>(i)];
-      auto& e = pool[{r.obs, r.phase}];
-      e.first += v / (nbeds - 1);
-      e.second += 1;
-      conds_in[{r.obs, r.phase}].insert(r.cond);
-    }
-    for (long i = 0; i < N; ++i) {
-      const Row& r = P.rows[static_cast<std::size_t>(i)];
-      const auto& e = pool[{r.obs, r.phase}];
-      sig_model(i) = std::sqrt(e.first / std::max(1, e.second));
-    }
+std::vector<std::string> theta_sets(const Parameters& par, const VectorXd& th) {
+  std::vector<std::string> s;
+  for (std::size_t j = 0; j < par.names.size(); ++j) {
+    const long q = static_cast<long>(j);
+    s.push_back(par.names[j] + "=" + fmt(std::exp(std::clamp(th(q), par.lo(q), par.hi(q)))));
   }
-  const VectorXd sig_tot = (sigma.array().square() + (1.0 + 1.0 / M) * sig_model.array().square()).sqrt();
-  VectorXd w = sig_tot.cwiseInverse();
-  VectorXd lo_v(static_cast<long>(np)), hi_v(static_cast<long>(np));
-  for (std::size_t j = 0; j < np; ++j) {
-    lo_v(static_cast<long>(j)) = lo[j];
-    hi_v(static_cast<long>(j)) = hi[j];
-  }
+  return s;
+}
 
-  // ---- Levenberg-Marquardt on p = [log theta (np) | an effect's strength] with real (ensemble) runs --
-  // cost = |w (z - y(p))|^2 + |theta - theta_0|^2 / sigma_p^2 (the prior acts on the calibration part
-  // only); Jacobian by finite differences (signed steps hstep(p): backwards at an upper bound, where a
-  // forward step would be clamped away), steps capped at maxstep, bounds [plo, phi].  A point the model
-  // refuses (e.g. a contact stiffer than run.dt allows) rejects the step; the start point refused ends
-  // the fit (LmFit::refused).
-  struct LmFit {
-    VectorXd p, y;  // best point and its prediction (ensemble mean)
-    MatrixXd J;     // dy/dp there (unweighted)
-    double cost = 1e300;
-    json log = json::array();
-    std::string refused;
-  };
-  using SetsOf = std::function<std::vector<std::string>(const VectorXd&)>;
-  using StepOf = std::function<VectorXd(const VectorXd&)>;
-  using Describe = std::function<json(const VectorXd&)>;
-  auto lm_fit = [&](const std::string& name, VectorXd p, const SetsOf& sets_of, const VectorXd& plo, const VectorXd& phi,
-                    const StepOf& hstep, const VectorXd& maxstep, const Describe& describe, bool tolerate) {
-    const long n = p.size();
-    LmFit f;
-    f.J = MatrixXd::Zero(N, n);
-    double lambda = 1e-3;
-    const double ip = 1.0 / (opt.prior_sigma * opt.prior_sigma);
-    const long npl = static_cast<long>(np);
-    auto prior = [&](const VectorXd& q) { return (q.head(npl) - theta0).squaredNorm() * ip; };
-    auto clamp_p = [&](VectorXd q) {
-      for (long j = 0; j < n; ++j) q(j) = std::clamp(q(j), plo(j), phi(j));
-      return q;
-    };
-    auto step_from_best = [&]() {
-      const MatrixXd Jw_ = w.asDiagonal() * f.J;
-      MatrixXd A = Jw_.transpose() * Jw_;
-      VectorXd g = Jw_.transpose() * (w.asDiagonal() * (value - f.y));
-      A.diagonal() += lambda * A.diagonal();
-      const double ridge = 1e-12 * (1.0 + A.trace());
-      for (long j = 0; j < n; ++j) {
-        if (j < npl) {
-          A(j, j) += ip;
-          g(j) -= ip * (f.p(j) - theta0(j));
-        } else {
-          A(j, j) += ridge;
+// the calibration values of a (log) parameter vector by name (the leading ones of a longer vector)
+std::vector<std::pair<std::string, double>> named(const Parameters& par, const VectorXd& q) {
+  std::vector<std::pair<std::string, double>> d;
+  for (std::size_t j = 0; j < par.names.size(); ++j) d.emplace_back(par.names[j], std::exp(q(static_cast<long>(j))));
+  return d;
+}
+
+// finite-difference steps of the log calibration parameters: 10 %, backwards at the upper bound
+void theta_steps(const Parameters& par, const VectorXd& q, VectorXd& hs) {
+  const double h = 0.1;
+  for (long j = 0; j < par.theta0.size(); ++j) hs(j) = q(j) + h > par.hi(j) ? -h : h;
+}
+
+// The linear refits around the calibration: the prior centred on the model's values, the bounds.
+Prior base_prior(const Parameters& par, const Calibration& cal) {
+  Prior p;
+  p.sigma = par.prior_sigma;
+  p.offset = cal.theta - par.theta0;
+  p.lo = par.lo - cal.theta;
+  p.hi = par.hi - cal.theta;
+  return p;
+}
+
+// ---- Levenberg-Marquardt with real (ensemble) runs (diagnosis/lm.hpp) --------------------------------
+// cost = |w (z - y(p))|^2 + |theta - theta_0|^2 / sigma_p^2 on p = [log theta | an effect's strength]:
+// the prior acts on the calibration part only.  A Gaussian prior on the log-parameters around the
+// model's values (prior_sigma 0.25: +-28 %): the calibration must not absorb an unmodelled effect into
+// an unphysical stiffness or friction (Brynjarsdottir & O'Hagan 2014: parameters and discrepancy are
+// confounded without realistic priors).
+using SetsOf = std::function<std::vector<std::string>(const VectorXd&)>;
+
+LmProblem lm_problem(const Problem& P, const Parameters& par, const Noise& nz, const DiagnoseOptions& opt,
+                     const VectorXd& max_step) {
+  LmProblem pb;
+  pb.data = P.value;
+  pb.weight = nz.w;
+  pb.prior_centre = par.theta0;
+  pb.prior_sigma = par.prior_sigma;
+  pb.iterations = std::max(1, opt.calib_iterations);
+  pb.max_step = max_step;
+  // converged: the next step moves no parameter by 1/70 of its cap (1 % in log theta)
+  pb.tolerance.resize(max_step.size());
+  for (long j = 0; j < max_step.size(); ++j) pb.tolerance(j) = max_step(j) / 70.0;
+  return pb;
+}
+
+// Every LM point run at sets_of(p), one batch per iteration.  A point the model refuses (e.g. a
+// contact stiffer than run.dt allows) rejects the step; the model refusing its own start is the
+// user's scenario, not a trial step: that error goes up.
+std::function<LmEvaluation(int, const std::vector<VectorXd>&)> lm_model(Predictor& predict, const std::string& name, int iters,
+                                                                         SetsOf sets_of, bool tolerate) {
+  return [&predict, name, iters, sets_of = std::move(sets_of), tolerate](int it, const std::vector<VectorXd>& points) {
+    std::vector<Point> pts;
+    for (const VectorXd& p : points) pts.push_back({sets_of(p), {}});
+    LmEvaluation out;
+    try {
+      const std::vector<Eval> ev = predict.evaluate(name + " " + std::to_string(it + 1) + "/" + std::to_string(iters), pts, tolerate);
+      for (const auto& e : ev) {
+        if (!e.refused.empty()) {
+          out.refused = e.refused;
+          break;
         }
       }
-      VectorXd d = A.ldlt().solve(g);
-      for (long j = 0; j < n; ++j) d(j) = std::clamp(d(j), -maxstep(j), maxstep(j));
-      return d;
-    };
-    const int iters = std::max(1, opt.calib_iterations);
-    for (int it = 0; it < iters; ++it) {
-      const VectorXd hs = hstep(p);
-      std::vector<Point> pts = {{sets_of(p), {}}};
-      for (long j = 0; j < n; ++j) {
-        VectorXd q = p;
-        q(j) += hs(j);
-        pts.push_back({sets_of(q), {}});
-      }
-      std::vector<Eval> ev;
-      std::string why;
-      try {
-        ev = evaluate(name + " " + std::to_string(it + 1) + "/" + std::to_string(iters), pts, tolerate);
-        for (const auto& e : ev)
-          if (!e.refused.empty()) { why = e.refused; break; }
-      } catch (const InputError& e) {
-        if (it == 0) throw;  // the model refuses its own start: the user's scenario, not a trial step
-        why = e.what();
-      }
-      if (!why.empty()) {
-        if (it == 0) {
-          f.refused = why;
-          return f;
-        }
-        f.log.push_back({{"iteration", it + 1}, {"rejected", why}});
-        lambda *= 10.0;
-        if (it + 1 == iters) break;
-        p = clamp_p(f.p + 0.5 * step_from_best());
-        continue;
-      }
-      const VectorXd& y = ev[0].y;
-      const double cost = (w.asDiagonal() * (value - y)).squaredNorm() + prior(p);
-      json step = describe(p);
-      step["iteration"] = it + 1;
-      step["cost"] = cost;
-      f.log.push_back(step);
-      if (cost < f.cost) {
-        f.cost = cost;
-        f.p = p;
-        f.y = y;
-        for (long j = 0; j < n; ++j) f.J.col(j) = (ev[static_cast<std::size_t>(j) + 1].y - y) / hs(j);
-        lambda *= 0.3;
-      } else {
-        lambda *= 10.0;
-      }
-      if (n == 0 || it + 1 == iters) break;
-      const VectorXd d = step_from_best();
-      bool small = true;  // converged: the next step moves no parameter by 1/70 of its cap (1 % in log theta)
-      for (long j = 0; j < n; ++j)
-        if (std::abs(d(j)) >= maxstep(j) / 70.0) small = false;
-      if (small) break;
-      p = clamp_p(f.p + d);
+      for (const auto& e : ev) out.y.push_back(e.y);
+    } catch (const InputError& e) {
+      if (it == 0) throw;
+      out.refused = e.what();
     }
-    return f;
+    return out;
   };
-  // finite-difference steps of the log calibration parameters: 10 %, backwards at the upper bound
-  auto theta_steps = [&](const VectorXd& q, VectorXd& hs) {
-    for (long j = 0; j < static_cast<long>(np); ++j) hs(j) = q(j) + h > hi_v(j) ? -h : h;
+}
+
+std::vector<FitStep> fit_log(const LmResult& f, const std::function<std::vector<std::pair<std::string, double>>(const VectorXd&)>& describe) {
+  std::vector<FitStep> log;
+  for (const LmStep& s : f.log) {
+    FitStep st;
+    st.iteration = s.iteration;
+    st.rejected = s.rejected;
+    if (s.rejected.empty()) {
+      st.values = describe(s.p);
+      st.cost = s.cost;
+    }
+    log.push_back(st);
+  }
+  return log;
+}
+
+// ---- 2. the model's own scatter: the same model on max(M, 4) beds (seeds s, s+1, ...) ---------------
+// That scatter, not only the measurement noise, is the resolution of any comparison.
+// sigma_model^2 = the sample variance over the beds, pooled over the rows of one observable x phase;
+// a residual (data - the mean of M realisations) then has the variance
+// sigma_noise^2 + (1 + 1/M) sigma_model^2 (reality is one more realisation about the same mean).
+Noise bed_to_bed_scatter(const Problem& P, const Parameters& par, Predictor& predict) {
+  const long N = static_cast<long>(P.rows.size());
+  Noise nz;
+  nz.ensemble = predict.beds();
+  const int M = nz.ensemble;
+  nz.sig_model = VectorXd::Zero(N);
+  const int nbeds = std::max(M, 4);
+  const std::vector<VectorXd> ys = predict.evaluate("bed-to-bed scatter", {{theta_sets(par, par.theta0), {}}}, false, nbeds).front().members;
+  // pooled over the conditions of one observable x phase: (nbeds - 1) C degrees of freedom (9 for
+  // three conditions), enough for a point estimate (a 90 % upper bound, x2.2 in variance, made every
+  // clearly detectable effect of the self-check vanish into the scatter)
+  std::map<std::pair<int, int>, std::pair<double, int>> pool;
+  for (long i = 0; i < N; ++i) {
+    double m = 0;
+    for (int q = 0; q < nbeds; ++q) m += ys[static_cast<std::size_t>(q)](i) / nbeds;
+    double v = 0;
+    for (int q = 0; q < nbeds; ++q) v += (ys[static_cast<std::size_t>(q)](i) - m) * (ys[static_cast<std::size_t>(q)](i) - m);
+    const Row& r = P.rows[static_cast<std::size_t>(i)];
+    auto& e = pool[{r.obs, r.phase}];
+    e.first += v / (nbeds - 1);
+    e.second += 1;
+  }
+  for (long i = 0; i < N; ++i) {
+    const Row& r = P.rows[static_cast<std::size_t>(i)];
+    const auto& e = pool[{r.obs, r.phase}];
+    nz.sig_model(i) = std::sqrt(e.first / std::max(1, e.second));
+  }
+  nz.sig_tot = (P.sigma.array().square() + (1.0 + 1.0 / M) * nz.sig_model.array().square()).sqrt();
+  nz.w = nz.sig_tot.cwiseInverse();
+  return nz;
+}
+
+// ---- 3. calibration (weights 1/sigma_tot; docs/diagnosis.md, step 2) ---------------------------------
+Calibration calibrate(const Problem& P, const Parameters& par, const Noise& nz, Predictor& predict, const DiagnoseOptions& opt) {
+  const long np = par.theta0.size();
+  LmProblem pb = lm_problem(P, par, nz, opt, VectorXd::Constant(np, 0.7));
+  pb.lo = par.lo;
+  pb.hi = par.hi;
+  pb.fd_step = [&par](const VectorXd& q) {
+    VectorXd hs(q.size());
+    theta_steps(par, q, hs);
+    return hs;
   };
-  auto describe_theta = [&](const VectorXd& q) {
-    json d;
-    for (std::size_t j = 0; j < np; ++j) d[opt.calibrate[j]] = std::exp(q(static_cast<long>(j)));
-    return d;
-  };
+  pb.model = lm_model(predict, "calibration", pb.iterations, [&par](const VectorXd& q) { return theta_sets(par, q); }, false);
+  const LmResult f = lm_fit(pb, par.theta0);
+  Calibration cal;
+  cal.theta = f.p;
+  cal.y = f.y;
+  cal.J = f.J;
+  cal.log = fit_log(f, [&par](const VectorXd& q) { return named(par, q); });
+  cal.r_si = P.value - cal.y;
+  cal.r = nz.w.asDiagonal() * cal.r_si;
+  cal.Jw = nz.w.asDiagonal() * cal.J;
+  return cal;
+}
 
-  // ---- 1. calibration (weights 1/sigma_tot) ------------------------------------------------------
-  const LmFit base_fit = lm_fit("calibration", theta, [&](const VectorXd& q) { return theta_sets(q); }, lo_v, hi_v,
-                                [&](const VectorXd& q) {
-                                  VectorXd hs(q.size());
-                                  theta_steps(q, hs);
-                                  return hs;
-                                },
-                                VectorXd::Constant(static_cast<long>(np), 0.7), describe_theta, false);
-  const VectorXd best_theta = base_fit.p, y_best = base_fit.y;
-  const MatrixXd J_best = base_fit.J;
-  const json calib_log = base_fit.log;
-  const std::vector<std::string> calib_sets = theta_sets(best_theta);
-  Prior base_prior;  // linear refits around the calibration: prior centred on the model's values
-  base_prior.sigma = opt.prior_sigma;
-  base_prior.offset = best_theta - theta0;
-  base_prior.lo = lo_v - best_theta;
-  base_prior.hi = hi_v - best_theta;
-  const VectorXd y0 = y_best;
-
-  const VectorXd r0_si = value - y0;
-  const VectorXd r0 = w.asDiagonal() * r0_si;
-  const MatrixXd Jw = w.asDiagonal() * J_best;
-  const Folds folds = make_folds(P, C);
-  const std::vector<long> every = all_rows(P);
-
-  // ---- 2. where is the gap --------------------------------------------------------------------
-  // The map is judged against the noise, the bed-to-bed scatter AND what the calibration leaves
-  // uncertain: sigma_cal_i^2 = (J Cov J^T)_ii, Cov = s^2 (J_w^T J_w)^-1, s^2 = max(1, chi^2 / dof) (a
-  // parameter the data barely constrain must not show up as a gap).
+// ---- 4. where is the gap (step 3) -------------------------------------------------------------------
+// The map is judged against the noise, the bed-to-bed scatter AND what the calibration leaves
+// uncertain: sigma_cal_i^2 = (J Cov J^T)_ii, Cov = s^2 (J_w^T J_w)^-1, s^2 = max(1, chi^2 / dof) (a
+// parameter the data barely constrain must not show up as a gap).
+GapMap map_gaps(const Problem& P, const Parameters& par, const Calibration& cal, const DiagnoseOptions& opt) {
+  const long N = static_cast<long>(P.rows.size());
+  const long np = par.theta0.size();
+  const VectorXd& r0 = cal.r;
+  const MatrixXd& Jw = cal.Jw;
   VectorXd r_map = r0;
   if (np > 0) {
-    const double dof = std::max(1.0, static_cast<double>(N - static_cast<long>(np)));
+    const double dof = std::max(1.0, static_cast<double>(N - np));
     const double s2 = std::max(1.0, r0.squaredNorm() / dof);
-    const MatrixXd cov = s2 * (Jw.transpose() * Jw + 1e-12 * MatrixXd::Identity(static_cast<long>(np), static_cast<long>(np))).inverse();
+    const MatrixXd cov = s2 * (Jw.transpose() * Jw + 1e-12 * MatrixXd::Identity(np, np)).inverse();
     for (long i = 0; i < N; ++i) {
       const double var_cal = Jw.row(i) * cov * Jw.row(i).transpose();  // in units of sig_tot^2
       r_map(i) = r0(i) / std::sqrt(1.0 + var_cal);
     }
   }
-  const std::vector<Cell> cells = gap_map(P, r_map, r0_si, opt.significance);
-  std::vector<long> region;
-  const Cell* worst = nullptr;
-  for (const auto& c : cells) {
+  GapMap g;
+  g.cells = map_cells(P, r_map, cal.r_si, opt.significance);
+  for (std::size_t q = 0; q < g.cells.size(); ++q) {
+    const GapCell& c = g.cells[q];
     if (!c.significant) continue;
-    region.insert(region.end(), c.idx.begin(), c.idx.end());
-    if (!worst || c.z > worst->z) worst = &c;
+    g.region.insert(g.region.end(), c.idx.begin(), c.idx.end());
+    if (g.worst < 0 || c.z > g.cells[static_cast<std::size_t>(g.worst)].z) g.worst = static_cast<int>(q);
   }
-  std::sort(region.begin(), region.end());
-
+  std::sort(g.region.begin(), g.region.end());
   // held-out baseline: calibration refitted (linearly, around the joint fit) without the held-out condition
-  const VectorXd e_base = heldout(folds, Jw, r0, base_prior);
-  const double base_gap = rms(e_base, every), base_gap_region = rms(e_base, region);
+  g.e_base = heldout(P, Jw, r0, base_prior(par, cal));
+  g.base_gap = rms(g.e_base, P.every);
+  g.base_gap_region = rms(g.e_base, g.region);
+  for (const auto& idx : P.test) g.condition_gap.push_back(rms(g.e_base, idx));
+  return g;
+}
 
-  // ---- 3. attribution ---------------------------------------------------------------------------
-  std::vector<Effect> cands;
+// ---- 5. screening: each candidate's fingerprint against the residual (step 4) -------------------------
+Screening screen(const Scenario& model, const Problem& P, const Parameters& par, const Noise& nz, const Calibration& cal,
+                 const GapMap& g, Predictor& predict, const DiagnoseOptions& opt) {
+  const long N = static_cast<long>(P.rows.size());
+  Screening s;
   for (const auto& e : scenarios::effects_catalog()) {
     if (!opt.effects.empty() && std::find(opt.effects.begin(), opt.effects.end(), e.name) == opt.effects.end()) continue;
     if (P.command == "impact" ? !e.acts_on_impact : !e.acts_on_hammer) continue;
-    cands.push_back(make_effect(e, model));
+    s.candidates.push_back(make_candidate(e, model));
   }
   for (const auto& n : opt.effects)
     if (!scenarios::find_effect(n)) {
@@ -733,368 +693,373 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
       for (const auto& e : scenarios::effects_catalog()) all += (all.empty() ? "" : ", ") + e.name;
       throw InputError("--effects '" + n + "': unknown effect; allowed " + all);
     }
-  struct Screen {
-    std::size_t k;
-    double cos2 = 0, beta = 0, fp_norm = 0, shrink = 0, gap_after = 0, gap_after_region = 0;
-    std::string refused;  // the model refused the run (e.g. dt too large for this effect)
-    VectorXd fp;  // weighted fingerprint
-    VectorXd y;   // prediction at the default strength
-  };
-  std::vector<Screen> screens;
-  const bool verdict_none_early = worst == nullptr;
-  json ranking = json::array();
-  json pair_json = nullptr;
-  std::vector<Series> series;
-  VectorXd y_best_effect = y0;
-  std::string verdict = "none";
+  // no significant gap: nothing to attribute (verdict none)
+  s.ran = g.worst >= 0 && !s.candidates.empty();
+  if (!s.ran) return s;
+  const std::vector<std::string> calib_sets = theta_sets(par, cal.theta);
+  const VectorXd& r0 = cal.r;
+  const MatrixXd& Jw = cal.Jw;
+  const Prior prior = base_prior(par, cal);
+  std::vector<Point> fpts;
+  for (const auto& e : s.candidates) fpts.push_back({concat(calib_sets, effect_sets(e, e.def)), {}});
+  const std::vector<Eval> fev = predict.evaluate("fingerprints", fpts, true);
+  // residual after the calibration directions are projected out
+  for (std::size_t k = 0; k < s.candidates.size(); ++k) {
+    Screen sc;
+    sc.k = k;
+    sc.refused = fev[k].refused;
+    if (!sc.refused.empty()) {
+      sc.fp = VectorXd::Zero(N);
+      sc.y = cal.y;
+      sc.gap_after = g.base_gap;
+      sc.gap_after_region = g.base_gap_region;
+      s.screens.push_back(sc);
+      continue;
+    }
+    sc.y = fev[k].y;
+    sc.fp = nz.w.asDiagonal() * (sc.y - cal.y);
+    VectorXd fperp = sc.fp, rperp = r0;
+    if (par.theta0.size() > 0) {
+      fperp -= Jw * lsq(Jw, sc.fp);
+      rperp -= Jw * lsq(Jw, r0);
+    }
+    sc.fp_norm = fperp.norm() / std::sqrt(static_cast<double>(N));
+    const double ff = fperp.squaredNorm(), rr = rperp.squaredNorm(), fr = fperp.dot(rperp);
+    sc.cos2 = ff > 0 && rr > 0 ? fr * fr / (ff * rr) : 0.0;
+    sc.beta = ff > 0 ? fr / ff : 0.0;
+    MatrixXd X(N, Jw.cols() + 1);
+    X << Jw, sc.fp;
+    const VectorXd e = heldout(P, X, r0, prior);
+    sc.gap_after = rms(e, P.every);
+    sc.gap_after_region = rms(e, g.region);
+    sc.shrink = g.base_gap > 0 ? 1.0 - sc.gap_after / g.base_gap : 0.0;
+    s.screens.push_back(sc);
+  }
+  s.order.resize(s.screens.size());
+  std::iota(s.order.begin(), s.order.end(), 0);
+  std::sort(s.order.begin(), s.order.end(), [&](std::size_t a, std::size_t b) { return s.screens[a].shrink > s.screens[b].shrink; });
+  return s;
+}
 
-  if (!verdict_none_early && !cands.empty()) {
-    std::vector<Point> fpts;
-    for (const auto& e : cands) fpts.push_back({concat(calib_sets, effect_sets(e, e.def)), {}});
-    const std::vector<Eval> fev = evaluate("fingerprints", fpts, true);
-    // residual after the calibration directions are projected out
-    for (std::size_t k = 0; k < cands.size(); ++k) {
-      Screen sc;
-      sc.k = k;
-      sc.refused = fev[k].refused;
-      if (!sc.refused.empty()) {
-        sc.fp = VectorXd::Zero(N);
-        sc.y = y0;
-        sc.gap_after = base_gap;
-        sc.gap_after_region = base_gap_region;
-        screens.push_back(sc);
-        continue;
-      }
-      sc.y = fev[k].y;
-      sc.fp = w.asDiagonal() * (sc.y - y0);
-      VectorXd fperp = sc.fp, rperp = r0;
-      if (np > 0) {
-        fperp -= Jw * lsq(Jw, sc.fp);
-        rperp -= Jw * lsq(Jw, r0);
-      }
-      sc.fp_norm = fperp.norm() / std::sqrt(static_cast<double>(N));
-      const double ff = fperp.squaredNorm(), rr = rperp.squaredNorm(), fr = fperp.dot(rperp);
-      sc.cos2 = ff > 0 && rr > 0 ? fr * fr / (ff * rr) : 0.0;
-      sc.beta = ff > 0 ? fr / ff : 0.0;
+// held-out residuals e (weighted) against the baseline gaps b, br: the gaps after and the shrinks
+void score(Refit& rf, const VectorXd& e, const std::vector<long>& all, const std::vector<long>& reg, double b, double br) {
+  rf.gap_after = rms(e, all);
+  rf.gap_after_region = rms(e, reg);
+  rf.shrink = b > 0 ? 1.0 - rf.gap_after / b : 0.0;
+  rf.shrink_region = br > 0 ? 1.0 - rf.gap_after_region / br : 0.0;
+  rf.base = b;
+  rf.base_region = br;
+}
+
+// ---- 6. refit the most likely ones properly (step 4) --------------------------------------------------
+// The calibration parameters and the effect's main strength together (Levenberg-Marquardt with real
+// ensemble runs, the calibration's prior on theta), from the screen's linear estimate; then, per
+// held-out condition, a linear refit of both around that point on the other conditions.  The strength
+// is fitted as u, s = s_null + u (s_default - s_null) (u = 1 at the default; a switch, e.g. rotation:
+// s = u s_default).  Refitting from the baseline's calibration instead let the calibration keep what it
+// had absorbed: a hidden tether drag of 0.85 N with k x 0.86 was calibrated to k x 1.5, mu x 1.5 (both
+// bounds) and the drag then fitted to 0.28 N.
+Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Calibration& cal, const GapMap& g,
+             const Screening& s, Predictor& predict, const DiagnoseOptions& opt) {
+  Refits out;
+  if (!s.ran) return out;
+  const long N = static_cast<long>(P.rows.size());
+  const int C = static_cast<int>(P.cond_names.size());
+  const VectorXd& w = nz.w;
+  const MatrixXd& Jw = cal.Jw;
+  const Prior prior = base_prior(par, cal);
+  const int ntop = std::min<int>(opt.refit_top, static_cast<int>(s.order.size()));
+  const long npl = par.theta0.size();
+  for (int q = 0; q < ntop; ++q) {
+    const Screen& sc = s.screens[s.order[static_cast<std::size_t>(q)]];
+    if (sc.fp_norm < 1e-9) continue;  // no fingerprint in these data
+    const Candidate& e = s.candidates[sc.k];
+    const bool sw = std::isnan(e.null_value);
+    const double s_null = sw ? 0.0 : e.null_value, s_unit = sw ? e.def : e.def - e.null_value;
+    double ulo = (e.lo - s_null) / s_unit, uhi = (e.hi - s_null) / s_unit;
+    if (ulo > uhi) std::swap(ulo, uhi);
+    auto s_of = [&](double u) { return std::clamp(s_null + u * s_unit, e.lo, e.hi); };
+    // start: the linear joint fit of the recalibration and the fingerprint's amplitude to all rows
+    VectorXd p0(npl + 1);
+    {
       MatrixXd X(N, Jw.cols() + 1);
       X << Jw, sc.fp;
-      const VectorXd e = heldout(folds, X, r0, base_prior);
-      sc.gap_after = rms(e, every);
-      sc.gap_after_region = rms(e, region);
-      sc.shrink = base_gap > 0 ? 1.0 - sc.gap_after / base_gap : 0.0;
-      screens.push_back(sc);
+      const VectorXd c = recal(X, cal.r, prior);
+      p0.head(npl) = cal.theta + c.head(npl);
+      p0(npl) = sw ? 1.0 : std::clamp(c(npl), ulo, uhi);
     }
-    std::vector<std::size_t> order(screens.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return screens[a].shrink > screens[b].shrink; });
-
-    // refit the most likely ones properly: the calibration parameters and the effect's main strength
-    // together (Levenberg-Marquardt with real ensemble runs, the calibration's prior on theta), from
-    // the screen's linear estimate; then, per held-out condition, a linear refit of both around that
-    // point on the other conditions.  The strength is fitted as u, s = s_null + u (s_default - s_null)
-    // (u = 1 at the default; a switch, e.g. rotation: s = u s_default).  Refitting from the baseline's
-    // calibration instead let the calibration keep what it had absorbed: a hidden tether drag of 0.85 N
-    // with k x 0.86 was calibrated to k x 1.5, mu x 1.5 (both bounds) and the drag then fitted to 0.28 N.
-    struct Refit {
-      std::size_t k;
-      double s_all = 0, s_lo = 0, s_hi = 0;
-      double residual_rho = 0;            // lag-1 autocorrelation of the refit's residual (widens the interval)
-      std::string interval_from;          // "model" or "jackknife": the larger of the two estimates
-      VectorXd theta;                     // calibration fitted together with the effect (log)
-      double gap_after = 0, gap_after_region = 0, shrink = 0, shrink_region = 0;
-      std::vector<double> s_fold;
-      std::vector<VectorXd> theta_fold;   // calibration of each fold (log), fitted without its condition
-      bool verified = false;
-      double base = 0, base_region = 0;   // held-out baseline gap this entry is compared with
-      VectorXd y_all;
-      json fit_log;
-      // held-out residuals e (weighted) against the baseline gaps b, br: the gaps after and the shrinks
-      void score(const VectorXd& e, const std::vector<long>& all, const std::vector<long>& reg, double b, double br) {
-        gap_after = rms(e, all);
-        gap_after_region = rms(e, reg);
-        shrink = b > 0 ? 1.0 - gap_after / b : 0.0;
-        shrink_region = br > 0 ? 1.0 - gap_after_region / br : 0.0;
-        base = b;
-        base_region = br;
-      }
+    VectorXd maxstep(npl + 1);
+    maxstep << VectorXd::Constant(npl, 0.7), std::max(2.0, std::abs(p0(npl)));
+    LmProblem pb = lm_problem(P, par, nz, opt, maxstep);
+    pb.lo.resize(npl + 1);
+    pb.hi.resize(npl + 1);
+    pb.lo << par.lo, ulo;
+    pb.hi << par.hi, uhi;
+    pb.fd_step = [&](const VectorXd& p) {
+      VectorXd hs(p.size());
+      theta_steps(par, p, hs);
+      const double hu = 0.1 * std::max(1.0, std::abs(p(npl)));
+      hs(npl) = p(npl) + hu > uhi ? -hu : hu;
+      return hs;
     };
-    std::vector<Refit> refits;
-    std::map<std::size_t, std::string> refit_refused;
-    const int ntop = std::min<int>(opt.refit_top, static_cast<int>(order.size()));
-    const long npl = static_cast<long>(np);
-    for (int q = 0; q < ntop; ++q) {
-      const Screen& sc = screens[order[static_cast<std::size_t>(q)]];
-      if (sc.fp_norm < 1e-9) continue;  // no fingerprint in these data
-      const Effect& e = cands[sc.k];
-      const bool sw = std::isnan(e.null_value);
-      const double s_null = sw ? 0.0 : e.null_value, s_unit = sw ? e.def : e.def - e.null_value;
-      double ulo = (e.lo - s_null) / s_unit, uhi = (e.hi - s_null) / s_unit;
-      if (ulo > uhi) std::swap(ulo, uhi);
-      auto s_of = [&](double u) { return std::clamp(s_null + u * s_unit, e.lo, e.hi); };
-      // start: the linear joint fit of the recalibration and the fingerprint's amplitude to all rows
-      VectorXd p0(npl + 1);
-      {
-        MatrixXd X(N, Jw.cols() + 1);
-        X << Jw, sc.fp;
-        const VectorXd c = recal(X, r0, base_prior);
-        p0.head(npl) = best_theta + c.head(npl);
-        p0(npl) = sw ? 1.0 : std::clamp(c(npl), ulo, uhi);
-      }
-      VectorXd plo(npl + 1), phi(npl + 1), maxstep(npl + 1);
-      plo << lo_v, ulo;
-      phi << hi_v, uhi;
-      maxstep << VectorXd::Constant(npl, 0.7), std::max(2.0, std::abs(p0(npl)));
-      const LmFit f = lm_fit(
-          "refit " + e.info->name, p0,
-          [&](const VectorXd& p) { return concat(theta_sets(p.head(npl)), effect_sets(e, s_of(p(npl)))); }, plo, phi,
-          [&](const VectorXd& p) {
-            VectorXd hs(p.size());
-            theta_steps(p, hs);
-            const double hu = 0.1 * std::max(1.0, std::abs(p(npl)));
-            hs(npl) = p(npl) + hu > uhi ? -hu : hu;
-            return hs;
-          },
-          maxstep,
-          [&](const VectorXd& p) {
-            json d = describe_theta(p);
-            d[e.key] = s_of(p(npl));
-            return d;
-          },
-          true);
-      if (!f.refused.empty()) {
-        refit_refused[sc.k] = f.refused;
-        continue;
-      }
-      Refit rf;
-      rf.k = sc.k;
-      rf.theta = f.p.head(npl);
-      rf.s_all = s_of(f.p(npl));
-      rf.y_all = f.y;
-      rf.fit_log = f.log;
-      const MatrixXd Jc = w.asDiagonal() * f.J;
-      const VectorXd rc = w.asDiagonal() * (value - f.y);
-      Prior pc;
-      pc.sigma = opt.prior_sigma;
-      pc.offset = rf.theta - theta0;
-      pc.lo = plo - f.p;
-      pc.hi = phi - f.p;
-      // interval of the strength, one standard deviation in u, the larger of two estimates:
-      //  - model-based: Cov = s^2 (J^T J + prior)^-1, s^2 = max(1, chi^2 / dof) (1 + rho) / (1 - rho)
-      //    (rho: lag-1 autocorrelation of the refit's residual, correlation_inflation);
-      //  - delete-one-condition jackknife over the folds' strengths u_c (fitted without condition c):
-      //    var = (C - 1) / C sum_c (u_c - mean u)^2.  It needs no model of the residual: what the data
-      //    of one condition pull the strength to, against the others, is the model-reality mismatch
-      //    that a least-squares interval assumes away (the conditions are the independent units).
-      double sd_model = 0;
-      {
-        MatrixXd A = Jc.transpose() * Jc;
-        for (long j = 0; j < npl; ++j) A(j, j) += 1.0 / (opt.prior_sigma * opt.prior_sigma);
-        A.diagonal().array() += 1e-12 * (1.0 + A.trace());
-        const double dof = std::max(1.0, static_cast<double>(N) - static_cast<double>(npl) - 1.0);
-        rf.residual_rho = lag1_rho(P, rc);
-        const double s2 = std::max(1.0, rc.squaredNorm() / dof) * correlation_inflation(P, rc);
-        sd_model = std::sqrt(std::max(0.0, s2 * A.inverse()(npl, npl)));
-      }
-      VectorXd eh = r0;
-      std::vector<double> u_fold;
+    pb.model = lm_model(predict, "refit " + e.name, pb.iterations,
+                        [&](const VectorXd& p) { return concat(theta_sets(par, p.head(npl)), effect_sets(e, s_of(p(npl)))); }, true);
+    const LmResult f = lm_fit(pb, p0);
+    if (!f.refused.empty()) {
+      out.refused[sc.k] = f.refused;
+      continue;
+    }
+    Refit rf;
+    rf.k = sc.k;
+    rf.theta = f.p.head(npl);
+    rf.s_all = s_of(f.p(npl));
+    rf.y_all = f.y;
+    rf.fit_log = fit_log(f, [&](const VectorXd& p) {
+      auto d = named(par, p);
+      d.emplace_back(e.key, s_of(p(npl)));
+      return d;
+    });
+    const MatrixXd Jc = w.asDiagonal() * f.J;
+    const VectorXd rc = w.asDiagonal() * (P.value - f.y);
+    Prior pc;
+    pc.sigma = par.prior_sigma;
+    pc.offset = rf.theta - par.theta0;
+    pc.lo = pb.lo - f.p;
+    pc.hi = pb.hi - f.p;
+    // interval of the strength, one standard deviation in u, the larger of two estimates:
+    //  - model-based: Cov = s^2 (J^T J + prior)^-1, s^2 = max(1, chi^2 / dof) (1 + rho) / (1 - rho)
+    //    (rho: lag-1 autocorrelation of the refit's residual, correlation_inflation);
+    //  - delete-one-condition jackknife over the folds' strengths u_c (fitted without condition c):
+    //    var = (C - 1) / C sum_c (u_c - mean u)^2.  It needs no model of the residual: what the data
+    //    of one condition pull the strength to, against the others, is the model-reality mismatch
+    //    that a least-squares interval assumes away (the conditions are the independent units).
+    double sd_model = 0;
+    {
+      MatrixXd A = Jc.transpose() * Jc;
+      for (long j = 0; j < npl; ++j) A(j, j) += 1.0 / (par.prior_sigma * par.prior_sigma);
+      A.diagonal().array() += 1e-12 * (1.0 + A.trace());
+      const double dof = std::max(1.0, static_cast<double>(N) - static_cast<double>(npl) - 1.0);
+      rf.residual_rho = lag1_rho(P, rc);
+      const double s2 = std::max(1.0, rc.squaredNorm() / dof) * correlation_inflation(P, rc);
+      sd_model = std::sqrt(std::max(0.0, s2 * A.inverse()(npl, npl)));
+    }
+    VectorXd eh = cal.r;
+    std::vector<double> u_fold;
+    for (int c = 0; c < C; ++c) {
+      const std::vector<long>& trn = P.train[static_cast<std::size_t>(c)];
+      const VectorXd b = recal(rows_of(Jc, trn), rows_of(rc, trn), pc);
+      rf.theta_fold.push_back(rf.theta + b.head(npl));
+      u_fold.push_back(f.p(npl) + b(npl));
+      rf.s_fold.push_back(s_of(u_fold.back()));
+      for (long i : P.test[static_cast<std::size_t>(c)]) eh(i) = rc(i) - Jc.row(i).dot(b);
+    }
+    double sd_jk = 0;
+    if (C >= 2) {
+      const double mean = std::accumulate(u_fold.begin(), u_fold.end(), 0.0) / C;
+      for (double u : u_fold) sd_jk += (u - mean) * (u - mean);
+      sd_jk = std::sqrt((C - 1.0) / C * sd_jk);
+    }
+    const double sd = std::max(sd_model, sd_jk);
+    rf.interval_from = sd_jk > sd_model ? "jackknife" : "model";
+    rf.s_lo = std::min(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
+    rf.s_hi = std::max(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
+    score(rf, eh, P.every, g.region, g.base_gap, g.base_gap_region);
+    out.refits.push_back(rf);
+  }
+  std::sort(out.refits.begin(), out.refits.end(), [](const Refit& a, const Refit& b) { return a.shrink > b.shrink; });
+  return out;
+}
+
+// ---- 7. held-out verification with real runs (step 4) ---------------------------------------------
+// Every refitted candidate: each held-out condition at the parameters fitted without it (baseline:
+// calibration refitted on the other conditions; effect: its strength and the recalibration fitted on
+// the other conditions), no linearisation left in these numbers; the ranking is then by these
+// verified shrinks (the linearised held-out baseline is optimistic, so a verified entry and an
+// unverified one are not comparable: verifying only the first let a candidate whose linear numbers
+// were best win over a better one, e.g. hull friction over a hidden overburden).  Then the best pair,
+// at their joint-fit strengths.
+Verification verify(const Problem& P, const Parameters& par, const Noise& nz, const Calibration& cal, const GapMap& g,
+                    const Screening& s, const Refits& rfs, Predictor& predict) {
+  Verification v;
+  v.base = g.base_gap;
+  v.base_region = g.base_gap_region;
+  v.refits = rfs.refits;
+  if (!s.ran) return v;
+  const int C = static_cast<int>(P.cond_names.size());
+  const std::size_t np = par.names.size();
+  const VectorXd& w = nz.w;
+  const Prior prior = base_prior(par, cal);
+  std::vector<Refit>& refits = v.refits;
+  if (!refits.empty()) {
+    std::vector<Point> vpts;  // C points per entry (baseline first), each one held-out condition
+    for (int c = 0; c < C; ++c) {
+      const std::vector<long>& trn = P.train[static_cast<std::size_t>(c)];
+      const VectorXd b0 = np ? recal(rows_of(cal.Jw, trn), rows_of(cal.r, trn), prior) : VectorXd();
+      vpts.push_back({theta_sets(par, np ? VectorXd(cal.theta + b0) : cal.theta), {c}});
+    }
+    for (const Refit& rf : refits)
       for (int c = 0; c < C; ++c) {
-        const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
-        const VectorXd b = recal(rows_of(Jc, trn), rows_of(rc, trn), pc);
-        rf.theta_fold.push_back(rf.theta + b.head(npl));
-        u_fold.push_back(f.p(npl) + b(npl));
-        rf.s_fold.push_back(s_of(u_fold.back()));
-        for (long i : folds.test[static_cast<std::size_t>(c)]) eh(i) = rc(i) - Jc.row(i).dot(b);
+        vpts.push_back({concat(theta_sets(par, rf.theta_fold[static_cast<std::size_t>(c)]),
+                               effect_sets(s.candidates[rf.k], rf.s_fold[static_cast<std::size_t>(c)])),
+                        {c}});
       }
-      double sd_jk = 0;
-      if (C >= 2) {
-        const double mean = std::accumulate(u_fold.begin(), u_fold.end(), 0.0) / C;
-        for (double u : u_fold) sd_jk += (u - mean) * (u - mean);
-        sd_jk = std::sqrt((C - 1.0) / C * sd_jk);
-      }
-      const double sd = std::max(sd_model, sd_jk);
-      rf.interval_from = sd_jk > sd_model ? "jackknife" : "model";
-      rf.s_lo = std::min(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
-      rf.s_hi = std::max(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
-      rf.score(eh, every, region, base_gap, base_gap_region);
-      refits.push_back(rf);
-    }
-    std::sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) { return a.shrink > b.shrink; });
-
-    // verify every refitted candidate with real runs: each held-out condition at the parameters fitted
-    // without it (baseline: calibration refitted on the other conditions; effect: its strength and the
-    // recalibration fitted on the other conditions), no linearisation left in these numbers; the
-    // ranking is then by these verified shrinks (the linearised held-out baseline is optimistic, so a
-    // verified entry and an unverified one are not comparable: verifying only the first let a candidate
-    // whose linear numbers were best win over a better one, e.g. hull friction over a hidden overburden)
-    double verified_base = base_gap, verified_base_region = base_gap_region;
-    if (!refits.empty()) {
-      std::vector<Point> vpts;  // C points per entry (baseline first), each one held-out condition
+    const std::vector<Eval> vev = predict.evaluate("held-out check", vpts, true);
+    auto refused_in = [&](std::size_t from) {
+      for (int c = 0; c < C; ++c)
+        if (!vev[from + static_cast<std::size_t>(c)].refused.empty()) return true;
+      return false;
+    };
+    // held-out residuals of the points [from, from + C), one per held-out condition
+    auto heldout_runs = [&](std::size_t from) {
+      VectorXd e = cal.r;
       for (int c = 0; c < C; ++c) {
-        const std::vector<long>& trn = folds.train[static_cast<std::size_t>(c)];
-        const VectorXd b0 = np ? recal(rows_of(Jw, trn), rows_of(r0, trn), base_prior) : VectorXd();
-        vpts.push_back({theta_sets(np ? VectorXd(best_theta + b0) : best_theta), {c}});
+        const VectorXd& y = vev[from + static_cast<std::size_t>(c)].y;
+        for (long i : P.test[static_cast<std::size_t>(c)]) e(i) = w(i) * (P.value(i) - y(i));
       }
-      for (const Refit& rf : refits)
-        for (int c = 0; c < C; ++c) {
-          vpts.push_back({concat(theta_sets(rf.theta_fold[static_cast<std::size_t>(c)]),
-                                 effect_sets(cands[rf.k], rf.s_fold[static_cast<std::size_t>(c)])), {c}});
-        }
-      const std::vector<Eval> vev = evaluate("held-out check", vpts, true);
-      auto refused_in = [&](std::size_t from) {
-        for (int c = 0; c < C; ++c)
-          if (!vev[from + static_cast<std::size_t>(c)].refused.empty()) return true;
-        return false;
-      };
-      // held-out residuals of the points [from, from + C), one per held-out condition
-      auto heldout_runs = [&](std::size_t from) {
-        VectorXd e = r0;
-        for (int c = 0; c < C; ++c) {
-          const VectorXd& y = vev[from + static_cast<std::size_t>(c)].y;
-          for (long i : folds.test[static_cast<std::size_t>(c)]) e(i) = w(i) * (value(i) - y(i));
-        }
-        return e;
-      };
-      if (!refused_in(0)) {
-        const VectorXd eb = heldout_runs(0);
-        verified_base = rms(eb, every);
-        verified_base_region = rms(eb, region);
-        for (std::size_t q = 0; q < refits.size(); ++q) {
-          const std::size_t from = static_cast<std::size_t>(C) * (q + 1);
-          if (refused_in(from)) continue;
-          Refit& rf = refits[q];
-          const VectorXd ea = heldout_runs(from);
-          rf.verified = true;
-          rf.score(ea, every, region, verified_base, verified_base_region);
-        }
-        std::stable_sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) {
-          return a.verified != b.verified ? a.verified : a.shrink > b.shrink;
-        });
+      return e;
+    };
+    if (!refused_in(0)) {
+      const VectorXd eb = heldout_runs(0);
+      v.base = rms(eb, P.every);
+      v.base_region = rms(eb, g.region);
+      for (std::size_t q = 0; q < refits.size(); ++q) {
+        const std::size_t from = static_cast<std::size_t>(C) * (q + 1);
+        if (refused_in(from)) continue;
+        Refit& rf = refits[q];
+        const VectorXd ea = heldout_runs(from);
+        rf.verified = true;
+        score(rf, ea, P.every, g.region, v.base, v.base_region);
       }
+      std::stable_sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) {
+        return a.verified != b.verified ? a.verified : a.shrink > b.shrink;
+      });
     }
-    for (const auto& rf : refits) {
-      const Effect& e = cands[rf.k];
-      json params = {{e.key.substr(e.key.rfind('.') + 1), rf.s_all}};
-      ranking.push_back({{"effect", e.info->name}, {"params", params},
-                         {"interval", {{e.key.substr(e.key.rfind('.') + 1), {rf.s_lo, rf.s_hi}}}},
-                         {"interval_residual_rho", rf.residual_rho}, {"interval_from", rf.interval_from},
-                         {"fold_params", rf.s_fold},
-                         {"heldout_gap_before", rf.base}, {"heldout_gap_after", rf.gap_after},
-                         {"shrink", rf.shrink}, {"heldout_gap_before_region", rf.base_region},
-                         {"heldout_gap_after_region", rf.gap_after_region}, {"shrink_region", rf.shrink_region},
-                         {"fingerprint_rms", screens[rf.k].fp_norm}, {"calibration", describe_theta(rf.theta)},
-                         {"method", "refit"}, {"verified_with_runs", rf.verified}, {"fit_iterations", rf.fit_log}});
+  }
+  // the best pair, at their joint-fit strengths (with the best entry's calibration)
+  if (refits.size() >= 2 && refits[0].shrink > 0 && refits[1].shrink > 0) {
+    const Candidate &a = s.candidates[refits[0].k], &b = s.candidates[refits[1].k];
+    const Eval ep = predict.evaluate("pair", {{concat(concat(theta_sets(par, refits[0].theta), effect_sets(a, refits[0].s_all)), effect_sets(b, refits[1].s_all)), {}}}, true).front();
+    if (ep.refused.empty()) {
+      const VectorXd e = heldout(P, cal.Jw, w.asDiagonal() * (P.value - ep.y), prior);
+      const double gap = rms(e, P.every);
+      Pair pr;
+      pr.a = refits[0].k;
+      pr.b = refits[1].k;
+      pr.s_a = refits[0].s_all;
+      pr.s_b = refits[1].s_all;
+      pr.gap_before = g.base_gap;
+      pr.gap_after = gap;
+      pr.shrink = g.base_gap > 0 ? 1 - gap / g.base_gap : 0.0;
+      pr.better_than_best_single = gap < refits[0].gap_after;
+      v.pair = pr;
     }
-    std::set<std::size_t> refitted;
-    for (const auto& rf : refits) refitted.insert(rf.k);
-    for (std::size_t o : order) {
-      const Screen& sc = screens[o];
-      if (refitted.count(sc.k)) continue;
-      const Effect& e = cands[sc.k];
-      ranking.push_back({{"effect", e.info->name},
-                         {"params", {{e.key.substr(e.key.rfind('.') + 1), std::isnan(e.null_value) ? e.def : std::clamp(e.null_value + sc.beta * (e.def - e.null_value), e.lo, e.hi)}}},
-                         {"heldout_gap_before", base_gap}, {"heldout_gap_after", sc.gap_after}, {"shrink", sc.shrink},
-                         {"heldout_gap_before_region", base_gap_region}, {"heldout_gap_after_region", sc.gap_after_region},
-                         {"fingerprint_rms", sc.fp_norm},
-                         {"method", !sc.refused.empty() ? "refused by the model: " + sc.refused
-                                    : refit_refused.count(sc.k) ? "screen (linear fingerprint); the refit was refused by the model: " + refit_refused.at(sc.k)
-                                    : sc.fp_norm < 1e-9 ? "no fingerprint in these data" : "screen (linear fingerprint)"}});
-    }
-    if (!refits.empty()) y_best_effect = refits.front().y_all;
+  }
+  return v;
+}
 
-    // the best pair, at their joint-fit strengths
-    if (refits.size() >= 2 && refits[0].shrink > 0 && refits[1].shrink > 0) {
-      const Effect &a = cands[refits[0].k], &b = cands[refits[1].k];
-      const Eval ep = evaluate("pair", {{concat(concat(theta_sets(refits[0].theta), effect_sets(a, refits[0].s_all)), effect_sets(b, refits[1].s_all)), {}}}, true).front();
-      if (ep.refused.empty()) {
-      const VectorXd& yp = ep.y;
-      const VectorXd e = heldout(folds, Jw, w.asDiagonal() * (value - yp), base_prior);
-      const double g = rms(e, every);
-      pair_json = {{"effects", {a.info->name, b.info->name}},
-                   {"params", {{a.key, refits[0].s_all}, {b.key, refits[1].s_all}}},
-                   {"heldout_gap_before", base_gap}, {"heldout_gap_after", g}, {"shrink", base_gap > 0 ? 1 - g / base_gap : 0.0},
-                   {"better_than_best_single", g < refits[0].gap_after}};
-      }
-    }
-    // "effect" only when the best candidate closes the gap: it shrinks the held-out gap by min_shrink
-    // AND leaves at most max_gap_after (RMS / sigma; 2 is the RMS bar of a significant gap cell).  A
-    // candidate that only halves a large gap (an out-of-library cause partly mimicked, e.g. eta_t x4
-    // fitted by overburden 29 N/m, after 2.6) leaves the gap open: unexplained.
-    verdict = (!refits.empty() && refits.front().shrink >= opt.min_shrink && refits.front().gap_after <= opt.max_gap_after)
-                  ? "effect" : "unexplained";
-  }
+// ---- 8. the verdict and the ranking it is judged on (step 5) ------------------------------------------
+std::string short_key(const std::string& key) { return key.substr(key.rfind('.') + 1); }
 
-  // ---- 4. the answer ------------------------------------------------------------------------------
-  json j;
-  j["verdict"] = verdict;
-  // what the verdict was judged by (docs/diagnosis.md, step 5)
-  j["verdict_rule"] = {{"gap_cell_significance_z", opt.significance}, {"gap_cell_rms_over_noise", 2.0},
-                       {"effect_min_heldout_shrink", opt.min_shrink}, {"effect_max_heldout_gap_after", opt.max_gap_after}};
-  if (worst) {
-    j["gap"] = {{"observable", kObsName[worst->obs]}, {"phase", phase_name(P, worst->obs, worst->phase)},
-                {"depth_band_m", band_json(P, worst->band)},
-                {"significance", worst->z}, {"rms_residual", worst->rms_si}, {"mean_residual", worst->bias_si},
-                {"rms_over_noise", std::sqrt(worst->chi2n)}};
-    window_json(j["gap"], *worst);
-  } else {
-    j["gap"] = nullptr;
+Verdict judge(const Parameters& par, const GapMap& g, const Screening& s, const Refits& rfs, const Verification& v,
+              const DiagnoseOptions& opt) {
+  Verdict out;
+  out.significance = opt.significance;
+  out.min_shrink = opt.min_shrink;
+  out.max_gap_after = opt.max_gap_after;
+  if (!s.ran) return out;  // no significant gap (or no candidate): none
+  auto entry = [&](const Candidate& e, double strength, const HeldOutGaps& gaps, double fp_rms, std::string method) {
+    RankedEffect r;
+    r.effect = e.name;
+    r.param = short_key(e.key);
+    r.strength = strength;
+    r.gaps = gaps;
+    r.fingerprint_rms = fp_rms;
+    r.method = std::move(method);
+    return r;
+  };
+  for (const Refit& rf : v.refits) {
+    RankedEffect r = entry(s.candidates[rf.k], rf.s_all,
+                           {rf.base, rf.gap_after, rf.shrink, rf.base_region, rf.gap_after_region, rf.shrink_region},
+                           s.screens[rf.k].fp_norm, "refit");
+    r.refitted = true;
+    r.interval = {rf.s_lo, rf.s_hi, rf.residual_rho, rf.interval_from};
+    r.fold_strengths = rf.s_fold;
+    r.calibration = named(par, rf.theta);
+    r.fit_iterations = rf.fit_log;
+    r.verified_with_runs = rf.verified;
+    out.ranking.push_back(r);
   }
-  json cj = json::array();
-  for (const auto& c : cells)
-    cj.push_back({{"observable", kObsName[c.obs]}, {"phase", phase_name(P, c.obs, c.phase)}, {"depth_band_m", band_json(P, c.band)},
-                  {"samples", c.idx.size()}, {"effective_samples", c.neff}, {"rms_over_noise", std::sqrt(c.chi2n)},
-                  {"significance", c.z}, {"significant", c.significant}, {"rms_residual", c.rms_si},
-                  {"mean_residual", c.bias_si}});
-  for (std::size_t q = 0; q < cells.size(); ++q) window_json(cj[q], cells[q]);
-  j["cells"] = cj;
-  j["ranking"] = ranking;
-  j["pair"] = pair_json;
-  json cal = {{"parameters", opt.calibrate}, {"iterations", calib_log}};
-  for (std::size_t q = 0; q < np; ++q) cal["fitted"][opt.calibrate[q]] = std::exp(best_theta(static_cast<long>(q)));
-  j["calibration"] = cal;
-  json conds = json::array();
-  for (int c = 0; c < C; ++c) {
-    std::vector<long> idx = folds.test[static_cast<std::size_t>(c)];
-    conds.push_back({{"name", P.cond_names[static_cast<std::size_t>(c)]}, {"set", P.cond_sets[static_cast<std::size_t>(c)]},
-                     {"noise_sigma_m", P.noise[static_cast<std::size_t>(c)]}, {"noise_estimated", P.noise_estimated[static_cast<std::size_t>(c)]},
-                     {"phase_times_s", P.phase_times[static_cast<std::size_t>(c)]}, {"heldout_gap_baseline", rms(e_base, idx)}});
+  std::set<std::size_t> refitted;
+  for (const auto& rf : v.refits) refitted.insert(rf.k);
+  for (std::size_t o : s.order) {
+    const Screen& sc = s.screens[o];
+    if (refitted.count(sc.k)) continue;
+    const Candidate& e = s.candidates[sc.k];
+    // the screen's linear amplitude beta as a strength (a switch: its default)
+    const double strength = std::isnan(e.null_value) ? e.def : std::clamp(e.null_value + sc.beta * (e.def - e.null_value), e.lo, e.hi);
+    const std::string method = !sc.refused.empty()       ? "refused by the model: " + sc.refused
+                               : rfs.refused.count(sc.k) ? "screen (linear fingerprint); the refit was refused by the model: " + rfs.refused.at(sc.k)
+                               : sc.fp_norm < 1e-9       ? "no fingerprint in these data"
+                                                         : "screen (linear fingerprint)";
+    out.ranking.push_back(entry(e, strength, {g.base_gap, sc.gap_after, sc.shrink, g.base_gap_region, sc.gap_after_region, 0.0},
+                                sc.fp_norm, method));
   }
-  j["conditions"] = conds;
-  j["heldout_gap_baseline"] = base_gap;
-  {
-    std::map<std::string, std::pair<double, int>> sc;
-    for (long i = 0; i < N; ++i) {
-      const Row& r = P.rows[static_cast<std::size_t>(i)];
-      auto& e = sc[std::string(kObsName[r.obs]) + " / " + phase_name(P, r.obs, r.phase)];
-      e.first += sig_model(i);
-      e.second += 1;
-    }
-    json sj;
-    for (const auto& [k, v] : sc) sj[k] = v.first / v.second;
-    j["bed_to_bed_scatter"] = sj;
-  }
-  j["gap_units"] = "gaps are RMS residuals in units of the combined noise (measurement noise and the model's bed-to-bed scatter); 1 = at the noise level";
-  j["command"] = P.command;
-  j["model_runs"] = runner.runs_done();
-  j["ensemble_beds"] = M;
-  j["sim_wall_s"] = runner.sim_wall_s();
-  j["candidates"] = json::array();
-  for (const auto& e : cands) j["candidates"].push_back(e.info->name);
+  // "effect" only when the best candidate closes the gap: it shrinks the held-out gap by min_shrink
+  // AND leaves at most max_gap_after (RMS / sigma; 2 is the RMS bar of a significant gap cell).  A
+  // candidate that only halves a large gap (an out-of-library cause partly mimicked, e.g. eta_t x4
+  // fitted by overburden 29 N/m, after 2.6) leaves the gap open: unexplained.
+  const auto& best = v.refits;
+  out.verdict = (!best.empty() && best.front().shrink >= opt.min_shrink && best.front().gap_after <= opt.max_gap_after)
+                    ? "effect" : "unexplained";
+  return out;
+}
 
-  DiagnoseResult out;
-  for (int c = 0; c < C; ++c) {
+}  // namespace
+
+// data -> noise -> calibration -> gap map -> screening -> refit -> held-out verification -> verdict
+// (docs/diagnosis.md, steps 1-5); every stage reads only what the earlier ones produced.
+Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOptions& opt) {
+  Diagnosis d;
+  d.problem = build_problem(data, opt.max_samples);
+  Predictor predict(model, d.problem, opt);
+  d.parameters = parameter_space(model, opt);
+  d.noise = bed_to_bed_scatter(d.problem, d.parameters, predict);
+  d.calibration = calibrate(d.problem, d.parameters, d.noise, predict, opt);
+  d.gaps = map_gaps(d.problem, d.parameters, d.calibration, opt);
+  d.screening = screen(model, d.problem, d.parameters, d.noise, d.calibration, d.gaps, predict, opt);
+  d.refits = refit(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
+  d.verification = verify(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, d.refits, predict);
+  d.verdict = judge(d.parameters, d.gaps, d.screening, d.refits, d.verification, opt);
+  d.model_runs = predict.runs_done();
+  d.sim_wall_s = predict.sim_wall_s();
+  return d;
+}
+
+std::vector<Series> overlay_series(const Diagnosis& d) {
+  const Problem& P = d.problem;
+  const VectorXd& y0 = d.calibration.y;
+  const VectorXd& y_best = d.verification.refits.empty() ? y0 : d.verification.refits.front().y_all;
+  std::vector<Series> out;
+  for (std::size_t c = 0; c < P.cond_names.size(); ++c) {
     Series s;
-    s.name = P.cond_names[static_cast<std::size_t>(c)];
-    for (long i : folds.test[static_cast<std::size_t>(c)]) {
+    s.name = P.cond_names[c];
+    for (long i : P.test[c]) {
       if (P.rows[static_cast<std::size_t>(i)].obs != kDepth) continue;
       s.t.push_back(P.rows[static_cast<std::size_t>(i)].t);
-      s.data.push_back(value(i));
+      s.data.push_back(P.value(i));
       s.baseline.push_back(y0(i));
-      s.best.push_back(y_best_effect(i));
+      s.best.push_back(y_best(i));
     }
-    out.series.push_back(s);
+    out.push_back(s);
   }
-  out.json = j;
-  RowBasis& B = out.basis;
+  return out;
+}
+
+RowBasis row_basis(const Diagnosis& d) {
+  const Problem& P = d.problem;
+  const long N = static_cast<long>(P.rows.size());
+  const MatrixXd& Jw = d.calibration.Jw;
+  RowBasis B;
   for (long i = 0; i < N; ++i) {
     const Row& r = P.rows[static_cast<std::size_t>(i)];
     B.cond.push_back(r.cond);
@@ -1102,15 +1067,15 @@ DiagnoseResult diagnose(const Scenario& model, const Dataset& data, const Diagno
     B.phase.push_back(r.phase);
     B.band.push_back(r.band);
     B.t.push_back(r.t);
-    B.weight.push_back(w(i));
+    B.weight.push_back(d.noise.w(i));
   }
   for (long q = 0; q < Jw.cols(); ++q) B.J.emplace_back(Jw.col(q).data(), Jw.col(q).data() + N);
-  B.prior_sigma = opt.prior_sigma;
-  for (std::size_t q = 0; q < np; ++q) {
-    B.lo.push_back(lo[q] - theta0(static_cast<long>(q)));
-    B.hi.push_back(hi[q] - theta0(static_cast<long>(q)));
+  B.prior_sigma = d.parameters.prior_sigma;
+  for (long q = 0; q < d.parameters.theta0.size(); ++q) {
+    B.lo.push_back(d.parameters.lo(q) - d.parameters.theta0(q));
+    B.hi.push_back(d.parameters.hi(q) - d.parameters.theta0(q));
   }
-  return out;
+  return B;
 }
 
 namespace {

@@ -1,20 +1,26 @@
 #pragma once
-// The sim-to-real gap diagnosis (docs/diagnosis.md has the method with its equations).  Every model
-// prediction is the mean over `ensemble` beds, the same beds at every parameter point (DEM is chaotic:
-// single-run differences are mostly chaos).
-//  1. calibrate the baseline's parameters (Levenberg-Marquardt in log-parameters, finite-difference
-//     Jacobian) on the measured conditions;
-//  2. localise the gap: normalised residuals per observable x phase x depth band, judged against the
-//     noise level (measurement noise + the model's own bed-to-bed scatter);
-//  3. attribute: screen each candidate effect by its fingerprint (the change it makes to the
-//     observables) regressed against the residual, orthogonal to the calibration directions, scored
-//     by the held-out (leave-one-condition-out) gap; refit the best ones (main strength together
-//     with the calibration parameters, Levenberg-Marquardt with real runs); verify them on held-out
-//     conditions with real runs; try the best pair;
-//  4. verdict: effect | none | unexplained.
+// The sim-to-real gap diagnosis (docs/diagnosis.md has the method with its equations), as named
+// stages over a typed result (Diagnosis below); every model prediction is the mean over `ensemble`
+// beds, the same beds at every parameter point (DEM is chaotic: single-run differences are mostly chaos).
+//  data          the measured runs as compared rows, phases, depth bands, held-out folds  (Problem)
+//  noise         the model's own bed-to-bed scatter: the weight 1/sigma_tot of every row  (Noise, step 1)
+//  calibration   the baseline's parameters by Levenberg-Marquardt in log-parameters with a prior
+//                (diagnosis/lm.hpp)                                                        (Calibration, step 2)
+//  gap map       normalised residuals per observable x phase x depth band against the noise,
+//                and the baseline's held-out gap                                            (GapMap, step 3)
+//  screening     each candidate effect's fingerprint regressed against the residual,
+//                orthogonal to the calibration directions, scored by the held-out gap       (Screening, step 4)
+//  refit         the best ones refitted with real runs, strength and calibration together   (Refits, step 4)
+//  verification  the refits checked with real runs on held-out conditions; the best pair    (Verification, step 4)
+//  verdict       effect | none | unexplained, and the ranking                                (Verdict, step 5)
+// diagnosis.json and report.md are written from the result (diagnosis/report.hpp).
+#include <Eigen/Core>
+#include <array>
 #include <functional>
-#include <nlohmann/json.hpp>
+#include <map>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "diagnosis/data.hpp"
@@ -44,6 +50,193 @@ struct Series {           // one condition's curves on the data's time grid, for
   std::vector<double> t, data, baseline, best;  // depth (m)
 };
 
+// ---- the stages of a diagnosis, in the order they run ----------------------------------------------
+
+enum Observable { kDepth = 0, kVelocity = 1, kStroke = 2 };
+
+// One compared sample: a measured value of one observable at one time (or stroke) of one condition.
+struct Row {
+  int cond = 0, obs = kDepth, phase = 0, band = 0;
+  double t = 0.0;        // s (stroke index for kStroke)
+  double value = 0.0;    // measured, SI
+  double sigma = 1.0;    // measurement noise (SI)
+};
+
+// 1. data: the measured runs as compared rows, their phases and depth bands, and the
+//    leave-one-condition-out folds every held-out number uses (docs/diagnosis.md, steps 1 and 3).
+struct Problem {
+  std::vector<Row> rows;
+  std::vector<std::string> cond_names;
+  std::vector<std::vector<std::string>> cond_sets;
+  std::vector<double> noise;           // per condition, depth noise used (m)
+  std::vector<bool> noise_estimated;
+  std::string command;
+  double max_depth = 0.0;
+  int nbands = 4;
+  std::vector<std::array<double, 4>> phase_times;  // per condition: contact, 0.8 v0, 0.2 v0, max depth
+  Eigen::VectorXd value, sigma;                    // per row: measured value, measurement noise
+  std::vector<std::vector<long>> rows_in;          // row indices per condition
+  std::vector<std::vector<long>> train, test;      // per fold (= held-out condition): the other rows, its rows
+  std::vector<long> every;                         // 0 ... rows - 1
+};
+
+// The calibration parameters: fitted in log, within a factor calib_range of the model's values.
+struct Parameters {
+  std::vector<std::string> names;
+  Eigen::VectorXd theta0, lo, hi;      // log of the model's values, bounds (log)
+  double prior_sigma = 0.25;           // Gaussian prior on log(theta) around theta0
+};
+
+// 2. noise: the model's own bed-to-bed scatter on the rows and the weight of every residual,
+//    w = 1 / sigma_tot, sigma_tot^2 = sigma_noise^2 + (1 + 1/M) sigma_model^2 (step 1).
+struct Noise {
+  int ensemble = 1;                    // M: beds every prediction is averaged over
+  Eigen::VectorXd sig_model, sig_tot, w;
+};
+
+// One iteration of a Levenberg-Marquardt fit as logged: the parameter values tried (by name) and
+// the cost, or why the model refused the point.
+struct FitStep {
+  int iteration = 0;
+  std::vector<std::pair<std::string, double>> values;
+  double cost = 0.0;
+  std::string rejected;
+};
+
+// 3. calibration: the baseline's parameters fitted without any effect (step 2), and the weighted
+//    residual and calibration directions everything after it is judged with.
+struct Calibration {
+  Eigen::VectorXd theta;               // fitted (log)
+  Eigen::VectorXd y;                   // prediction there (ensemble mean)
+  Eigen::MatrixXd J;                   // dy/dtheta there (unweighted)
+  Eigen::MatrixXd Jw;                  // w J: the calibration directions
+  Eigen::VectorXd r_si, r;             // residual z - y (SI) and weighted, w (z - y)
+  std::vector<FitStep> log;
+};
+
+// A cell of the gap map: one observable x phase x depth band.
+struct GapCell {
+  int obs = 0, phase = 0, band = 0;
+  std::vector<long> idx;               // its rows
+  double chi2n = 0, z = 0, rms_si = 0, bias_si = 0, t0 = 0, t1 = 0, neff = 0;
+  bool significant = false;
+};
+
+// 4. gap map: where the calibrated model departs from the data beyond the noise (step 3), and the
+//    held-out gap of the baseline every candidate is compared with.
+struct GapMap {
+  std::vector<GapCell> cells;
+  int worst = -1;                      // the most significant significant cell (-1: none)
+  std::vector<long> region;            // rows of the significant cells (sorted)
+  Eigen::VectorXd e_base;              // held-out residuals of the baseline (weighted)
+  double base_gap = 0, base_gap_region = 0;
+  std::vector<double> condition_gap;   // the baseline's held-out gap per condition
+};
+
+// A candidate effect of the library: its main strength key and how the strength is read.
+struct Candidate {
+  std::string name, key;
+  double lo = 0, hi = 1, def = 0;
+  double null_value = 0;               // strength at which the effect does nothing (NaN: a switch)
+};
+
+struct Screen {
+  std::size_t k = 0;                   // the candidate
+  double cos2 = 0, beta = 0, fp_norm = 0, shrink = 0, gap_after = 0, gap_after_region = 0;
+  std::string refused;                 // the model refused the run (e.g. dt too large for this effect)
+  Eigen::VectorXd fp;                  // weighted fingerprint
+  Eigen::VectorXd y;                   // prediction at the default strength
+};
+
+// 5. screening: every candidate's linear fingerprint against the residual (step 4).
+struct Screening {
+  bool ran = false;                    // a significant gap and at least one candidate
+  std::vector<Candidate> candidates;
+  std::vector<Screen> screens;         // one per candidate, in candidate order
+  std::vector<std::size_t> order;      // screens by held-out shrink, best first
+};
+
+struct Refit {
+  std::size_t k = 0;                   // the candidate
+  double s_all = 0, s_lo = 0, s_hi = 0;
+  double residual_rho = 0;             // lag-1 autocorrelation of the refit's residual (widens the interval)
+  std::string interval_from;           // "model" or "jackknife": the larger of the two estimates
+  Eigen::VectorXd theta;               // calibration fitted together with the effect (log)
+  double gap_after = 0, gap_after_region = 0, shrink = 0, shrink_region = 0;
+  std::vector<double> s_fold;
+  std::vector<Eigen::VectorXd> theta_fold;  // calibration of each fold (log), fitted without its condition
+  bool verified = false;
+  double base = 0, base_region = 0;    // held-out baseline gap this entry is compared with
+  Eigen::VectorXd y_all;
+  std::vector<FitStep> fit_log;
+};
+
+// 6. refits: the best screened candidates refitted with real runs, the calibration together with
+//    the effect's strength, held-out numbers from linear refits per fold (step 4).
+struct Refits {
+  std::vector<Refit> refits;           // by linearised held-out shrink, best first
+  std::map<std::size_t, std::string> refused;  // candidate -> why the model refused its refit
+};
+
+struct Pair {
+  std::size_t a = 0, b = 0;            // candidates
+  double s_a = 0, s_b = 0;             // their strengths (each one's own refit)
+  double gap_before = 0, gap_after = 0, shrink = 0;
+  bool better_than_best_single = false;
+};
+
+// 7. held-out verification: the refits checked with real runs on the conditions they were not
+//    fitted to (and ranked by that), and the best pair (step 4).
+struct Verification {
+  double base = 0, base_region = 0;    // the baseline's verified held-out gaps
+  std::vector<Refit> refits;           // verified ones first, then by shrink
+  std::optional<Pair> pair;
+};
+
+// An entry of the ranking: a refitted candidate (with interval, calibration, fit) or a screened one.
+struct HeldOutGaps {                   // RMS / sigma_tot on held-out conditions, overall and in the gap region
+  double before = 0, after = 0, shrink = 0;
+  double before_region = 0, after_region = 0, shrink_region = 0;  // shrink_region: refitted only
+};
+struct StrengthInterval {              // one standard deviation (refitted only)
+  double lo = 0, hi = 0, residual_rho = 0;
+  std::string from;                    // "model" or "jackknife"
+};
+struct RankedEffect {
+  std::string effect, param;           // the effect and the short name of its main strength key
+  double strength = 0;
+  HeldOutGaps gaps;
+  double fingerprint_rms = 0;
+  std::string method;
+  bool refitted = false;               // refitted only from here on
+  StrengthInterval interval;
+  std::vector<double> fold_strengths;
+  std::vector<std::pair<std::string, double>> calibration;
+  std::vector<FitStep> fit_iterations;
+  bool verified_with_runs = false;
+};
+
+// 8. verdict: effect | none | unexplained, the rule it was judged by and the ranking (step 5).
+struct Verdict {
+  std::string verdict = "none";
+  double significance = 0, cell_rms_over_noise = 2.0, min_shrink = 0, max_gap_after = 0;
+  std::vector<RankedEffect> ranking;
+};
+
+struct Diagnosis {
+  Problem problem;
+  Parameters parameters;
+  Noise noise;
+  Calibration calibration;
+  GapMap gaps;
+  Screening screening;
+  Refits refits;
+  Verification verification;
+  Verdict verdict;
+  long model_runs = 0;
+  double sim_wall_s = 0.0;
+};
+
 // The compared rows and what the diagnosis judged them against: enough to ask, from outside, how far
 // a given change of the trajectories stands out of the noise after recalibration (the self-check's
 // detectability of its hidden truth).
@@ -56,12 +249,15 @@ struct RowBasis {
   std::vector<double> lo, hi;                 // the calibration's bounds on log(theta / theta_model) (empty: none)
 };
 
-struct DiagnoseResult {
-  nlohmann::json json;      // diagnosis.json
-  std::vector<Series> series;
-  std::string report_md;    // report.md (figures are added by tools/plot.py)
-  RowBasis basis;
-};
+// What a diagnosis writes next to its JSON and uses outside: the overlays of the report and the
+// compared rows (detectability below).
+std::vector<Series> overlay_series(const Diagnosis& d);
+RowBasis row_basis(const Diagnosis& d);
+
+// Names of what the rows are grouped by, as diagnosis.json and report.md give them.
+const char* observable_name(int obs);
+std::string phase_name(const Problem& p, int phase);
+std::array<double, 2> depth_band(const Problem& p, int band);
 
 // How far the change from `without` to `with` (one trace per condition, noise-free) stands out of what
 // the diagnosis of `basis` can see: d_i = w_i (y_with,i - y_without,i), less what a recalibration b
@@ -81,6 +277,6 @@ Detectability detectability(const RowBasis& basis, const std::vector<Trace>& wit
 Detectability detectability(const RowBasis& basis, const std::vector<std::vector<Trace>>& with,
                             const std::vector<std::vector<Trace>>& without, const std::vector<double>& theta_offset = {});
 
-DiagnoseResult diagnose(const scenarios::Scenario& model, const Dataset& data, const DiagnoseOptions& opt);
+Diagnosis diagnose(const scenarios::Scenario& model, const Dataset& data, const DiagnoseOptions& opt);
 
 }  // namespace molesim::diagnosis

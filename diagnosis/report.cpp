@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <sstream>
 
 namespace molesim::diagnosis {
@@ -14,46 +15,178 @@ std::string num(double v, const char* f = "%.3g") {
   std::snprintf(b, sizeof b, f, v);
   return b;
 }
-std::string mm(const json& v) { return v.is_number() ? num(1e3 * v.get<double>(), "%.2f") : "-"; }
+std::string mm(double v) { return num(1e3 * v, "%.2f"); }
+// named values in the order diagnosis.json lists them (by name; a repeated name: the last value)
+std::map<std::string, double> by_name(const std::vector<std::pair<std::string, double>>& values) {
+  std::map<std::string, double> m;
+  for (const auto& [k, v] : values) m[k] = v;
+  return m;
+}
 }  // namespace
 
-std::string report_markdown(const json& j, const std::string& data_origin, const std::string& model_origin) {
+namespace {
+// Where a cell lies along the run: a time window (s), or for stroke depths the strokes (from 1; a
+// stroke-depth row's "time" is its stroke index).
+void window_json(json& j, const GapCell& c) {
+  if (c.obs == kStroke) j["strokes"] = {std::lround(c.t0) + 1, std::lround(c.t1) + 1};
+  else j["time_window_s"] = {c.t0, c.t1};
+}
+
+json band_json(const Problem& p, int band) {
+  const std::array<double, 2> b = depth_band(p, band);
+  return {b[0], b[1]};
+}
+
+json values_json(const std::vector<std::pair<std::string, double>>& values) {
+  json d;
+  for (const auto& [k, v] : values) d[k] = v;
+  return d;
+}
+
+json fit_json(const std::vector<FitStep>& log) {
+  json a = json::array();
+  for (const FitStep& s : log) {
+    if (!s.rejected.empty()) {
+      a.push_back({{"iteration", s.iteration}, {"rejected", s.rejected}});
+      continue;
+    }
+    json step = values_json(s.values);
+    step["iteration"] = s.iteration;
+    step["cost"] = s.cost;
+    a.push_back(step);
+  }
+  return a;
+}
+
+json ranked_json(const RankedEffect& r) {
+  if (r.refitted)
+    return {{"effect", r.effect}, {"params", {{r.param, r.strength}}},
+            {"interval", {{r.param, {r.interval.lo, r.interval.hi}}}},
+            {"interval_residual_rho", r.interval.residual_rho}, {"interval_from", r.interval.from},
+            {"fold_params", r.fold_strengths},
+            {"heldout_gap_before", r.gaps.before}, {"heldout_gap_after", r.gaps.after},
+            {"shrink", r.gaps.shrink}, {"heldout_gap_before_region", r.gaps.before_region},
+            {"heldout_gap_after_region", r.gaps.after_region}, {"shrink_region", r.gaps.shrink_region},
+            {"fingerprint_rms", r.fingerprint_rms}, {"calibration", values_json(r.calibration)},
+            {"method", r.method}, {"verified_with_runs", r.verified_with_runs}, {"fit_iterations", fit_json(r.fit_iterations)}};
+  return {{"effect", r.effect}, {"params", {{r.param, r.strength}}},
+          {"heldout_gap_before", r.gaps.before}, {"heldout_gap_after", r.gaps.after}, {"shrink", r.gaps.shrink},
+          {"heldout_gap_before_region", r.gaps.before_region}, {"heldout_gap_after_region", r.gaps.after_region},
+          {"fingerprint_rms", r.fingerprint_rms}, {"method", r.method}};
+}
+
+json cell_json(const Problem& P, const GapCell& c) {
+  json j = {{"observable", observable_name(c.obs)}, {"phase", phase_name(P, c.phase)}, {"depth_band_m", band_json(P, c.band)},
+            {"samples", c.idx.size()}, {"effective_samples", c.neff}, {"rms_over_noise", std::sqrt(c.chi2n)},
+            {"significance", c.z}, {"significant", c.significant}, {"rms_residual", c.rms_si},
+            {"mean_residual", c.bias_si}};
+  window_json(j, c);
+  return j;
+}
+}  // namespace
+
+json to_json(const Diagnosis& d) {
+  const Problem& P = d.problem;
+  json j;
+  j["verdict"] = d.verdict.verdict;
+  // what the verdict was judged by (docs/diagnosis.md, step 5)
+  j["verdict_rule"] = {{"gap_cell_significance_z", d.verdict.significance}, {"gap_cell_rms_over_noise", d.verdict.cell_rms_over_noise},
+                       {"effect_min_heldout_shrink", d.verdict.min_shrink}, {"effect_max_heldout_gap_after", d.verdict.max_gap_after}};
+  if (d.gaps.worst >= 0) {
+    const GapCell& w = d.gaps.cells[static_cast<std::size_t>(d.gaps.worst)];
+    j["gap"] = {{"observable", observable_name(w.obs)}, {"phase", phase_name(P, w.phase)},
+                {"depth_band_m", band_json(P, w.band)},
+                {"significance", w.z}, {"rms_residual", w.rms_si}, {"mean_residual", w.bias_si},
+                {"rms_over_noise", std::sqrt(w.chi2n)}};
+    window_json(j["gap"], w);
+  } else {
+    j["gap"] = nullptr;
+  }
+  json cj = json::array();
+  for (const auto& c : d.gaps.cells) cj.push_back(cell_json(P, c));
+  j["cells"] = cj;
+  json ranking = json::array();
+  for (const auto& r : d.verdict.ranking) ranking.push_back(ranked_json(r));
+  j["ranking"] = ranking;
+  if (d.verification.pair) {
+    const Pair& p = *d.verification.pair;
+    const Candidate &a = d.screening.candidates[p.a], &b = d.screening.candidates[p.b];
+    j["pair"] = {{"effects", {a.name, b.name}},
+                 {"params", {{a.key, p.s_a}, {b.key, p.s_b}}},
+                 {"heldout_gap_before", p.gap_before}, {"heldout_gap_after", p.gap_after}, {"shrink", p.shrink},
+                 {"better_than_best_single", p.better_than_best_single}};
+  } else {
+    j["pair"] = nullptr;
+  }
+  json cal = {{"parameters", d.parameters.names}, {"iterations", fit_json(d.calibration.log)}};
+  for (std::size_t q = 0; q < d.parameters.names.size(); ++q)
+    cal["fitted"][d.parameters.names[q]] = std::exp(d.calibration.theta(static_cast<long>(q)));
+  j["calibration"] = cal;
+  json conds = json::array();
+  for (std::size_t c = 0; c < P.cond_names.size(); ++c)
+    conds.push_back({{"name", P.cond_names[c]}, {"set", P.cond_sets[c]},
+                     {"noise_sigma_m", P.noise[c]}, {"noise_estimated", P.noise_estimated[c]},
+                     {"phase_times_s", P.phase_times[c]}, {"heldout_gap_baseline", d.gaps.condition_gap[c]}});
+  j["conditions"] = conds;
+  j["heldout_gap_baseline"] = d.gaps.base_gap;
+  {
+    // the model's bed-to-bed scatter (m, m/s) per observable and phase, as the rows saw it
+    std::map<std::string, std::pair<double, int>> sc;
+    for (std::size_t i = 0; i < P.rows.size(); ++i) {
+      const Row& r = P.rows[i];
+      auto& e = sc[std::string(observable_name(r.obs)) + " / " + phase_name(P, r.phase)];
+      e.first += d.noise.sig_model(static_cast<long>(i));
+      e.second += 1;
+    }
+    json sj;
+    for (const auto& [k, v] : sc) sj[k] = v.first / v.second;
+    j["bed_to_bed_scatter"] = sj;
+  }
+  j["gap_units"] = "gaps are RMS residuals in units of the combined noise (measurement noise and the model's bed-to-bed scatter); 1 = at the noise level";
+  j["command"] = P.command;
+  j["model_runs"] = d.model_runs;
+  j["ensemble_beds"] = d.noise.ensemble;
+  j["sim_wall_s"] = d.sim_wall_s;
+  j["candidates"] = json::array();
+  for (const auto& e : d.screening.candidates) j["candidates"].push_back(e.name);
+  return j;
+}
+
+std::string report_markdown(const Diagnosis& d, const std::string& data_origin, const std::string& model_origin) {
+  const Problem& P = d.problem;
   std::ostringstream os;
   os << "# Sim-to-real diagnosis\n\n";
-  os << "Model `" << model_origin << "`, data `" << data_origin << "` (" << j["conditions"].size() << " conditions, command "
-     << j["command"].get<std::string>() << "), " << j["model_runs"].get<long>() << " model runs.\n\n";
-  const std::string v = j["verdict"];
+  os << "Model `" << model_origin << "`, data `" << data_origin << "` (" << P.cond_names.size() << " conditions, command "
+     << P.command << "), " << d.model_runs << " model runs.\n\n";
+  const std::string& v = d.verdict.verdict;
+  const std::vector<RankedEffect>& ranking = d.verdict.ranking;
   os << "## Verdict: **" << v << "**\n\n";
   if (v == "none") {
     os << "No cell of the residual map departs from the data beyond the noise (measurement noise combined with the "
           "model's own bed-to-bed scatter): the calibrated model explains these data.\n\n";
   } else {
-    const json& g = j["gap"];
-    os << "Where: **" << g["observable"].get<std::string>() << "**, phase **" << g["phase"].get<std::string>() << "**, ";
-    if (g.contains("strokes"))
-      os << "strokes " << g["strokes"][0].get<long>() << "-" << g["strokes"][1].get<long>();
+    const GapCell& g = d.gaps.cells.at(static_cast<std::size_t>(d.gaps.worst));
+    const std::array<double, 2> band = depth_band(P, g.band);
+    os << "Where: **" << observable_name(g.obs) << "**, phase **" << phase_name(P, g.phase) << "**, ";
+    if (g.obs == kStroke)
+      os << "strokes " << std::lround(g.t0) + 1 << "-" << std::lround(g.t1) + 1;
     else
-      os << "t = " << num(g["time_window_s"][0].get<double>(), "%.4f") << "-" << num(g["time_window_s"][1].get<double>(), "%.4f") << " s";
-    os << ", depth band "
-       << mm(g["depth_band_m"][0]) << "-" << mm(g["depth_band_m"][1]) << " mm: RMS residual " << mm(g["rms_residual"]) << " mm = "
-       << num(g["rms_over_noise"].get<double>(), "%.2f") << " x noise (significance z = " << num(g["significance"].get<double>(), "%.1f")
-       << ").\n\n";
-    if (v == "effect" && !j["ranking"].empty()) {
-      const json& b = j["ranking"][0];
-      os << "Which: **" << b["effect"].get<std::string>() << "** with ";
-      for (auto it = b["params"].begin(); it != b["params"].end(); ++it) {
-        os << "`" << it.key() << " = " << num(it.value().get<double>(), "%.4g") << "`";
-        if (b.contains("interval")) os << " (interval " << num(b["interval"][it.key()][0].get<double>(), "%.3g") << "-" << num(b["interval"][it.key()][1].get<double>(), "%.3g") << ")";
-      }
-      if (b.contains("calibration")) {  // fitted together with the effect
+      os << "t = " << num(g.t0, "%.4f") << "-" << num(g.t1, "%.4f") << " s";
+    os << ", depth band " << mm(band[0]) << "-" << mm(band[1]) << " mm: RMS residual " << mm(g.rms_si) << " mm = "
+       << num(std::sqrt(g.chi2n), "%.2f") << " x noise (significance z = " << num(g.z, "%.1f") << ").\n\n";
+    if (v == "effect" && !ranking.empty()) {
+      const RankedEffect& b = ranking[0];
+      os << "Which: **" << b.effect << "** with ";
+      os << "`" << b.param << " = " << num(b.strength, "%.4g") << "`";
+      if (b.refitted) os << " (interval " << num(b.interval.lo, "%.3g") << "-" << num(b.interval.hi, "%.3g") << ")";
+      if (b.refitted) {  // fitted together with the effect
         os << ", fitted together with";
-        for (auto it = b["calibration"].begin(); it != b["calibration"].end(); ++it)
-          os << " `" << it.key() << " = " << num(it.value().get<double>(), "%.4g") << "`";
+        for (const auto& [k, x] : by_name(b.calibration)) os << " `" << k << " = " << num(x, "%.4g") << "`";
       }
       os << ".\n\nHow much closer on conditions it was not fitted to (leave one condition out): held-out gap "
-         << num(b["heldout_gap_before"].get<double>(), "%.2f") << " -> " << num(b["heldout_gap_after"].get<double>(), "%.2f")
-         << " (shrink " << num(100 * b["shrink"].get<double>(), "%.0f") << " %); in the gap region "
-         << num(b["heldout_gap_before_region"].get<double>(), "%.2f") << " -> " << num(b["heldout_gap_after_region"].get<double>(), "%.2f") << ".\n\n";
+         << num(b.gaps.before, "%.2f") << " -> " << num(b.gaps.after, "%.2f")
+         << " (shrink " << num(100 * b.gaps.shrink, "%.0f") << " %); in the gap region "
+         << num(b.gaps.before_region, "%.2f") << " -> " << num(b.gaps.after_region, "%.2f") << ".\n\n";
     } else {
       os << "No candidate of the library closes the held-out gap (a shrink of at least 30 % that leaves at most 2 x the "
             "noise on conditions it was not fitted to): the cause is outside the library (or a combination it cannot "
@@ -62,28 +195,31 @@ std::string report_markdown(const json& j, const std::string& data_origin, const
   }
   os << "![residual map](residual_map.png)\n\n![data, baseline and best candidate](overlays.png)\n\n";
   os << "## Ranking (best first)\n\n| effect | parameter | held-out gap before | after | shrink | in gap region before -> after | method |\n|---|---|---|---|---|---|---|\n";
-  for (const auto& r : j["ranking"]) {
-    std::string p;
-    for (auto it = r["params"].begin(); it != r["params"].end(); ++it) p += it.key() + " = " + num(it.value().get<double>(), "%.4g") + " ";
-    os << "| " << r["effect"].get<std::string>() << " | " << p << " | " << num(r["heldout_gap_before"].get<double>(), "%.2f") << " | "
-       << num(r["heldout_gap_after"].get<double>(), "%.2f") << " | " << num(100 * r["shrink"].get<double>(), "%.0f") << " % | "
-       << num(r["heldout_gap_before_region"].get<double>(), "%.2f") << " -> " << num(r["heldout_gap_after_region"].get<double>(), "%.2f")
-       << " | " << r["method"].get<std::string>() << (r.value("verified_with_runs", false) ? ", verified with held-out runs" : "") << " |\n";
+  for (const auto& r : ranking) {
+    const std::string p = r.param + " = " + num(r.strength, "%.4g") + " ";
+    os << "| " << r.effect << " | " << p << " | " << num(r.gaps.before, "%.2f") << " | "
+       << num(r.gaps.after, "%.2f") << " | " << num(100 * r.gaps.shrink, "%.0f") << " % | "
+       << num(r.gaps.before_region, "%.2f") << " -> " << num(r.gaps.after_region, "%.2f")
+       << " | " << r.method << (r.verified_with_runs ? ", verified with held-out runs" : "") << " |\n";
   }
-  if (!j["pair"].is_null()) {
-    const json& p = j["pair"];
-    os << "\nBest pair " << p["effects"][0].get<std::string>() << " + " << p["effects"][1].get<std::string>() << ": held-out gap "
-       << num(p["heldout_gap_after"].get<double>(), "%.2f") << " (shrink " << num(100 * p["shrink"].get<double>(), "%.0f") << " %), "
-       << (p["better_than_best_single"].get<bool>() ? "better" : "not better") << " than the best single effect.\n";
+  if (d.verification.pair) {
+    const Pair& p = *d.verification.pair;
+    os << "\nBest pair " << d.screening.candidates[p.a].name << " + " << d.screening.candidates[p.b].name << ": held-out gap "
+       << num(p.gap_after, "%.2f") << " (shrink " << num(100 * p.shrink, "%.0f") << " %), "
+       << (p.better_than_best_single ? "better" : "not better") << " than the best single effect.\n";
   }
   os << "\n## Calibration (the baseline, without any effect)\n\n";
-  for (auto it = j["calibration"]["fitted"].begin(); it != j["calibration"]["fitted"].end(); ++it)
-    os << "- `" << it.key() << "` = " << num(it.value().get<double>(), "%.5g") << "\n";
+  std::vector<std::pair<std::string, double>> fitted;
+  for (std::size_t q = 0; q < d.parameters.names.size(); ++q)
+    fitted.emplace_back(d.parameters.names[q], std::exp(d.calibration.theta(static_cast<long>(q))));
+  for (const auto& [k, x] : by_name(fitted)) os << "- `" << k << "` = " << num(x, "%.5g") << "\n";
   os << "\n## Residual map (observable x phase x depth band)\n\n| observable | phase | depth band (mm) | samples | RMS/noise | z | significant |\n|---|---|---|---|---|---|---|\n";
-  for (const auto& c : j["cells"])
-    os << "| " << c["observable"].get<std::string>() << " | " << c["phase"].get<std::string>() << " | " << mm(c["depth_band_m"][0]) << "-"
-       << mm(c["depth_band_m"][1]) << " | " << c["samples"].get<long>() << " | " << num(c["rms_over_noise"].get<double>(), "%.2f") << " | "
-       << num(c["significance"].get<double>(), "%.1f") << " | " << (c["significant"].get<bool>() ? "**yes**" : "no") << " |\n";
+  for (const auto& c : d.gaps.cells) {
+    const std::array<double, 2> band = depth_band(P, c.band);
+    os << "| " << observable_name(c.obs) << " | " << phase_name(P, c.phase) << " | " << mm(band[0]) << "-"
+       << mm(band[1]) << " | " << c.idx.size() << " | " << num(std::sqrt(c.chi2n), "%.2f") << " | "
+       << num(c.z, "%.1f") << " | " << (c.significant ? "**yes**" : "no") << " |\n";
+  }
   os << "\nGaps are RMS residuals in units of the combined noise (1 = at the noise level). Method: docs/diagnosis.md.\n";
   return os.str();
 }

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "diagnosis/model_runs.hpp"
+#include "diagnosis/report.hpp"
 #include "scenarios/effects_catalog.hpp"
 
 namespace molesim::diagnosis {
@@ -271,18 +272,19 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     DiagnoseOptions dopt = opt.diagnose;
     dopt.effects = opt.effects;
     dopt.workers = opt.workers;
-    const DiagnoseResult r = diagnose(model, data, dopt);
-    const json& dj = r.json;
-    const std::string verdict = dj["verdict"];
-    const std::string top = dj["ranking"].empty() ? "" : dj["ranking"][0]["effect"].get<std::string>();
+    const Diagnosis r = diagnose(model, data, dopt);
+    const json dj = to_json(r);  // the case record keeps the diagnosis's gap and ranking as written
+    const std::vector<RankedEffect>& ranking = r.verdict.ranking;
+    const std::string& verdict = r.verdict.verdict;
+    const std::string top = ranking.empty() ? "" : ranking[0].effect;
     bool ok = false;
     double shrink = 0.0;
     if (kind == "effect") {
       ++n_eff;
       ok = verdict == "effect" && top == tj["effect"].get<std::string>();
       n_eff_ok += ok;
-      for (const auto& e : dj["ranking"])
-        if (e["effect"] == tj["effect"]) { shrink = e["shrink"]; break; }
+      for (const auto& e : ranking)
+        if (e.effect == tj["effect"]) { shrink = e.gaps.shrink; break; }
       shrinks.push_back(shrink);
     } else if (kind == "null") {
       ++n_null;
@@ -305,8 +307,9 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
       for (const auto& a : truth) ts.set(a);
       std::vector<double> off;
       for (const auto& key : dopt.calibrate) off.push_back(std::log(ts.f(key) / model.f(key)));
-      const Detectability D = detectability(r.basis, tr_with, tr_without, off);
-      const Detectability D1 = detectability(r.basis, {tr_with.front()}, {tr_without.front()}, off);
+      const RowBasis basis = row_basis(r);
+      const Detectability D = detectability(basis, tr_with, tr_without, off);
+      const Detectability D1 = detectability(basis, {tr_with.front()}, {tr_without.front()}, off);
       cj["detectability"] = {{"z", D.z}, {"z_no_prior", D.z_no_prior}, {"z_raw", D.z_raw}, {"z_cell_max", D.z_cell_max},
                              {"z_one_bed", D1.z}, {"beds", tr_with.size()},
                              {"clearly_detectable", D.z >= kDetectableZ}};

@@ -1,0 +1,94 @@
+#include "diagnosis/lm.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+namespace molesim::diagnosis {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+LmResult lm_fit(const LmProblem& pb, VectorXd p) {
+  const long n = p.size();
+  const long rows = pb.data.size();
+  const long npl = pb.prior_centre.size();
+  LmResult f;
+  f.J = MatrixXd::Zero(rows, n);
+  double lambda = 1e-3;
+  const double ip = 1.0 / (pb.prior_sigma * pb.prior_sigma);
+  auto prior = [&](const VectorXd& q) { return (q.head(npl) - pb.prior_centre).squaredNorm() * ip; };
+  auto clamp_p = [&](VectorXd q) {
+    for (long j = 0; j < n; ++j) q(j) = std::clamp(q(j), pb.lo(j), pb.hi(j));
+    return q;
+  };
+  // the damped Gauss-Newton step from the best point so far: (A + lambda diag A + prior) d = g, with
+  // a tiny ridge on the parameters without a prior (an effect's strength the rows barely see stays
+  // bounded); capped at max_step
+  auto step_from_best = [&]() {
+    const MatrixXd Jw = pb.weight.asDiagonal() * f.J;
+    MatrixXd A = Jw.transpose() * Jw;
+    VectorXd g = Jw.transpose() * (pb.weight.asDiagonal() * (pb.data - f.y));
+    A.diagonal() += lambda * A.diagonal();
+    const double ridge = 1e-12 * (1.0 + A.trace());
+    for (long j = 0; j < n; ++j) {
+      if (j < npl) {
+        A(j, j) += ip;
+        g(j) -= ip * (f.p(j) - pb.prior_centre(j));
+      } else {
+        A(j, j) += ridge;
+      }
+    }
+    VectorXd d = A.ldlt().solve(g);
+    for (long j = 0; j < n; ++j) d(j) = std::clamp(d(j), -pb.max_step(j), pb.max_step(j));
+    return d;
+  };
+  const int iters = std::max(1, pb.iterations);
+  for (int it = 0; it < iters; ++it) {
+    const VectorXd hs = pb.fd_step(p);
+    std::vector<VectorXd> pts = {p};
+    for (long j = 0; j < n; ++j) {
+      VectorXd q = p;
+      q(j) += hs(j);
+      pts.push_back(q);
+    }
+    const LmEvaluation ev = pb.model(it, pts);
+    if (!ev.refused.empty()) {
+      if (it == 0) {
+        f.refused = ev.refused;
+        return f;
+      }
+      LmStep rejected;
+      rejected.iteration = it + 1;
+      rejected.rejected = ev.refused;
+      f.log.push_back(rejected);
+      // back off: a stronger damping and half the step from the best point
+      lambda *= 10.0;
+      if (it + 1 == iters) break;
+      p = clamp_p(f.p + 0.5 * step_from_best());
+      continue;
+    }
+    const VectorXd& y = ev.y[0];
+    const double cost = (pb.weight.asDiagonal() * (pb.data - y)).squaredNorm() + prior(p);
+    f.log.push_back({it + 1, p, cost, ""});
+    if (cost < f.cost) {
+      f.cost = cost;
+      f.p = p;
+      f.y = y;
+      for (long j = 0; j < n; ++j) f.J.col(j) = (ev.y[static_cast<std::size_t>(j) + 1] - y) / hs(j);
+      lambda *= 0.3;
+    } else {
+      lambda *= 10.0;
+    }
+    if (n == 0 || it + 1 == iters) break;
+    const VectorXd d = step_from_best();
+    bool small = true;
+    for (long j = 0; j < n; ++j)
+      if (std::abs(d(j)) >= pb.tolerance(j)) small = false;
+    if (small) break;
+    p = clamp_p(f.p + d);
+  }
+  return f;
+}
+
+}  // namespace molesim::diagnosis

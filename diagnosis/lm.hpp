@@ -1,0 +1,61 @@
+#pragma once
+// A bounded Levenberg-Marquardt least-squares fit with a finite-difference Jacobian and an optional
+// Gaussian prior on the leading parameters (docs/diagnosis.md, steps 2 and 4: the calibration and the
+// joint refit of an effect's strength with the calibration).
+//
+//   cost(p) = |w (z - y(p))|^2 + |p_head - c|^2 / sigma^2      (p_head: the first c.size() parameters)
+//
+// Why this shape: every evaluation of y is a batch of expensive, chaotic model runs, so the point and
+// its n finite-difference neighbours are asked for TOGETHER (one batch per iteration, run
+// concurrently), the iteration count is small and fixed, and a point the model refuses (e.g. a
+// contact stiffer than the time step can carry) rejects the step instead of ending the fit.  The
+// finite-difference steps are signed by the caller (backwards at an upper bound, where a forward step
+// would be clamped away); each step is capped per parameter and clamped into [lo, hi].
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace molesim::diagnosis {
+
+// The model at several points at once: y at each point, or why it refused one of them.
+struct LmEvaluation {
+  std::vector<Eigen::VectorXd> y;
+  std::string refused;  // non-empty: no prediction (the step is rejected; at the start point the fit ends)
+};
+
+struct LmProblem {
+  Eigen::VectorXd data, weight;   // z and w of the cost (one per row)
+  Eigen::VectorXd lo, hi;         // bounds of each parameter
+  Eigen::VectorXd max_step;       // a step moves parameter j by at most max_step(j)
+  Eigen::VectorXd tolerance;      // converged: the next step moves no parameter j by tolerance(j) or more
+  // Gaussian prior on the first prior_centre.size() parameters (the others get a tiny ridge only)
+  Eigen::VectorXd prior_centre;
+  double prior_sigma = 1.0;
+  int iterations = 5;             // model batches at most (at least 1)
+  // signed finite-difference step of every parameter at p
+  std::function<Eigen::VectorXd(const Eigen::VectorXd& p)> fd_step;
+  // y at every point (iteration: 0-based index of the batch, for progress and for telling a refused
+  // start from a refused trial step)
+  std::function<LmEvaluation(int iteration, const std::vector<Eigen::VectorXd>& points)> model;
+};
+
+// One batch of the fit: the point tried and its cost, or why the model refused it.
+struct LmStep {
+  int iteration = 0;              // 1-based
+  Eigen::VectorXd p;
+  double cost = 0.0;
+  std::string rejected;           // non-empty: the model refused the point (p, cost unset)
+};
+
+struct LmResult {
+  Eigen::VectorXd p, y;           // best point and its prediction
+  Eigen::MatrixXd J;              // dy/dp there (unweighted, by the finite differences)
+  double cost = 1e300;
+  std::vector<LmStep> log;
+  std::string refused;            // non-empty: the model refused the start point (nothing fitted)
+};
+
+LmResult lm_fit(const LmProblem& problem, Eigen::VectorXd start);
+
+}  // namespace molesim::diagnosis

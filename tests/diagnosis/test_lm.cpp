@@ -1,0 +1,180 @@
+// The bounded Levenberg-Marquardt fit of the diagnosis (diagnosis/lm.hpp) on problems with known
+// answers: noiseless data of a nonlinear and of a polynomial model are fitted exactly, a minimum
+// outside the box ends on the bound (the other parameter at its constrained optimum), the prior pulls
+// a linear fit toward its centre by the analytic amount, and a point the model refuses rejects the
+// step (at the start: the fit ends).
+#include <catch2/catch.hpp>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "diagnosis/lm.hpp"
+
+using Eigen::VectorXd;
+using molesim::diagnosis::LmEvaluation;
+using molesim::diagnosis::LmProblem;
+using molesim::diagnosis::LmResult;
+
+namespace {
+VectorXd grid(int n) {
+  VectorXd t(n);
+  for (int i = 0; i < n; ++i) t(i) = static_cast<double>(i) / (n - 1);
+  return t;
+}
+
+// A problem on the rows t with y(p, t) given pointwise, unit weights, wide bounds, no prior, forward
+// finite differences of 1e-7 (backwards at an upper bound).
+LmProblem problem(const VectorXd& t, const VectorXd& data, long n, const std::function<double(const VectorXd&, double)>& y) {
+  LmProblem pb;
+  pb.data = data;
+  pb.weight = VectorXd::Ones(t.size());
+  pb.lo = VectorXd::Constant(n, -10.0);
+  pb.hi = VectorXd::Constant(n, 10.0);
+  pb.max_step = VectorXd::Constant(n, 1.0);
+  pb.tolerance = VectorXd::Constant(n, 1e-12);
+  pb.iterations = 200;
+  pb.fd_step = [&pb](const VectorXd& p) {
+    VectorXd h(p.size());
+    for (long j = 0; j < p.size(); ++j) h(j) = p(j) + 1e-7 > pb.hi(j) ? -1e-7 : 1e-7;
+    return h;
+  };
+  pb.model = [t, y](int, const std::vector<VectorXd>& points) {
+    LmEvaluation ev;
+    for (const VectorXd& p : points) {
+      VectorXd v(t.size());
+      for (long i = 0; i < t.size(); ++i) v(i) = y(p, t(i));
+      ev.y.push_back(v);
+    }
+    return ev;
+  };
+  return pb;
+}
+}  // namespace
+
+TEST_CASE("lm_fit: an exponential model is recovered from noiseless data", "[diagnosis][lm]") {
+  const VectorXd t = grid(25);
+  auto y = [](const VectorXd& p, double x) { return p(0) * std::exp(p(1) * x); };
+  VectorXd data(t.size());
+  for (long i = 0; i < t.size(); ++i) data(i) = 2.0 * std::exp(-1.5 * t(i));
+  LmProblem pb = problem(t, data, 2, y);
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
+  REQUIRE(f.refused.empty());
+  CHECK(f.p(0) == Approx(2.0).margin(1e-8));
+  CHECK(f.p(1) == Approx(-1.5).margin(1e-8));
+  CHECK(f.cost < 1e-14);
+  CHECK(f.y(3) == Approx(data(3)).margin(1e-9));
+  // the Jacobian at the solution: dy/da = exp(b t), dy/db = a t exp(b t)
+  CHECK(f.J(10, 0) == Approx(std::exp(-1.5 * t(10))).epsilon(1e-5));
+  CHECK(f.J(10, 1) == Approx(2.0 * t(10) * std::exp(-1.5 * t(10))).epsilon(1e-5));
+  // the log: every batch, 1-based, the start first, costs never below the best
+  REQUIRE(f.log.size() >= 3);
+  CHECK(f.log.front().iteration == 1);
+  CHECK(f.log.front().p(0) == 0.5);
+  for (const auto& s : f.log) CHECK(s.cost >= f.cost);
+}
+
+TEST_CASE("lm_fit: a quadratic model is recovered and the iteration cap holds", "[diagnosis][lm]") {
+  const VectorXd t = grid(15);
+  auto y = [](const VectorXd& p, double x) { return p(0) + p(1) * x + p(2) * x * x; };
+  VectorXd data(t.size());
+  for (long i = 0; i < t.size(); ++i) data(i) = 0.3 - 2.0 * t(i) + 4.5 * t(i) * t(i);
+  LmProblem pb = problem(t, data, 3, y);
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(3));
+  CHECK(f.p(0) == Approx(0.3).margin(1e-7));
+  CHECK(f.p(1) == Approx(-2.0).margin(1e-7));
+  CHECK(f.p(2) == Approx(4.5).margin(1e-7));
+  // capped steps (max 1 per parameter) cannot reach p2 = 4.5 in fewer than 5 batches
+  pb.iterations = 3;
+  const LmResult g = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(3));
+  CHECK(g.log.size() == 3);
+  CHECK(g.p(2) <= 2.0 + 1e-12);
+}
+
+TEST_CASE("lm_fit: a minimum outside the box ends on the bound", "[diagnosis][lm]") {
+  // y = p on data 5 within [0, 2] (a forward finite difference at the bound would leave the box: the
+  // step is backwards there)
+  const VectorXd t = grid(5);
+  LmProblem one = problem(t, VectorXd::Constant(t.size(), 5.0), 1, [](const VectorXd& p, double) { return p(0); });
+  one.lo(0) = 0.0;
+  one.hi(0) = 2.0;
+  const LmResult f = molesim::diagnosis::lm_fit(one, VectorXd::Constant(1, 0.5));
+  CHECK(f.p(0) == 2.0);
+  CHECK(f.cost == Approx(5.0 * 9.0));
+  CHECK(f.J(0, 0) == Approx(1.0));
+  // y = a + b t on data 3 + t with a in [-10, 2] or [3.5, 10]: a ends on the bound, every point tried
+  // inside the box (the bound is met by clamping, not by a projected step: b is not refitted at
+  // fixed a, so only the bound is asserted)
+  auto y = [](const VectorXd& p, double x) { return p(0) + p(1) * x; };
+  const VectorXd data = (3.0 + t.array()).matrix();
+  LmProblem pb = problem(t, data, 2, y);
+  pb.hi(0) = 2.0;
+  const LmResult g = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  CHECK(g.p(0) == 2.0);
+  for (const auto& s : g.log) CHECK(s.p(0) <= 2.0);
+  pb.hi(0) = 10.0;
+  pb.lo(0) = 3.5;
+  const LmResult h = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 4.0));
+  CHECK(h.p(0) == 3.5);
+  for (const auto& s : h.log) CHECK(s.p(0) >= 3.5);
+}
+
+TEST_CASE("lm_fit: the prior pulls a linear fit toward its centre by the analytic amount", "[diagnosis][lm]") {
+  // y = p x, weights w: the minimum of |w (z - p x)|^2 + (p - c)^2 / s^2 is
+  // p* = (sum w^2 x z + c / s^2) / (sum w^2 x^2 + 1 / s^2)
+  const VectorXd x = grid(8);
+  auto y = [](const VectorXd& p, double v) { return p(0) * v; };
+  VectorXd data(x.size()), w(x.size());
+  for (long i = 0; i < x.size(); ++i) {
+    data(i) = 3.0 * x(i) + (i % 2 ? 0.05 : -0.05);
+    w(i) = 1.0 + 0.1 * static_cast<double>(i);
+  }
+  LmProblem pb = problem(x, data, 1, y);
+  pb.weight = w;
+  pb.prior_centre = VectorXd::Constant(1, 1.0);
+  pb.prior_sigma = 0.4;
+  const double ip = 1.0 / (0.4 * 0.4);
+  const double sxz = (w.array().square() * x.array() * data.array()).sum(), sxx = (w.array().square() * x.array().square()).sum();
+  const double expected = (sxz + 1.0 * ip) / (sxx + ip);
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(1));
+  CHECK(f.p(0) == Approx(expected).epsilon(1e-9));
+  CHECK(std::abs(f.p(0) - 3.0) > 0.1);  // the pull is real: well away from the unregularised 3
+  const double cost = (w.array() * (data - expected * x).array()).matrix().squaredNorm() + (expected - 1.0) * (expected - 1.0) * ip;
+  CHECK(f.cost == Approx(cost).epsilon(1e-9));
+  // without the prior: the plain weighted least squares
+  pb.prior_centre.resize(0);
+  const LmResult g = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(1));
+  CHECK(g.p(0) == Approx(sxz / sxx).epsilon(1e-9));
+}
+
+TEST_CASE("lm_fit: a refused point rejects the step, a refused start ends the fit", "[diagnosis][lm]") {
+  const VectorXd t = grid(6);
+  auto y = [](const VectorXd& p, double x) { return p(0) * x; };
+  const VectorXd data = 2.0 * t;
+  LmProblem pb = problem(t, data, 1, y);
+  const auto inner = pb.model;
+  // the model refuses the first trial step (e.g. a contact too stiff for the time step)
+  pb.model = [inner](int it, const std::vector<VectorXd>& points) {
+    if (it == 1) return LmEvaluation{{}, "too stiff"};
+    return inner(it, points);
+  };
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(1, 0.9));
+  REQUIRE(f.refused.empty());
+  REQUIRE(f.log.size() >= 3);
+  CHECK(f.log[1].iteration == 2);
+  CHECK(f.log[1].rejected == "too stiff");
+  CHECK(f.log[2].p(0) > 0.9);  // backed off: half a (more damped) step from the best point
+  CHECK(f.log[2].p(0) < 1.9);
+  CHECK(f.p(0) == Approx(2.0).margin(1e-8));
+  // refused at the start: nothing fitted
+  pb.model = [inner](int it, const std::vector<VectorXd>& points) {
+    if (it == 0) return LmEvaluation{{}, "too stiff at the start"};
+    return inner(it, points);
+  };
+  const LmResult g = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(1, 1.6));
+  CHECK(g.refused == "too stiff at the start");
+  CHECK(g.log.empty());
+  CHECK(g.p.size() == 0);
+}
