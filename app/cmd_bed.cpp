@@ -21,13 +21,8 @@
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/setup.hpp"
 
-#ifndef MOLESIM_SOURCE_DIR
-#define MOLESIM_SOURCE_DIR "."
-#endif
-
 namespace molesim::app {
 
-namespace fs = std::filesystem;
 using namespace molesim::scenarios;
 using namespace molesim::io;
 using namespace molesim::runs;

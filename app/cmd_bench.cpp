@@ -18,14 +18,8 @@
 #include "parallel/spread.hpp"
 #include "runs/bench.hpp"
 
-#ifndef MOLESIM_SOURCE_DIR
-#define MOLESIM_SOURCE_DIR "."
-#endif
-
 namespace molesim::app {
 
-namespace fs = std::filesystem;
-using namespace molesim::scenarios;
 using namespace molesim::io;
 using namespace molesim::runs;
 using namespace molesim::parallel;

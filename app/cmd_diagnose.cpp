@@ -23,16 +23,11 @@
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/scenario.hpp"
 
-#ifndef MOLESIM_SOURCE_DIR
-#define MOLESIM_SOURCE_DIR "."
-#endif
-
 namespace molesim::app {
 
 namespace fs = std::filesystem;
 using namespace molesim::scenarios;
 using namespace molesim::io;
-using namespace molesim::runs;
 using namespace molesim::parallel;
 
 // ---- the sim-to-real diagnosis ---------------------------------------------------------------------

@@ -25,14 +25,8 @@
 #include "runs/tips.hpp"
 #include "scenarios/setup.hpp"
 
-#ifndef MOLESIM_SOURCE_DIR
-#define MOLESIM_SOURCE_DIR "."
-#endif
-
 namespace molesim::app {
 
-namespace fs = std::filesystem;
-using namespace molesim::scenarios;
 using namespace molesim::io;
 using namespace molesim::runs;
 using namespace molesim::parallel;

@@ -15,14 +15,8 @@
 #include "io/h5.hpp"
 #include "io/results_h5.hpp"
 
-#ifndef MOLESIM_SOURCE_DIR
-#define MOLESIM_SOURCE_DIR "."
-#endif
-
 namespace molesim::app {
 
-namespace fs = std::filesystem;
-using namespace molesim::scenarios;
 
 // Progress on stderr, only when stderr is a terminal and not --quiet: one line rewritten in place
 // (at most 4 times a second) with how far the run is, steps per second and the ETA.  Runs come in
