@@ -144,7 +144,7 @@ std::vector<Trace> ModelRunner::run(const std::vector<RunSpec>& all_specs, bool 
       if (!skeys[k].empty() && skeys[k][0] == '!') throw scenarios::InputError(skeys[k].substr(1));
       const bool settled = !skeys[k].empty();
       if (specs[k].command == "hammer") {
-        const auto r = runs::run_hammer(sc, *beds[k], runs::mole_tip(sc), {}, nullptr, settled);
+        const auto r = runs::run_hammer(sc, *beds[k], scenarios::mole_tip(sc), {}, nullptr, settled);
         if (!r.incomplete.empty()) throw scenarios::InputError("the model blew up: " + r.incomplete);
         for (std::size_t i = 0; i < r.t.size(); ++i) {
           tr.t.push_back(r.t[i] - r.t.front());

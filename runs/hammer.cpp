@@ -52,13 +52,10 @@ double max_overlap_near(const granular::Simulation& sim, std::size_t b, double r
 
 }  // namespace
 
-mole::TipSpec mole_tip(const Scenario& sc) {
-  return tip_spec(sc, sc.s("mole.tip"), sc.f("mole.tip_angle_deg"), sc.f("mole.diameter"));
-}
-
 HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::TipSpec& tip, const Progress& progress,
                         Slot* ck, bool bed_settled) {
   auto wall0 = std::chrono::steady_clock::now();
+  const HammerSpec hs = hammer_spec(sc);  // the run's settings, typed (scenarios/setup.hpp)
   HammerResult res;
   if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { archive(a, res); })) return res;
   res.name = tip.name();
@@ -69,12 +66,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     throw InputError(std::string("mole tip: ") + e.what());
   }
   const granular::BedModel model = bed_model(sc);
-  coupling::SliceMapping map{sc.f("mole.slice_thickness"), sc.f("mole.diameter")};
+  coupling::SliceMapping map{hs.slice_thickness, hs.diameter};
   res.slice_fraction = map.fraction();
   const mole::MoleParams p3 = mole_params(sc);
   const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
-  coupling::CasingGeometry geo{tip, sc.f("mole.length"), sc.f("mole.hull_mu"), sc.f("mole.tip_mu"),
-                              sc.f("penetrator.k_factor")};
+  coupling::CasingGeometry geo{tip, hs.length, hs.hull_mu, hs.tip_mu,
+                              hs.k_factor};
   if (geo.length <= mole::tip_length(tip)) throw InputError("mole.length = " + std::to_string(geo.length) + ": must exceed the tip length");
   granular::Body casing = casing_body(sc, geo, ps.m_casing);  // with hull_friction and tether_drag
 
@@ -90,34 +87,34 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const double x0 = 0.5 * model.width;
   const double surface = granular::free_surface_near(bed, model.width, x0, 0.03);
   const double L = mole::tip_length(tip);
-  const double y_base = surface - sc.f("mole.initial_depth") + L;
+  const double y_base = surface - hs.initial_depth + L;
   if (2.0 * (0.5 * tip.base_width + 2e-3) >= model.width)
     throw InputError("mole.diameter = " + std::to_string(tip.base_width) + " m: the casing must be narrower than bed.width = " +
                      std::to_string(model.width) + " m minus two grains");
-  if (surface - sc.f("mole.initial_depth") <= model.bottom.y + 0.01)
-    throw InputError("mole.initial_depth = " + std::to_string(sc.f("mole.initial_depth")) + " m: the tip would be within 1 cm of the bottom of a " +
+  if (surface - hs.initial_depth <= model.bottom.y + 0.01)
+    throw InputError("mole.initial_depth = " + std::to_string(hs.initial_depth) + " m: the tip would be within 1 cm of the bottom of a " +
                      std::to_string(surface) + " m deep bed; allowed: initial_depth < " + std::to_string(surface - 0.01) + " m");
   std::vector<bool> drop(bed.n, false);
   for (std::size_t i = 0; i < bed.n; ++i) {
     const double dx = granular::wrap_dx(bed.x()[i] - x0, model.width), dy = bed.y()[i] - y_base;
-    drop[i] = granular::disc_vs_body(casing, dx, dy, bed.r[i] + sc.f("mole.clearance")).touching;
+    drop[i] = granular::disc_vs_body(casing, dx, dy, bed.r[i] + hs.clearance).touching;
   }
   granular::remove_discs(bed, drop);
   const std::size_t b = bed.add_body();
   bed.body(b)[granular::BX] = x0;
   bed.body(b)[granular::BY] = y_base;
   res.particles = bed.n;
-  if (bed.n < 10) throw InputError("bed.particles = " + std::to_string(sc.i("bed.particles")) + ": fewer than 10 discs remain around the mole");
-  granular::Simulation sim(model, {casing}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
+  if (bed.n < 10) throw InputError("bed.particles = " + std::to_string(hs.particles) + ": fewer than 10 discs remain around the mole");
+  granular::Simulation sim(model, {casing}, bed, hs.integrator, hs.dt, threads(sc));
   granular::BedState& s = sim.state();
   double mm = 0.0, mr = 0.0;
   for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
   mm /= static_cast<double>(s.n);
   mr /= static_cast<double>(s.n);
-  const double ke_rest = sc.f("hammer.rest_tolerance") * mm * model.gravity * mr * static_cast<double>(s.n);
+  const double ke_rest = hs.rest_tolerance * mm * model.gravity * mr * static_cast<double>(s.n);
   // Checkpoint at a stroke boundary: bed, simulation memory, mole state and the results so far.
   mole::MoleState ms;
-  double depth_prev = sc.f("mole.initial_depth");
+  double depth_prev = hs.initial_depth;
   long step_count = 0, st_next = 1;
   double y_ref = s.body(b)[granular::BY];  // z_c = 0 (the casing is held fixed while the grains settle)
   auto state_io = [&](Archive& a) {
@@ -144,19 +141,19 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   if (!resumed) {
     // settle with the standard wall's static reaction frozen into the absorbing wall
     if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
-    const long nset = std::lround(sc.f("mole.settle_time") / sim.dt());
+    const long nset = std::lround(hs.settle_time / sim.dt());
     double quiet = 0.0;
     for (long k = 0; k < nset; ++k) {
       try {
         sim.step();
       } catch (const granular::BlowUp& e) {
         res.incomplete = std::string("while settling around the casing: ") + e.what();
-        res.initial_depth = res.final_depth = sc.f("mole.initial_depth");
+        res.initial_depth = res.final_depth = hs.initial_depth;
         return res;
       }
       if (k % 20 == 0) {
         quiet = sim.kinetic_energy() < ke_rest ? quiet + 20 * sim.dt() : 0.0;
-        if (quiet > sc.f("hammer.rest_window")) break;
+        if (quiet > hs.rest_window) break;
       }
     }
     y_ref = s.body(b)[granular::BY];
@@ -166,12 +163,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const mole::MoleGeometry geom = mole::geometry(ps);
   coupling::NativeBed bed_view(sim);  // the coupling sees the bed only through coupling/bed.hpp
   coupling::MoleCoupler coupler(bed_view, b, mole, y_ref);
-  res.initial_depth = sc.f("mole.initial_depth");
+  res.initial_depth = hs.initial_depth;
   const double dt = sim.dt();
-  const long sample_every = std::max(1L, std::lround(sc.f("hammer.sample_every") / dt));
-  const long nstrokes = sc.i("hammer.strokes");
-  const double t_max = sc.f("hammer.stroke_max_time"), t_min = sc.f("hammer.min_stroke_time");
-  const double v_rest = sc.f("hammer.rest_speed"), w_rest = sc.f("hammer.rest_window");
+  const long sample_every = std::max(1L, std::lround(hs.sample_every / dt));
+  const long nstrokes = hs.strokes;
+  const double t_max = hs.stroke_max_time, t_min = hs.min_stroke_time;
+  const double v_rest = hs.rest_speed, w_rest = hs.rest_window;
   // tether_drag effect (granular/effect_tether_drag.hpp, set on the casing's Body, whose motion the
   // mole prescribes): F_d = -F f tanh(v_c / v_reg) on the casing (+z down; f the slice factor, as for
   // mole.tether_force), from the casing velocity at the start of each coupled step and held over it
@@ -183,7 +180,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
                      std::to_string(granular::tether_drag_min_vreg(sim.dt(), drag_f, ps.m_casing)) + " m/s");
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
-  const long snap_every = sc.i("hammer.snapshot_every");
+  const long snap_every = hs.snapshot_every;
   if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(sim, b));
   for (long st = st_next; st <= nstrokes; ++st) {
     if (ck && ck->due()) {

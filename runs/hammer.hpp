@@ -19,6 +19,5 @@ namespace molesim::runs {
 // bed_settled: as for run_impact (the bed is already settled under the scenario's effects).
 io::HammerResult run_hammer(const scenarios::Scenario& sc, granular::BedState bed, const mole::TipSpec& tip,
                         const Progress& progress = {}, io::Slot* ck = nullptr, bool bed_settled = false);
-mole::TipSpec mole_tip(const scenarios::Scenario& sc);
 
 }  // namespace molesim::runs

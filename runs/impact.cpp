@@ -50,19 +50,20 @@ Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
 ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granular::Body& body,
                         bool with_probes, const Progress& progress, Slot* ck, bool bed_settled) {
   auto wall0 = std::chrono::steady_clock::now();
+  const ImpactSpec is = impact_spec(sc);  // the run's settings, typed (scenarios/setup.hpp)
   ImpactResult res;
   if (ck && ck->keeps_result() && ck->load("result", [&](Archive& a) { archive(a, res); })) return res;
   res.name = body.name;
   res.particles = bed.n;
   res.angle_deg = std::numeric_limits<double>::quiet_NaN();
   const granular::BedModel model = bed_model(sc);
-  res.bottom = sc.s("bed.bottom");
+  res.bottom = is.bottom;
   const bool is_tip = !body.vertices.empty();
   if (is_tip) {
     double ymin = 0.0;
     for (const auto& v : body.vertices) ymin = std::min(ymin, v.y);
     res.tip_length = -ymin;
-    if (sc.s("penetrator.shape") != "disc" && body.name.rfind("cone", 0) == 0) res.angle_deg = std::stod(body.name.substr(4));
+    if (!is.disc && body.name.rfind("cone", 0) == 0) res.angle_deg = std::stod(body.name.substr(4));
   }
   bed.clear_bodies();
   {  // effects that change the bed's equilibrium (setup.hpp); no-op otherwise
@@ -70,11 +71,11 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
     res.settle_time = rep.time;
   }
-  const std::size_t b = place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"),
-                                   sc.f("penetrator.speed"), &res.surface_y, sc.s("penetrator.gap_from") == "surface");
+  const std::size_t b = place_body(bed, model, body, is.x_frac, is.gap,
+                                   is.speed, &res.surface_y, is.gap_from_surface);
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
   const double low_off = lowest_point_offset(body);
-  granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
+  granular::Simulation sim(model, {body}, bed, is.integrator, is.dt, threads(sc));
   if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
   granular::BedState& s = sim.state();
 
@@ -82,10 +83,10 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   std::vector<std::vector<std::uint32_t>> probe_ids;
   if (with_probes) {
     const double x0 = s.body(b)[granular::BX], ytip = s.body(b)[granular::BY] - low_off;
-    const long np = sc.i("tips.probes");
+    const long np = is.probes;
     for (long k = 1; k <= np; ++k) {
-      const double py = ytip - static_cast<double>(k) * sc.f("tips.probe_spacing");
-      res.probe_depth.push_back(static_cast<double>(k) * sc.f("tips.probe_spacing"));
+      const double py = ytip - static_cast<double>(k) * is.probe_spacing;
+      res.probe_depth.push_back(static_cast<double>(k) * is.probe_spacing);
       std::vector<std::uint32_t> ids;
       for (std::size_t i = 0; i < s.n; ++i) {
         const double dx = granular::wrap_dx(s.x()[i] - x0, model.width), dy = s.y()[i] - py;
@@ -105,12 +106,12 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     }
   };
 
-  const double dt = sc.f("run.dt"), t_end = sc.f("run.duration");
-  const long sample_every = std::max(1L, std::lround(sc.f("run.sample_every") / dt));
-  const long nsnap = sc.i("run.snapshots");
+  const double dt = is.dt, t_end = is.duration;
+  const long sample_every = std::max(1L, std::lround(is.sample_every / dt));
+  const long nsnap = is.snapshots;
   const double snap_dt = nsnap > 0 ? t_end / static_cast<double>(nsnap) : 1e300;
   double next_snap = 0.0;
-  const double v_stop = sc.f("run.stop_speed"), w_stop = sc.f("run.stop_window");
+  const double v_stop = is.stop_speed, w_stop = is.stop_window;
   double rest_since = -1.0;
   auto record = [&]() {
     const double* bq = s.body(b);

@@ -156,4 +156,53 @@ double lowest_point_offset(const granular::Body& b) {
 
 
 
+ImpactSpec impact_spec(const Scenario& sc) {
+  ImpactSpec s;
+  s.dt = sc.f("run.dt");
+  s.duration = sc.f("run.duration");
+  s.sample_every = sc.f("run.sample_every");
+  s.stop_speed = sc.f("run.stop_speed");
+  s.stop_window = sc.f("run.stop_window");
+  s.snapshots = sc.i("run.snapshots");
+  s.integrator = integrator(sc);
+  s.x_frac = sc.f("penetrator.x");
+  s.gap = sc.f("penetrator.gap");
+  s.speed = sc.f("penetrator.speed");
+  s.gap_from_surface = sc.s("penetrator.gap_from") == "surface";
+  s.disc = sc.s("penetrator.shape") == "disc";
+  s.probes = sc.i("tips.probes");
+  s.probe_spacing = sc.f("tips.probe_spacing");
+  s.bottom = sc.s("bed.bottom");
+  return s;
+}
+
+HammerSpec hammer_spec(const Scenario& sc) {
+  HammerSpec s;
+  s.slice_thickness = sc.f("mole.slice_thickness");
+  s.diameter = sc.f("mole.diameter");
+  s.length = sc.f("mole.length");
+  s.hull_mu = sc.f("mole.hull_mu");
+  s.tip_mu = sc.f("mole.tip_mu");
+  s.k_factor = sc.f("penetrator.k_factor");
+  s.initial_depth = sc.f("mole.initial_depth");
+  s.clearance = sc.f("mole.clearance");
+  s.settle_time = sc.f("mole.settle_time");
+  s.particles = sc.i("bed.particles");
+  s.dt = sc.f("run.dt");
+  s.integrator = integrator(sc);
+  s.strokes = sc.i("hammer.strokes");
+  s.snapshot_every = sc.i("hammer.snapshot_every");
+  s.sample_every = sc.f("hammer.sample_every");
+  s.stroke_max_time = sc.f("hammer.stroke_max_time");
+  s.min_stroke_time = sc.f("hammer.min_stroke_time");
+  s.rest_speed = sc.f("hammer.rest_speed");
+  s.rest_window = sc.f("hammer.rest_window");
+  s.rest_tolerance = sc.f("hammer.rest_tolerance");
+  return s;
+}
+
+mole::TipSpec mole_tip(const Scenario& sc) {
+  return tip_spec(sc, sc.s("mole.tip"), sc.f("mole.tip_angle_deg"), sc.f("mole.diameter"));
+}
+
 }  // namespace molesim::scenarios

@@ -40,6 +40,41 @@ double lowest_point_offset(const granular::Body& b);
 
 
 
+// The settings of one impact run, read from the keys once (runs/impact.cpp reads no key).
+struct ImpactSpec {
+  double dt = 0.0, duration = 0.0, sample_every = 0.0;        // run.dt, run.duration, run.sample_every (s)
+  double stop_speed = 0.0, stop_window = 0.0;                 // run.stop_speed (m/s), run.stop_window (s)
+  long snapshots = 0;                                         // run.snapshots
+  granular::Integrator integrator = granular::Integrator::RK4;  // run.integrator
+  double x_frac = 0.5, gap = 0.0, speed = 0.0;                // penetrator.x (of the width), .gap (m), .speed (m/s)
+  bool gap_from_surface = false;                              // penetrator.gap_from = "surface"
+  bool disc = false;                                          // penetrator.shape = "disc"
+  long probes = 0;                                            // tips.probes (the Fig. 7 probes, when asked for)
+  double probe_spacing = 0.0;                                 // tips.probe_spacing (m)
+  std::string bottom;                                         // bed.bottom, as the result's label
+};
+ImpactSpec impact_spec(const Scenario& sc);
+
+// The settings of one hammering run (the [mole] geometry and placement, the [hammer] stroke
+// schedule and rest criteria), read from the keys once (runs/hammer.cpp reads no key).  The 3D
+// mechanism is mole_params(); the tip is mole_tip().
+struct HammerSpec {
+  double slice_thickness = 0.0, diameter = 0.0, length = 0.0;  // mole.slice_thickness, .diameter, .length (m)
+  double hull_mu = 0.0, tip_mu = 0.0, k_factor = 0.0;         // mole.hull_mu, mole.tip_mu, penetrator.k_factor
+  double initial_depth = 0.0, clearance = 0.0;                 // mole.initial_depth, mole.clearance (m)
+  double settle_time = 0.0;                                    // mole.settle_time (s)
+  long particles = 0;                                          // bed.particles (for messages)
+  double dt = 0.0;                                             // run.dt (s)
+  granular::Integrator integrator = granular::Integrator::RK4;   // run.integrator
+  long strokes = 0, snapshot_every = 0;                        // hammer.strokes, hammer.snapshot_every
+  double sample_every = 0.0;                                   // hammer.sample_every (s)
+  double stroke_max_time = 0.0, min_stroke_time = 0.0;         // hammer.stroke_max_time, .min_stroke_time (s)
+  double rest_speed = 0.0, rest_window = 0.0, rest_tolerance = 0.0;  // hammer.rest_speed (m/s), .rest_window (s), .rest_tolerance
+};
+HammerSpec hammer_spec(const Scenario& sc);
+// The mole's tip: mole.tip, mole.tip_angle_deg, base width mole.diameter, the [penetrator] ogive keys.
+mole::TipSpec mole_tip(const Scenario& sc);
+
 // Checks that need no bed, done before the (possibly minutes long) bed build: run.dt against Eq. 9
 // and the integrator's stability limit for the scenario's grains and penetrator, and the penetrator's
 // shape.  InputError naming the key, value and allowed range.
