@@ -41,15 +41,16 @@ BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
   BedInfo bi;
   granular::BedState bed = make_bed(sc, &bi, o.verbose);
   if (o.tile > 1) {
-    const double w = sc.f("bed.width");
+    const double w = bed_model(sc, false).width;
     bed = granular::tile_periodic(bed, w, o.tile);
     sc.set_value("bed.width", Value(w * o.tile), "bench --tile");
   }
   const granular::BedModel model = bed_model(sc);
   const granular::Body body = penetrator_body(sc);
+  const ImpactSpec is = impact_spec(sc);  // the bench is an impact: the same typed settings
   double surf = 0.0;
-  place_body(bed, model, body, sc.f("penetrator.x"), sc.f("penetrator.gap"), sc.f("penetrator.speed"), &surf, sc.s("penetrator.gap_from") == "surface");
-  granular::Simulation sim(model, {body}, bed, integrator(sc), sc.f("run.dt"), threads(sc));
+  place_body(bed, model, body, is.x_frac, is.gap, is.speed, &surf, is.gap_from_surface);
+  granular::Simulation sim(model, {body}, bed, is.integrator, is.dt, threads(sc));
   sim.freeze_wall_preload();
   const long evals0 = sim.forces().evaluations;
   const long builds0 = sim.rebuilds();
@@ -65,7 +66,7 @@ BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
   r.particles = bed.n;
   r.steps = o.steps;
   r.threads = threads(sc);
-  r.dt = sc.f("run.dt");
+  r.dt = is.dt;
   r.width = model.width;
   r.particle_steps_per_s = static_cast<double>(bed.n) * static_cast<double>(o.steps) / r.wall_s;
   r.force_evaluations_per_s = static_cast<double>(sim.forces().evaluations - evals0) * static_cast<double>(bed.n) / r.wall_s;
