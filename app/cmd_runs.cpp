@@ -123,7 +123,7 @@ int cmd_hammer(const Common& o, Prepared p) {
     tips.push_back(mole_tip(sc));
   }
   std::vector<std::string> phases;
-  const int workers = concurrent_workers(sc, tips.size());  // run.concurrent_runs (setup.hpp)
+  const int workers = concurrent_workers(sc, tips.size());  // run.concurrent_runs (runs/threads.hpp)
   if (tips.size() > 1 && workers == 1)
     for (const auto& t : tips) phases.push_back(t.name());
   const ProgressHandle prog = progress_fn(o.quiet, "stroke", phases);

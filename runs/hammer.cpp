@@ -75,7 +75,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   if (geo.length <= mole::tip_length(tip)) throw InputError("mole.length = " + std::to_string(geo.length) + ": must exceed the tip length");
   granular::Body casing = casing_body(sc, geo, ps.m_casing);  // with hull_friction and tether_drag
 
-  // Effects that change the bed's equilibrium: settle the bed under them first (setup.hpp).
+  // Effects that change the bed's equilibrium: settle the bed under them first (runs/bed.hpp).
   {
     granular::RelaxReport rep;
     res.settled = bed_settled || settle_under_effects(sc, bed, &rep);

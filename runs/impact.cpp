@@ -66,7 +66,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     if (!is.disc && body.name.rfind("cone", 0) == 0) res.angle_deg = std::stod(body.name.substr(4));
   }
   bed.clear_bodies();
-  {  // effects that change the bed's equilibrium (setup.hpp); no-op otherwise
+  {  // effects that change the bed's equilibrium (runs/bed.hpp, settle_under_effects); no-op otherwise
     granular::RelaxReport rep;
     res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
     res.settle_time = rep.time;

@@ -51,7 +51,7 @@ TipsResult run_tips(const Scenario& sc, const granular::BedState& bed, const Pro
       one.set(std::string("bed.bottom=") + bottom);
       runs.push_back(std::move(one));
     }
-  // run.concurrent_runs: the runs of this rank side by side, one thread each (setup.hpp)
+  // run.concurrent_runs: the runs of this rank side by side, one thread each (runs/threads.hpp)
   const int workers = concurrent_workers(sc, runs.size());
   ConcurrentProgress together(progress, runs.size());
   std::vector<ImpactResult> results = spread_map<ImpactResult>(
