@@ -6,9 +6,11 @@
 //   one step of the bed's fixed dt;
 //   out: the step-averaged grain force on the body, its time integral (impulse) and the work of the
 //        grains on it since the start (cumulative, from the engine's own quadrature),
-//        the bed's time, and the kinetic energy of the grains (rest checks).
+//        the bed's time, and the kinetic energy of the grains (rest checks);
+//   a frame: the grains and a body's outline now, for snapshots (results.h5, XDMF, plots).
 // A virtual call per bed step (not per pair): the cost is nil against the step itself.
 #include <cstddef>
+#include <vector>
 
 namespace molesim::coupling {
 
@@ -23,6 +25,14 @@ struct BodyLoad {  // grains on the body (N, N s, J); +y up
   double work = 0.0;                  // since the start
 };
 
+struct BedFrame {  // a picture of the bed at time t, world frame
+  double t = 0.0;
+  std::vector<double> x, y, r, vx, vy;   // per grain (m, m/s)
+  std::vector<double> force;             // per grain, |contact force| of the last evaluation (N)
+  std::vector<int> id;                   // the grain's original index (engines may reorder grains)
+  std::vector<double> outline_x, outline_y;  // the body's outline, closed (first point repeated)
+};
+
 class Bed {
  public:
   virtual ~Bed() = default;
@@ -34,6 +44,7 @@ class Bed {
   virtual void step() = 0;
   virtual BodyLoad load(std::size_t body) const = 0;
   virtual double grain_kinetic_energy() const = 0;
+  virtual BedFrame frame(std::size_t body) const = 0;
 };
 
 }  // namespace molesim::coupling

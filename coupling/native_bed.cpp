@@ -1,5 +1,7 @@
 #include "coupling/native_bed.hpp"
 
+#include <cmath>
+
 namespace molesim::coupling {
 
 BodyPose NativeBed::pose(std::size_t body) const {
@@ -21,6 +23,38 @@ BodyLoad NativeBed::load(std::size_t body) const {
   const double* q = sim_.state().body(body);
   const granular::Vec2 f = sim_.body_mean_force(body);
   return {f.x, f.y, q[granular::BIX], q[granular::BIY], q[granular::BWORK]};
+}
+
+BedFrame NativeBed::frame(std::size_t body) const {
+  const granular::BedState& s = sim_.state();
+  BedFrame fr;
+  fr.t = s.t;
+  fr.x.assign(s.x(), s.x() + s.n);
+  fr.y.assign(s.y(), s.y() + s.n);
+  fr.vx.assign(s.vx(), s.vx() + s.n);
+  fr.vy.assign(s.vy(), s.vy() + s.n);
+  fr.r = s.r;
+  fr.id.assign(s.id.begin(), s.id.end());
+  const auto& f = sim_.forces();
+  fr.force.resize(s.n);
+  for (std::size_t i = 0; i < s.n; ++i) fr.force[i] = f.fx.size() == s.n ? std::hypot(f.fx[i], f.fy[i]) : 0.0;
+  const granular::Body& b = sim_.bodies()[body];
+  const double* bq = s.body(body);
+  const double c = std::cos(bq[granular::BTH]), sn = std::sin(bq[granular::BTH]);
+  if (b.vertices.empty()) {  // a disc: 48 chords
+    for (int k = 0; k <= 48; ++k) {
+      const double a = 2.0 * M_PI * k / 48.0;
+      fr.outline_x.push_back(bq[granular::BX] + b.circle_radius * std::cos(a));
+      fr.outline_y.push_back(bq[granular::BY] + b.circle_radius * std::sin(a));
+    }
+  } else {
+    for (std::size_t k = 0; k <= b.vertices.size(); ++k) {
+      const auto& v = b.vertices[k % b.vertices.size()];
+      fr.outline_x.push_back(bq[granular::BX] + c * v.x - sn * v.y);
+      fr.outline_y.push_back(bq[granular::BY] + sn * v.x + c * v.y);
+    }
+  }
+  return fr;
 }
 
 }  // namespace molesim::coupling

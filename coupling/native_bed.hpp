@@ -15,6 +15,7 @@ class NativeBed final : public Bed {
   void step() override { sim_.step(); }
   BodyLoad load(std::size_t body) const override;
   double grain_kinetic_energy() const override { return sim_.kinetic_energy(); }
+  BedFrame frame(std::size_t body) const override;
 
  private:
   granular::Simulation& sim_;

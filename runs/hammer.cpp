@@ -106,6 +106,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   res.particles = bed.n;
   if (bed.n < 10) throw InputError("bed.particles = " + std::to_string(hs.particles) + ": fewer than 10 discs remain around the mole");
   granular::Simulation sim(model, {casing}, bed, hs.integrator, hs.dt, threads(sc));
+  coupling::NativeBed bed_view(sim);  // the coupling (and the snapshots) see the bed only through coupling/bed.hpp
   granular::BedState& s = sim.state();
   double mm = 0.0, mr = 0.0;
   for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
@@ -161,7 +162,6 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
 
   mole::MoleIntegrator mole(ps);
   const mole::MoleGeometry geom = mole::geometry(ps);
-  coupling::NativeBed bed_view(sim);  // the coupling sees the bed only through coupling/bed.hpp
   coupling::MoleCoupler coupler(bed_view, b, mole, y_ref);
   res.initial_depth = hs.initial_depth;
   const double dt = sim.dt();
@@ -181,7 +181,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
                      std::to_string(granular::tether_drag_min_vreg(sim.dt(), drag_f, ps.m_casing)) + " m/s");
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
   const long snap_every = hs.snapshot_every;
-  if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(sim, b));
+  if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(bed_view, b));
   for (long st = st_next; st <= nstrokes; ++st) {
     if (ck && ck->due()) {
       st_next = st;
@@ -264,7 +264,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.closure_J = led.closure;
     rec.max_overlap_fraction = max_overlap_near(sim, b, 0.02);
     res.strokes.push_back(rec);
-    if (snap_every > 0 && st % snap_every == 0) res.snapshots.push_back(take_snapshot(sim, b));
+    if (snap_every > 0 && st % snap_every == 0) res.snapshots.push_back(take_snapshot(bed_view, b));
   }
   res.final_depth = depth_prev;
   res.mean_progress = res.strokes.empty() ? 0.0 : (res.final_depth - res.initial_depth) / static_cast<double>(res.strokes.size());

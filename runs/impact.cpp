@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "coupling/native_bed.hpp"
 #include "granular/simulation.hpp"
 #include "mole/tip.hpp"
 #include "io/checkpoint.hpp"
@@ -15,35 +16,19 @@ namespace molesim::runs {
 using namespace molesim::scenarios;
 using namespace molesim::io;
 
-Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body) {
-  const granular::BedState& s = sim.state();
+Snapshot take_snapshot(const coupling::Bed& bed, std::size_t body) {
+  coupling::BedFrame f = bed.frame(body);
   Snapshot sn;
-  sn.t = s.t;
-  sn.x.assign(s.x(), s.x() + s.n);
-  sn.y.assign(s.y(), s.y() + s.n);
-  sn.vx.assign(s.vx(), s.vx() + s.n);
-  sn.vy.assign(s.vy(), s.vy() + s.n);
-  sn.r = s.r;
-  sn.id.assign(s.id.begin(), s.id.end());
-  const auto& f = sim.forces();
-  sn.force.resize(s.n);
-  for (std::size_t i = 0; i < s.n; ++i) sn.force[i] = f.fx.size() == s.n ? std::hypot(f.fx[i], f.fy[i]) : 0.0;
-  const granular::Body& b = sim.bodies()[body];
-  const double* bq = s.body(body);
-  const double c = std::cos(bq[granular::BTH]), sn_ = std::sin(bq[granular::BTH]);
-  if (b.vertices.empty()) {
-    for (int k = 0; k <= 48; ++k) {
-      const double a = 2.0 * M_PI * k / 48.0;
-      sn.outline_x.push_back(bq[granular::BX] + b.circle_radius * std::cos(a));
-      sn.outline_y.push_back(bq[granular::BY] + b.circle_radius * std::sin(a));
-    }
-  } else {
-    for (std::size_t k = 0; k <= b.vertices.size(); ++k) {
-      const auto& v = b.vertices[k % b.vertices.size()];
-      sn.outline_x.push_back(bq[granular::BX] + c * v.x - sn_ * v.y);
-      sn.outline_y.push_back(bq[granular::BY] + sn_ * v.x + c * v.y);
-    }
-  }
+  sn.t = f.t;
+  sn.x = std::move(f.x);
+  sn.y = std::move(f.y);
+  sn.r = std::move(f.r);
+  sn.vx = std::move(f.vx);
+  sn.vy = std::move(f.vy);
+  sn.force = std::move(f.force);
+  sn.id = std::move(f.id);
+  sn.outline_x = std::move(f.outline_x);
+  sn.outline_y = std::move(f.outline_y);
   return sn;
 }
 
@@ -76,6 +61,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
   const double low_off = lowest_point_offset(body);
   granular::Simulation sim(model, {body}, bed, is.integrator, is.dt, threads(sc));
+  const coupling::NativeBed view(sim);  // snapshots through the bed interface (coupling/bed.hpp)
   if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
   granular::BedState& s = sim.state();
 
@@ -147,7 +133,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   if (ck) ck->load("state", state_io);
   while (s.t < t_end - 0.5 * dt) {
     if (s.t >= next_snap - 0.5 * dt) {
-      res.snapshots.push_back(take_snapshot(sim, b));
+      res.snapshots.push_back(take_snapshot(view, b));
       next_snap += snap_dt;
     }
     try {
@@ -176,7 +162,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   }
   if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
     if (k % sample_every != 0) record();
-    res.snapshots.push_back(take_snapshot(sim, b));
+    res.snapshots.push_back(take_snapshot(view, b));
   }
   res.stop_time = res.stopped ? rest_since : s.t;
   // Final depth: mean depth over the last stop_window of the run.  When the penetrator has come to

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "coupling/bed.hpp"
 #include "granular/model.hpp"
 #include "granular/simulation.hpp"
 #include "granular/state.hpp"
@@ -32,6 +33,6 @@ io::ImpactResult run_impact(const scenarios::Scenario& sc, granular::BedState be
 
 
 // The bed and the outline of body `body` now (also used by the hammering runner).
-io::Snapshot take_snapshot(const granular::Simulation& sim, std::size_t body);
+io::Snapshot take_snapshot(const coupling::Bed& bed, std::size_t body);
 
 }  // namespace molesim::runs
