@@ -190,6 +190,16 @@ void archive(Archive& a, HammerResult& r) { fields(a, r); }
 
 void archive(Archive& a, BedInfo& b) { fields(a, b); }
 
+void archive_running_bed(Archive& a, granular::BedState& s, granular::Simulation& sim) {
+  Archive st = a.sub("bed_state");
+  archive(st, s);
+  granular::Simulation::Memory mem;
+  if (a.saving()) mem = sim.memory();
+  Archive ma = a.sub("memory");
+  archive(ma, mem);
+  if (!a.saving()) sim.restore(std::move(mem));
+}
+
 // ---------------------------------------------------------------------------------------------
 
 Slot::Slot(std::string path, double every_s, bool keep_result)

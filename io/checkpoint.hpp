@@ -75,6 +75,9 @@ void archive(Archive& a, Snapshot& s);
 void archive(Archive& a, ImpactResult& r);
 void archive(Archive& a, HammerResult& r);
 void archive(Archive& a, BedInfo& b);
+// A running bed: its state (subgroup bed_state) and the simulation's memory (subgroup memory), saved
+// from `sim` or restored into it -- what a resumed impact or hammering run continues from bit for bit.
+void archive_running_bed(Archive& a, granular::BedState& s, granular::Simulation& sim);
 
 // What a resumed run needs before its sub-runs: the manifest.
 struct Manifest {

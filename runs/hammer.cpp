@@ -119,13 +119,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   long step_count = 0, st_next = 1;
   double y_ref = s.body(b)[granular::BY];  // z_c = 0 (the casing is held fixed while the grains settle)
   auto state_io = [&](Archive& a) {
-    Archive st = a.sub("bed_state");
-    archive(st, s);
-    granular::Simulation::Memory mem;
-    if (a.saving()) mem = sim.memory();
-    Archive ma = a.sub("memory");
-    archive(ma, mem);
-    if (!a.saving()) sim.restore(std::move(mem));
+    archive_running_bed(a, s, sim);
     Archive ra = a.sub("result");
     archive(ra, res);
     Archive mo = a.sub("mole");

@@ -113,13 +113,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   // Checkpoint: everything the loop below continues from (io/checkpoint.hpp).  The set-up
   // above is repeated on resume (it is cheap and deterministic); its results are then overwritten.
   auto state_io = [&](Archive& a) {
-    Archive st = a.sub("bed_state");
-    archive(st, s);
-    granular::Simulation::Memory mem;
-    if (a.saving()) mem = sim.memory();
-    Archive ma = a.sub("memory");
-    archive(ma, mem);
-    if (!a.saving()) sim.restore(std::move(mem));
+    archive_running_bed(a, s, sim);
     Archive ra = a.sub("result");
     archive(ra, res);
     a("probe_ids", probe_ids);
