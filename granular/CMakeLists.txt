@@ -3,6 +3,7 @@ add_library(molesim_granular
   neighbor.cpp
   body_contact.cpp
   forces.cpp
+  contact_history.cpp
   timestep.cpp
   health.cpp
   simulation.cpp

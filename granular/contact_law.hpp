@@ -16,12 +16,33 @@
 //    uses the same theta: force only while the disc moves into the wall, which fixes the sign.
 //    DampingPhase::Always drops theta (linear spring-dashpot, the classical Cundall-Strack law);
 //    it exists for the analytic tests and for comparisons with LAMMPS gran/hooke.
+//  * tangential slip v_t of disc i relative to its partner along t = (-n_y, n_x), contact-point
+//    velocities (with omega x r when the rotation effect is on).  In 2D it is a scalar, and it is the
+//    same number whichever disc of the pair is called i (swap i, j: n and t flip, so does the velocity
+//    difference), so a pair's tangential spring below needs no orientation.
+//
+// Two tangential laws (TangentialLaw, scenario key material.tangential):
+//  * Viscous (the paper's Eq. 4): F_t = -sign(v_t) min(mu F_n, m_r eta_t |v_t|).  No static friction:
+//    at zero slip the force is zero, so anything under a steady shear creeps at v_t = F/(m_r eta_t).
+//  * Spring (Cundall & Strack 1979; the law of LAMMPS pair gran/hooke/history and fix wall/gran
+//    hooke/history): each contact keeps the tangential displacement xi = integral of v_t dt since it
+//    closed; F_t = -(k_t xi + m_r eta_t v_t), capped at |F_t| <= mu F_n.  On the cap (sliding) xi is set
+//    back to the value that gives exactly the cap, xi = -(F_t + m_r eta_t v_t)/k_t (LAMMPS's rescale), so
+//    a contact that stops sliding starts from the sliding force and not from a spring stretched by the
+//    whole slide.  xi is reset when the contact opens.  Static friction: a contact at rest holds any
+//    tangential load up to mu F_n with a finite displacement xi = F/k_t.  k_t = kt_factor * k (bodies:
+//    times their k_factor); LAMMPS's default k_t = 2/7 k_n is ours.  In 2D xi is a scalar along the
+//    contact's own t, so it turns with the contact; LAMMPS's 3D vector is projected back into the
+//    tangent plane every step, which differs from this by O(dtheta^2) per step.  Needs the Verlet
+//    integrator: xi advances once per step with the step's half-step slip (as in LAMMPS), which RK4's
+//    four stages per step cannot share.
 #include <algorithm>
 #include <cmath>
 
 namespace molesim::granular {
 
 enum class DampingPhase { Loading, Always };
+enum class TangentialLaw { Viscous, Spring };
 
 // Parameters of Eq. 3 (normal) and Eq. 4 (tangential).  SI units.
 struct ContactLaw {
@@ -30,6 +51,9 @@ struct ContactLaw {
   double eta_t = 8e3;    // 1/s, tangential viscous rate (force = m_r * eta_t * |v_t|)
   double mu = 0.674;     // Coulomb friction coefficient
   DampingPhase phase = DampingPhase::Loading;
+  TangentialLaw tangential = TangentialLaw::Viscous;
+  double kt_factor = 2.0 / 7.0;  // Spring law: k_t = kt_factor * k (LAMMPS's default ratio)
+  bool spring() const { return tangential == TangentialLaw::Spring; }
 };
 
 // Eq. 3: F_n = k*delta + m_r*eta_n*v_n*theta(v_n).  Returns the repulsive magnitude along n.
@@ -50,6 +74,22 @@ inline double tangential_force(double mu, double eta_t, double m_r, double f_n, 
   const double visc = m_r * eta_t * std::abs(v_t);
   const double mag = std::min(cap, visc);
   return std::copysign(mag, -v_t);  // against the slip; mag = 0 when v_t = 0
+}
+
+// Spring law (Cundall-Strack, see the top of this file): the tangential force on the body whose slip is
+// v_t, and its spring xi advanced: xi_in already holds xi + v_t dt for this step.  Returns F_t (signed
+// along t) and writes the spring after the Coulomb cap into xi_out.  Written without branches (it runs
+// in the vectorised pair pass): scale = 1 below the cap, cap/|trial| on it.
+inline double tangential_spring(double mu, double eta_t, double kt, double inv_kt, double m_r, double f_n,
+                                double v_t, double xi_in, double& xi_out) {
+  const double cap = mu * std::max(f_n, 0.0);
+  const double visc = m_r * eta_t * v_t;
+  const double trial = -(kt * xi_in + visc);
+  const double mag = std::abs(trial);
+  const bool slide = mag > cap;
+  const double ft = slide ? trial * (cap / mag) : trial;  // mag > cap >= 0: no division by zero
+  xi_out = slide ? -(ft + visc) * inv_kt : xi_in;
+  return ft;
 }
 
 inline double reduced_mass(double inv_ma, double inv_mb) { return 1.0 / (inv_ma + inv_mb); }

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "granular/body_contact.hpp"
+#include "granular/contact_history.hpp"
 #include "granular/contact_law.hpp"
 #include "granular/effect_cohesion.hpp"
 #include "granular/effect_hertz.hpp"
@@ -30,9 +31,11 @@ namespace {
 // zeroes what it read: the buffers are all zero between calls, so nothing is cleared in full.  The
 // result is deterministic at a fixed thread count; with two threads each sum has two terms, so it is
 // the same whichever thread adds them.  With one thread every write is direct and stage 2 is empty.
-template <bool Rot, bool Fx, bool Par>
+// Sp: the Spring law (contact_law.hpp): the entry's spring pxi[k] advances by v_t dts and is capped;
+// an entry that does not touch gets 0 (its contact opened).  Each entry belongs to one thread's range.
+template <bool Rot, bool Fx, bool Par, bool Sp>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
-                   ForceWork& w) {
+                   ForceWork& w, double dts) {
   const std::size_t n = s.n;
   const double* x = q;
   const double* y = q + n;
@@ -52,12 +55,14 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const std::int8_t* nsh = nl.shift.data();
   const int T = w.threads;
   double* buf = w.buf.data();
+  [[maybe_unused]] double* const pxi = Sp ? w.pair_xi.data() : nullptr;
   std::uint32_t* win = w.window.data();  // per thread: lo, hi of the partners written to its buffer
 
 #pragma omp parallel num_threads(T)
   {
     // the law's parameters as thread-local values, so that they live in registers in the loop
     const ContactLaw c = model.grain;
+    [[maybe_unused]] const double kt = c.kt_factor * c.k, inv_kt = Sp ? 1.0 / kt : 0.0;
     const int tid = omp_get_thread_num();
     // One flat sequence over the pair entries of this thread's discs, with the first partner read from
     // nl.i: no inner loop whose varying trip count (0..6 partners) the branch predictor keeps
@@ -126,7 +131,14 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           if (Rot) vt += om[i] * ri + om[j] * rj;
           const double mr = 1.0 / (im[i] + im[j]);
           const double fn = touch * normal_force(c, c.k, mr, delta, vn);
-          const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+          double ft;  // on i along t
+          if constexpr (Sp) {
+            double xo;
+            ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), xo);
+            pxi[k] = touch * xo;  // not touching: fn = 0, so ft = 0 and the spring is reset
+          } else {
+            ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);
+          }
           gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
           gdy[m] = -fn * ny + ft * nx;
           gd[m] = ft;
@@ -173,6 +185,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         const double d2 = dx * dx + dy * dy;
         const double d = gd[k - kb];
         if (Fx && d2 >= rs * rs) {
+          if (Sp) pxi[k] = 0.0;
           if (coh) {  // cohesion across a small gap: attraction only, no friction
             if (cohesion_force(fxs.cohesion, d - rs, std::min(ri, rj)) > 0.0) {
               const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
@@ -201,7 +214,13 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           fn = touch * normal_force(c, c.k, mr, delta, vn);
           fnet = fn;
         }
-        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+        double ft;  // on i along t
+        if constexpr (Sp) {
+          ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), pxi[k]);
+          pxi[k] *= touch;
+        } else {
+          ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);
+        }
         const double fix = -fnet * nx - ft * ny;
         const double fiy = -fnet * ny + ft * nx;
         fx[i] += fix;
@@ -248,7 +267,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
 
 // Stage 3: bottom wall at y = wall.y.  Overlap delta = r - (y - y_wall); v_n = -v_y (into the wall).
 void bottom_wall(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
-                 ForceWork& w) {
+                 ForceWork& w, double dts) {
   const std::size_t n = s.n;
   const double* y = q + n;
   const double* vx = q + 2 * n;
@@ -259,9 +278,14 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
   const bool rot = model.effects.rotation.enabled;
   const bool hz = model.effects.hertz.enabled, roll = rot && model.effects.rolling.enabled;
   const double kw = c.k * wall.k_factor;  // standard wall stiffness (reflecting_bottom effect)
+  const bool sp = c.spring();
+  const double ktw = c.kt_factor * kw;  // Spring law: the wall's tangential spring (both wall kinds)
   for (const std::uint32_t i : nl.near_bottom) {
     const double delta = s.r[i] - (y[i] - wall.y);
-    if (delta <= 0.0) continue;
+    if (delta <= 0.0) {
+      if (sp) w.wall_xi[s.id[i]] = 0.0;
+      continue;
+    }
     const double m = s.m[i];
     const double vn = -vy[i];
     double fn;
@@ -278,7 +302,13 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
     // Tangential Eq. 4 against the wall: slip of the disc's contact point along +x.
     double vt = vx[i];
     if (rot) vt += om[i] * s.r[i];  // contact point at -r e_y: omega x (-r e_y) = +omega r e_x
-    const double ft = tangential_force(c.mu, c.eta_t, m, fn, vt);
+    double ft;
+    if (sp) {
+      double& xi = w.wall_xi[s.id[i]];
+      ft = tangential_spring(c.mu, c.eta_t, ktw, 1.0 / ktw, m, fn, vt, xi + vt * dts, xi);
+    } else {
+      ft = tangential_force(c.mu, c.eta_t, m, fn, vt);
+    }
     w.fy[i] += fn;
     w.fx[i] += ft;
     if (rot) w.tq[i] += s.r[i] * ft;  // (-r e_y) x (ft e_x) = r ft
@@ -288,7 +318,7 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
 
 // Stage 4: bodies vs grains.
 void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
-                   const double* q, ForceWork& w) {
+                   const double* q, ForceWork& w, double dts) {
   const std::size_t n = s.n;
   const double* x = q;
   const double* y = q + n;
@@ -297,20 +327,26 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
   const double* om = q + 5 * n;
   const ContactLaw& c = model.grain;
   const bool rot = model.effects.rotation.enabled;
+  const bool sp = c.spring();
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const Body& body = bodies[b];
+    double* const bxi = sp ? w.body_xi.data() + b * w.id_count : nullptr;  // by disc id
     const double* bq = q + 6 * n + kBodyBlock * b;
     const double X = bq[BX], Y = bq[BY], TH = bq[BTH], VX = bq[BVX], VY = bq[BVY], W = bq[BW];
     const double cs = std::cos(TH), sn = std::sin(TH);
     const double k = body.k_factor * c.k;
     const double inv_mb = body.motion == BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
+    const double ktb = c.kt_factor * k;
     BodyLoad load;
     for (const std::uint32_t i : w.body_candidates[b]) {
       const double dxw = wrap_dx(x[i] - X, model.width), dyw = y[i] - Y;
       // into the body frame: R(-TH)
       const double px = cs * dxw + sn * dyw, py = -sn * dxw + cs * dyw;
       const SurfaceContact sc = disc_vs_body(body, px, py, s.r[i]);
-      if (!sc.touching) continue;
+      if (!sc.touching) {
+        if (sp) bxi[s.id[i]] = 0.0;
+        continue;
+      }
       const double nx = cs * sc.nx - sn * sc.ny, ny = sn * sc.nx + cs * sc.ny;  // world, body -> disc
       const double cx = cs * sc.px - sn * sc.py, cy = sn * sc.px + cs * sc.py;  // contact arm
       const double vbx = VX - W * cy, vby = VY + W * cx;  // body point velocity
@@ -325,7 +361,13 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
       const double mr = 1.0 / (s.inv_m[i] + inv_mb);
       const double mu = sc.edge >= 0 ? body.edge_mu[static_cast<std::size_t>(sc.edge)] : body.circle_mu;
       const double fn = normal_force(c, k, mr, sc.delta, vn);
-      const double ft = tangential_force(mu, c.eta_t, mr, fn, vt);  // on the disc along t
+      double ft;  // on the disc along t
+      if (sp) {
+        double& xi = bxi[s.id[i]];
+        ft = tangential_spring(mu, c.eta_t, ktb, 1.0 / ktb, mr, fn, vt, xi + vt * dts, xi);
+      } else {
+        ft = tangential_force(mu, c.eta_t, mr, fn, vt);
+      }
       const double fdx = fn * nx - ft * ny, fdy = fn * ny + ft * nx;
       w.fx[i] += fdx;
       w.fy[i] += fdy;
@@ -342,7 +384,7 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
 }  // namespace
 
 void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
-                    const double* q, const NeighborList& nl, ForceWork& w) {
+                    const double* q, const NeighborList& nl, ForceWork& w, double dt_spring) {
   const std::size_t n = s.n;
   const std::size_t nbuf = w.threads > 1 ? static_cast<std::size_t>(w.threads) * 3 * n : 0;
   if (w.fx.size() != n || w.buf.size() != nbuf) {
@@ -353,25 +395,35 @@ void compute_forces(const BedModel& model, const std::vector<Body>& bodies, cons
     w.tq.assign(n, 0.0);  // stays zero while the rotation effect is off
   }
   w.body.assign(bodies.size(), BodyLoad{});
+  const bool sp = model.grain.spring();
+  if (sp && (w.id_count == 0 || w.pair_xi.size() != nl.j.size() || w.wall_xi.size() < w.id_count ||
+             w.body_xi.size() != bodies.size() * w.id_count))
+    size_springs(s, nl, bodies.size(), w);
   using clk = std::chrono::steady_clock;
   const auto t0 = clk::now();
   const Effects& fx = model.effects;
   const bool hooks = fx.hertz.enabled || fx.cohesion.enabled || (fx.rotation.enabled && fx.rolling.enabled);
   // Par: more than one thread (one thread writes everything directly, with no ownership test)
-  if (w.threads > 1) {
-    if (fx.rotation.enabled)
-      hooks ? pair_contacts<true, true, true>(model, s, q, nl, w) : pair_contacts<true, false, true>(model, s, q, nl, w);
-    else
-      hooks ? pair_contacts<false, true, true>(model, s, q, nl, w) : pair_contacts<false, false, true>(model, s, q, nl, w);
-  } else {
-    if (fx.rotation.enabled)
-      hooks ? pair_contacts<true, true, false>(model, s, q, nl, w) : pair_contacts<true, false, false>(model, s, q, nl, w);
-    else
-      hooks ? pair_contacts<false, true, false>(model, s, q, nl, w) : pair_contacts<false, false, false>(model, s, q, nl, w);
+  const bool rot = fx.rotation.enabled, par = w.threads > 1;
+  const double dts = dt_spring;
+  // every combination of the four switches, each a loop of its own (no per-pair test of them)
+  const int sel = (rot ? 8 : 0) | (hooks ? 4 : 0) | (par ? 2 : 0) | (sp ? 1 : 0);
+  switch (sel) {
+#define MOLESIM_PAIRS(S, R, F, P, Q) \
+  case S: pair_contacts<R, F, P, Q>(model, s, q, nl, w, dts); break;
+    MOLESIM_PAIRS(0, false, false, false, false) MOLESIM_PAIRS(1, false, false, false, true)
+    MOLESIM_PAIRS(2, false, false, true, false) MOLESIM_PAIRS(3, false, false, true, true)
+    MOLESIM_PAIRS(4, false, true, false, false) MOLESIM_PAIRS(5, false, true, false, true)
+    MOLESIM_PAIRS(6, false, true, true, false) MOLESIM_PAIRS(7, false, true, true, true)
+    MOLESIM_PAIRS(8, true, false, false, false) MOLESIM_PAIRS(9, true, false, false, true)
+    MOLESIM_PAIRS(10, true, false, true, false) MOLESIM_PAIRS(11, true, false, true, true)
+    MOLESIM_PAIRS(12, true, true, false, false) MOLESIM_PAIRS(13, true, true, false, true)
+    MOLESIM_PAIRS(14, true, true, true, false) MOLESIM_PAIRS(15, true, true, true, true)
+#undef MOLESIM_PAIRS
   }
   const auto t1 = clk::now();
-  bottom_wall(model, s, q, nl, w);
-  body_contacts(model, bodies, s, q, w);
+  bottom_wall(model, s, q, nl, w, dts);
+  body_contacts(model, bodies, s, q, w, dts);
   w.times.pairs += std::chrono::duration<double>(t1 - t0).count();
   w.times.walls_bodies += std::chrono::duration<double>(clk::now() - t1).count();
   ++w.evaluations;
@@ -432,6 +484,9 @@ double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, co
   const double* y = q + n;
   const HertzEffect& hz = model.effects.hertz;  // cohesion's potential is not included (docs/physics.md)
   double e = 0.0;
+  // Spring law: the tangential springs' energy 1/2 k_t xi^2 (pairs, wall, bodies)
+  const bool sp = model.grain.spring();
+  const double kt = model.grain.kt_factor * model.grain.k;
   for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
       const std::uint32_t j = nl.j[k];
@@ -442,6 +497,7 @@ double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, co
         e += hertz_energy(model.grain.k, delta, hz.ref_overlap * std::min(s.r[i], s.r[j]), hz.exponent);
       else
         e += 0.5 * model.grain.k * delta * delta;
+      if (sp && k < w.pair_xi.size()) e += 0.5 * kt * w.pair_xi[k] * w.pair_xi[k];  // tangential spring
     }
   }
   for (const std::uint32_t i : nl.near_bottom) {
@@ -450,6 +506,7 @@ double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, co
     const double kw = model.grain.k * model.bottom.k_factor;
     if (model.bottom.kind == BottomKind::Standard)
       e += hz.enabled ? hertz_energy(kw, delta, hz.ref_overlap * s.r[i], hz.exponent) : 0.5 * kw * delta * delta;
+    if (sp && s.id[i] < w.wall_xi.size()) e += 0.5 * model.grain.kt_factor * kw * w.wall_xi[s.id[i]] * w.wall_xi[s.id[i]];
   }
   for (std::size_t b = 0; b < bodies.size() && b < w.body_candidates.size(); ++b) {
     const double* bq = q + 6 * n + kBodyBlock * b;
@@ -457,7 +514,10 @@ double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, co
     for (const std::uint32_t i : w.body_candidates[b]) {
       const double dxw = wrap_dx(x[i] - bq[BX], model.width), dyw = y[i] - bq[BY];
       const SurfaceContact sc = disc_vs_body(bodies[b], cs * dxw + sn * dyw, -sn * dxw + cs * dyw, s.r[i]);
-      if (sc.touching) e += 0.5 * bodies[b].k_factor * model.grain.k * sc.delta * sc.delta;
+      if (!sc.touching) continue;
+      e += 0.5 * bodies[b].k_factor * model.grain.k * sc.delta * sc.delta;
+      const std::size_t slot = b * w.id_count + s.id[i];
+      if (sp && slot < w.body_xi.size()) e += 0.5 * model.grain.kt_factor * bodies[b].k_factor * model.grain.k * w.body_xi[slot] * w.body_xi[slot];
     }
   }
   return e;

@@ -39,13 +39,20 @@ struct ForceWork {
   std::vector<std::vector<std::uint32_t>> body_candidates;  // discs near each body
   std::vector<Vec2> body_ref;      // body position when its candidate list was built
   std::vector<double> body_ref_th;
+  // Tangential springs xi (m) of the Spring law (contact_law.hpp; empty under the Viscous law):
+  // pair_xi per entry of the neighbour list (carried over its rebuilds, granular/contact_history.hpp),
+  // wall_xi and body_xi (body b at b * id_count) by disc id, which survives the re-ordering.
+  std::vector<double> pair_xi, wall_xi, body_xi;
+  std::size_t id_count = 0;  // 1 + the largest disc id
   long evaluations = 0;
   StageTimes times;
 };
 
-// Compute all contact forces for the configuration q (same layout as BedState::q).
+// Compute all contact forces for the configuration q (same layout as BedState::q).  Spring law: the
+// springs advance by v_t * dt_spring before the force (once per step: the Verlet step passes its dt,
+// any other evaluation 0, which leaves them where they are apart from the Coulomb cap).
 void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
-                    const double* q, const NeighborList& nl, ForceWork& w);
+                    const double* q, const NeighborList& nl, ForceWork& w, double dt_spring = 0.0);
 
 // Rebuild the candidate list of body b from the grid in nl (grid must be current within skin/2).
 void build_body_candidates(const BedModel& model, const Body& body, std::size_t b,

@@ -40,13 +40,30 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
                                   " is not below 2 (unstable near rest); allowed: v_reg > " +
                                   std::to_string(tether_drag_min_vreg(dt_, b.drag_force, b.mass)) + " m/s");
   }
+  if (model_.grain.spring() && integ_ != Integrator::Verlet)
+    throw std::invalid_argument("the spring tangential law needs the Verlet integrator (its springs advance once per step)");
+  if (model_.grain.spring() && !(model_.grain.kt_factor > 0.0))
+    throw std::invalid_argument("the spring tangential law needs kt_factor > 0");
+  springs_pending_ = model_.grain.spring();
   work_.threads = std::max(1, threads);
   r_min_ = s_.r.empty() ? 0.0 : *std::min_element(s_.r.begin(), s_.r.end());
   r_max_ = s_.r.empty() ? 0.0 : *std::max_element(s_.r.begin(), s_.r.end());
   last_mean_force_.assign(bodies_.size(), Vec2{});
 }
 
-Simulation::~Simulation() = default;
+Simulation::~Simulation() {
+  // hand the springs on with the state (relaxation -> bed cache -> the next run); a failure here can only
+  // be an allocation failure, and losing the springs then is better than terminating
+  try {
+    store_springs();
+  } catch (...) {
+  }
+}
+
+void Simulation::store_springs() {
+  if (!model_.grain.spring() || springs_pending_) return;  // pending: the state still holds them
+  granular::store_springs(nl_, work_, s_);
+}
 
 std::vector<Species> species_of(const BedState& s) {
   // distinct (radius, mass) pairs in first-seen order; a set keeps this O(n log k) also for an
@@ -82,9 +99,32 @@ void Simulation::rebuild() {
   // effects acting beyond contact (cohesion) widen the list; reach = 0 otherwise
   const double reach = model_.effects.reach(rmax);
   const double cell = 2.0 * rmax + model_.skin + reach;
+  const bool sp = model_.grain.spring();
+  if (sp && !springs_pending_) {  // the springs of the old list, in the old disc order
+    carry_.start = nl_.start;
+    carry_.partner = nl_.j;
+    carry_.xi.swap(work_.pair_xi);
+    carry_ids_ = s_.id;
+    // discs added or removed since the last build: the old list's indices no longer name the same discs
+    if (carry_.start.size() != carry_ids_.size() + 1) carry_.xi.clear();
+  }
   build_grid(nl_.grid, s_, model_.width, cell, work_.threads);
   sort_by_cell(nl_.grid, s_, work_.threads, &nl_.permute_scratch);  // every build: discs move little, so this is nearly a no-op copy
   build_pairs(nl_, s_, model_.width, model_.skin + reach, model_.bottom.y, work_.threads);
+  if (sp) {
+    if (springs_pending_) {  // the first build: the springs the state brought
+      load_springs(s_, nl_, work_, work_.threads);
+      springs_pending_ = false;
+    } else {  // carried by id from the old list: old index of the disc now at i
+      const std::size_t ids = std::max(id_count(s_), carry_ids_.size());
+      std::vector<std::uint32_t> old_of(ids + 1, UINT32_MAX);
+      for (std::size_t o = 0; o < carry_ids_.size(); ++o) old_of[carry_ids_[o]] = static_cast<std::uint32_t>(o);
+      carry_of_.resize(s_.n);
+      for (std::size_t i = 0; i < s_.n; ++i) carry_of_[i] = old_of[s_.id[i]];
+      carry_pair_springs(carry_, carry_of_, nl_, work_.pair_xi, work_.threads);
+    }
+    size_springs(s_, nl_, bodies_.size(), work_);
+  }
   refresh_surface_load();
   for (std::size_t b = 0; b < bodies_.size(); ++b) build_body_candidates(model_, bodies_[b], b, s_, nl_, work_, r_max_);
   need_rebuild_ = false;
@@ -265,8 +305,9 @@ void Simulation::step_verlet() {
   }
   maybe_rebuild(0.0, have_ref ? std::sqrt(m2) : -1.0);
   q = s_.q.data();  // rebuild may have re-ordered discs (same storage, but be explicit)
-  // forces at the new positions, then the second half kick fused with the acceleration assembly
-  compute_forces(model_, bodies_, s_, q, nl_, work_);
+  // forces at the new positions (the Spring law's springs advance by this step's slip), then the
+  // second half kick fused with the acceleration assembly
+  compute_forces(model_, bodies_, s_, q, nl_, work_, dt_);
   {
     const double g = model_.gravity;
     const double* im = s_.inv_m.data();
@@ -433,6 +474,7 @@ void Simulation::restore(Memory m) {
   surface_load_ = std::move(m.surface_load);
   need_rebuild_ = m.need_rebuild;
   primed_ = m.primed;
+  springs_pending_ = false;  // the memory holds the running springs (ForceWork::pair_xi, wall_xi, body_xi)
   steps_ = m.steps;
 }
 

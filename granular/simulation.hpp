@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "granular/contact_history.hpp"
 #include "granular/forces.hpp"
 #include "granular/health.hpp"
 #include "granular/model.hpp"
@@ -51,6 +52,10 @@ class Simulation {
 
   // Call after changing positions from outside (e.g. the coupling moved a body, or discs were edited).
   void invalidate() { need_rebuild_ = true; primed_ = false; }
+  // Spring law (contact_law.hpp): write the running tangential springs into the BedState's id-keyed
+  // record (BedState::spring_*), as the destructor does, so that the state can be handed on or saved
+  // with its static friction.  A new Simulation reads them at its first neighbour-list build.
+  void store_springs();
   // Freeze the absorbing wall's static reaction: each disc's current standard-wall force k*delta.
   void freeze_wall_preload();
   // Energies of the current state (J): translational+rotational kinetic, gravity, elastic.
@@ -102,6 +107,9 @@ class Simulation {
   std::vector<std::pair<std::uint32_t, double>> surface_load_;  // overburden effect
   bool need_rebuild_ = true;
   bool primed_ = false;
+  bool springs_pending_ = false;  // Spring law: read BedState::spring_* at the next build
+  SpringTable carry_;             // Spring law: the old list's springs during a rebuild (scratch)
+  std::vector<std::uint32_t> carry_ids_, carry_of_;  // ids in the old order; old index of each new disc
   long steps_ = 0;
   int health_every_ = 10;
   HealthLimits health_;

@@ -76,8 +76,32 @@ void remove_discs(BedState& s, const std::vector<bool>& drop) {
   sel(s.inv_I);
   sel(s.wall_preload);
   sel(s.species);
+  // ids renumbered (j for the j-th disc kept); the id-keyed springs follow, those of removed discs go
+  std::uint32_t id_end = 0;
+  for (const std::uint32_t v : s.id) id_end = std::max(id_end, v + 1);
+  std::vector<std::uint32_t> new_id(id_end, UINT32_MAX);
+  for (std::size_t j = 0; j < m; ++j) new_id[s.id[keep[j]]] = static_cast<std::uint32_t>(j);
+  std::vector<std::uint32_t> sa, sb;
+  std::vector<double> sx;
+  for (std::size_t c = 0; c < s.spring_xi.size(); ++c) {
+    const std::uint32_t a = s.spring_a[c] < id_end ? new_id[s.spring_a[c]] : UINT32_MAX;
+    const std::uint32_t b = s.spring_b[c] < id_end ? new_id[s.spring_b[c]] : UINT32_MAX;
+    if (a == UINT32_MAX || b == UINT32_MAX) continue;
+    sa.push_back(std::min(a, b));
+    sb.push_back(std::max(a, b));
+    sx.push_back(s.spring_xi[c]);
+  }
+  s.spring_a.swap(sa);
+  s.spring_b.swap(sb);
+  s.spring_xi.swap(sx);
+  if (!s.spring_wall.empty()) {
+    std::vector<double> wall(m, 0.0);
+    for (std::size_t j = 0; j < m; ++j)
+      if (s.id[keep[j]] < s.spring_wall.size()) wall[j] = s.spring_wall[s.id[keep[j]]];
+    s.spring_wall.swap(wall);
+  }
   s.id.resize(m);
-  for (std::size_t j = 0; j < m; ++j) s.id[j] = static_cast<std::uint32_t>(j);  // ids renumbered
+  for (std::size_t j = 0; j < m; ++j) s.id[j] = static_cast<std::uint32_t>(j);
   s.q.swap(q2);
   s.n = m;
 }

@@ -33,6 +33,13 @@ struct BedState {
   std::vector<std::uint8_t> species;
   std::vector<Vec2> body_force_ext;         // N, external force per body (tether, coupling)
   double surface_y = 0.0;                   // m, free-surface height of the bed at rest
+  // Tangential springs of the Spring law (granular/contact_law.hpp) by disc id, so that a bed handed
+  // from one Simulation to the next (relaxation -> bed cache -> impact) keeps its static friction:
+  // pair springs (spring_a[k] < spring_b[k], only xi != 0) and the bottom wall's (by id; empty: none).
+  // Written when a Simulation ends (or by Simulation::store_springs), read when one starts.
+  std::vector<std::uint32_t> spring_a, spring_b;
+  std::vector<double> spring_xi;
+  std::vector<double> spring_wall;
 
   double* x() { return q.data(); }
   double* y() { return q.data() + n; }

@@ -59,6 +59,13 @@ TimeStepLimits time_step_limits(const BedModel& model, const std::vector<Species
     cands.push_back({"grain-grain (Hertz at 10% overlap)", kt, 0.5 * m_min});
     cands.push_back({"grain-wall (Hertz at 10% overlap)", kt * model.bottom.k_factor, m_min});
   }
+  if (model.grain.spring()) {
+    // the tangential spring k_t = kt_factor k; with free spins a disc's contact point moves against it
+    // with the effective mass m_r / (1 + m_r r^2 / I_i + m_r r^2 / I_j) = m_r / 3 for two equal solid
+    // discs (I = m r^2 / 2), i.e. a 3x stiffer oscillator
+    const double rot = model.effects.rotation.enabled ? 3.0 : 1.0;
+    cands.push_back({"grain-grain tangential spring", rot * model.grain.kt_factor * model.grain.k, 0.5 * m_min});
+  }
   if (model.bottom.kind == BottomKind::Absorbing)  // beyond the backstop, Eq. 10's k_w and the backstop's k act together
     cands.push_back({"grain-absorbing wall", model.bottom.k_absorb + model.grain.k, m_min});
   for (const auto& b : bodies) {

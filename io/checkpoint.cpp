@@ -20,7 +20,7 @@ std::mutex& h5_mutex() {
   return m;
 }
 
-constexpr int kFormat = 1;  // layout version of the checkpoint files
+constexpr int kFormat = 2;  // layout version of the checkpoint files
 
 template <class T>
 void write_vec(H5::Group& g, const std::string& name, const std::vector<T>& v, const H5::PredType& t) {
@@ -156,6 +156,10 @@ void archive(Archive& a, granular::Simulation::Memory& m) {
   w("body_candidates", m.work.body_candidates);
   w("body_ref", m.work.body_ref);
   w("body_ref_th", m.work.body_ref_th);
+  w("pair_xi", m.work.pair_xi);  // Spring law's tangential springs (empty under the viscous law)
+  w("wall_xi", m.work.wall_xi);
+  w("body_xi", m.work.body_xi);
+  w("id_count", m.work.id_count);
   w.list("body", m.work.body, [](Archive& e, granular::BodyLoad& L) {
     e("fx", L.fx);
     e("fy", L.fy);

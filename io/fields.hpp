@@ -18,7 +18,7 @@ static_assert(sizeof(molesim::io::ImpactResult) == 376 && sizeof(molesim::io::Sn
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::io::HammerResult) == 528 && sizeof(molesim::io::StrokeRecord) == 152,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::granular::BedState) == 248 && sizeof(molesim::io::BedInfo) == 120 &&
+static_assert(sizeof(molesim::granular::BedState) == 344 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
               "BedState/BedInfo/RelaxReport changed: list the new member in io/fields.hpp, then update this size");
 
@@ -39,6 +39,10 @@ void fields(A& a, granular::BedState& s) {
   a("species", s.species);
   a("body_force_ext", s.body_force_ext);
   a("surface_y", s.surface_y);
+  a("spring_a", s.spring_a);
+  a("spring_b", s.spring_b);
+  a("spring_xi", s.spring_xi);
+  a("spring_wall", s.spring_wall);
 }
 
 template <class A>

@@ -25,6 +25,8 @@ granular::BedModel bed_model(const Scenario& sc, bool with_effects) {
   m.grain.eta_t = sc.f("material.eta_t");
   m.grain.mu = sc.f("material.mu");
   m.grain.phase = sc.s("material.damping") == "always" ? granular::DampingPhase::Always : granular::DampingPhase::Loading;
+  m.grain.tangential = sc.s("material.tangential") == "spring" ? granular::TangentialLaw::Spring : granular::TangentialLaw::Viscous;
+  m.grain.kt_factor = sc.f("material.kt_factor");
   m.bottom.kind = sc.s("bed.bottom") == "standard" ? granular::BottomKind::Standard : granular::BottomKind::Absorbing;
   m.bottom.k_absorb = sc.f("bed.absorbing_k");
   m.bottom.backstop_fraction = sc.f("bed.backstop_fraction");
@@ -100,6 +102,9 @@ mole::MoleParams mole_params(const Scenario& sc) {
 }
 
 void preflight(const Scenario& sc) {
+  if (sc.s("material.tangential") == "spring" && sc.s("run.integrator") != "verlet")
+    throw InputError("material.tangential = 'spring' needs run.integrator = 'verlet' (got '" + sc.s("run.integrator") +
+                     "'): its springs advance once per step");
   const granular::Body body = penetrator_body(sc);
   const auto lim = granular::time_step_limits(bed_model(sc), deposition_params(sc).species, {body});
   try {

@@ -5,3 +5,4 @@ molesim_test(test_boundaries SOURCES test_boundaries.cpp LINK molesim_granular L
 molesim_test(test_effects SOURCES test_effects.cpp LINK molesim_granular LABEL granular)
 molesim_test(test_neighbor SOURCES test_neighbor.cpp LINK molesim_granular LABEL granular)
 molesim_test(test_health SOURCES test_health.cpp LINK molesim_granular LABEL granular)
+molesim_test(test_static_friction SOURCES test_static_friction.cpp LINK molesim_granular LABEL granular sanitize)
