@@ -174,8 +174,11 @@ void kill_resume_compare(const std::string& tag, const std::string& command, con
 }  // namespace
 
 TEST_CASE("resume: a SIGKILLed impact resumes to byte-identical results", "[resume][cli]") {
-  // 2000 discs, a 60 deg cone at 1 m/s, 7500 Verlet steps on 2 threads (a few seconds).
+  // 2000 discs, a 60 deg cone at 1 m/s, 7500 Verlet steps on 2 threads (a few seconds).  The spring
+  // tangential law: its springs (pair, wall and body, ForceWork::*_xi) must come back from the checkpoint.
   const std::string toml = R"(
+[material]
+tangential = "spring"
 [run]
 dt = 2e-5
 integrator = "verlet"
@@ -210,6 +213,7 @@ particles = 4000
 relax_max_time = 1.0
 [material]
 k = 1.5e3
+tangential = "spring"
 [mole]
 length = 0.12
 initial_depth = 0.05
