@@ -88,7 +88,9 @@ inline double tangential_spring(double mu, double eta_t, double kt, double inv_k
   const double mag = std::abs(trial);
   const bool slide = mag > cap;
   const double ft = slide ? trial * (cap / mag) : trial;  // mag > cap >= 0: no division by zero
-  xi_out = slide ? -(ft + visc) * inv_kt : xi_in;
+  // on the cap: LAMMPS's rescale; with no cap at all (mu = 0, or no compression) the spring can never
+  // pass a force on, so it holds nothing (LAMMPS would store -visc/k_t there: energy that is never released)
+  xi_out = slide ? (cap > 0.0 ? -(ft + visc) * inv_kt : 0.0) : xi_in;
   return ft;
 }
 

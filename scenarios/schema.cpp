@@ -63,7 +63,7 @@ std::vector<KeySpec> make_schema() {
       F("material.eta_t", 8e3, 0.0, 1e8, "1/s", "tangential viscous constant eta_t of Eq. 4 (paper 8e3)"),
       F("material.mu", 0.674, 0.0, 10.0, "", "Coulomb friction coefficient of Eq. 4 (paper 0.674)"),
       S("material.tangential", "viscous", {"viscous", "spring"},
-        "tangential law: the paper's Eq. 4 min(mu F_n, m_r eta_t |v_t|) (no static friction), or a Cundall-Strack spring k_t xi + m_r eta_t v_t capped at mu F_n (LAMMPS gran/hooke/history: static friction; needs run.integrator = verlet)"),
+        "tangential law: the paper's Eq. 4 min(mu F_n, m_r eta_t abs(v_t)) (no static friction), or a Cundall-Strack spring k_t xi + m_r eta_t v_t capped at mu F_n (LAMMPS gran/hooke/history: static friction; needs run.integrator = verlet)"),
       F("material.kt_factor", 2.0 / 7.0, 1e-3, 1.0, "", "spring law: tangential stiffness k_t = kt_factor * k (bodies: times their k_factor); LAMMPS's default 2/7"),
       S("material.damping", "loading", {"loading", "always"}, "theta(v_n) of Eq. 3: damping only while the contact loads (paper), or always"),
       // ---- penetrator
