@@ -64,6 +64,13 @@ BedState deposit(const DepositionParams& p) {
 
 RelaxReport relax(BedModel model, BedState& s, const RelaxParams& p) {
   model.bottom.kind = BottomKind::Standard;
+  // The bed is prepared under the paper's tangential law (Eq. 4, viscous) whatever law the run uses:
+  // the preparation protocol is the paper's (deposition, then integration "to constant energy"), and a
+  // bed at rest under it carries no tangential load, so the spring law takes it over with unstretched
+  // springs in equilibrium.  Relaxing under the spring law itself is far slower: its stiffer packing
+  // keeps long-wavelength modes that the pairwise dashpots hardly damp (a 2,000-disc bed: 2.3 s vs
+  // 0.6 s simulated to the energy criterion; the 28,000-disc bed had not reached it after 3 s).
+  model.grain.tangential = TangentialLaw::Viscous;
   Simulation sim(model, {}, s, p.integrator, p.dt, p.threads);
   double mm = 0.0, mr = 0.0;
   for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
