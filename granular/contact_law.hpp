@@ -16,12 +16,19 @@
 //    uses the same theta: force only while the disc moves into the wall, which fixes the sign.
 //    DampingPhase::Always drops theta (linear spring-dashpot, the classical Cundall-Strack law);
 //    it exists for the analytic tests and for comparisons with LAMMPS gran/hooke.
+//  * The Coulomb cap of Eq. 4 when the total normal force F_n is tensile (possible only with
+//    DampingPhase::Always: the dashpot pulls at the end of unloading).  FrictionCap::Compressive
+//    (default) caps at mu max(F_n, 0): a contact that pulls carries no friction.  FrictionCap::Absolute
+//    caps at mu |F_n|, as LAMMPS gran/hooke and fix wall/gran hooke do (fn = xmu * fabs(ccel*r); no
+//    clamp of ccel in Debian's LAMMPS 29 Sep 2021); it exists for side-by-side runs with LAMMPS
+//    (docs/lammps.md), not as physics: it lets a pulling contact resist slip.
 #include <algorithm>
 #include <cmath>
 
 namespace molesim::granular {
 
 enum class DampingPhase { Loading, Always };
+enum class FrictionCap { Compressive, Absolute };
 
 // Parameters of Eq. 3 (normal) and Eq. 4 (tangential).  SI units.
 struct ContactLaw {
@@ -30,6 +37,9 @@ struct ContactLaw {
   double eta_t = 8e3;    // 1/s, tangential viscous rate (force = m_r * eta_t * |v_t|)
   double mu = 0.674;     // Coulomb friction coefficient
   DampingPhase phase = DampingPhase::Loading;
+  FrictionCap cap = FrictionCap::Compressive;
+  // the cap's factor on a tensile F_n for tangential_force: 0 (Compressive) or -1 (Absolute)
+  double tensile_cap() const { return cap == FrictionCap::Absolute ? -1.0 : 0.0; }
 };
 
 // Eq. 3: F_n = k*delta + m_r*eta_n*v_n*theta(v_n).  Returns the repulsive magnitude along n.
@@ -45,8 +55,10 @@ inline double normal_force(const ContactLaw& c, double k, double m_r, double del
 
 // Eq. 4: F_t = min(mu*F_n, m_r*eta_t*|v_t|), directed against the tangential slip v_t.
 // Returns the signed tangential force on the body whose slip is v_t (so it has the sign of -v_t).
-inline double tangential_force(double mu, double eta_t, double m_r, double f_n, double v_t) {
-  const double cap = mu * std::max(f_n, 0.0);
+// tensile = ContactLaw::tensile_cap(): the cap is mu max(F_n, tensile F_n), i.e. mu max(F_n, 0) for 0
+// (bit for bit the same force) and mu |F_n| for -1 (LAMMPS).
+inline double tangential_force(double mu, double eta_t, double m_r, double f_n, double v_t, double tensile = 0.0) {
+  const double cap = mu * std::max(f_n, tensile * f_n);
   const double visc = m_r * eta_t * std::abs(v_t);
   const double mag = std::min(cap, visc);
   return std::copysign(mag, -v_t);  // against the slip; mag = 0 when v_t = 0

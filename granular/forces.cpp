@@ -126,7 +126,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           if (Rot) vt += om[i] * ri + om[j] * rj;
           const double mr = 1.0 / (im[i] + im[j]);
           const double fn = touch * normal_force(c, c.k, mr, delta, vn);
-          const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+          const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());  // on i along t
           gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
           gdy[m] = -fn * ny + ft * nx;
           gd[m] = ft;
@@ -201,7 +201,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           fn = touch * normal_force(c, c.k, mr, delta, vn);
           fnet = fn;
         }
-        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);  // on i along t
+        const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());  // on i along t
         const double fix = -fnet * nx - ft * ny;
         const double fiy = -fnet * ny + ft * nx;
         fx[i] += fix;
@@ -278,7 +278,7 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
     // Tangential Eq. 4 against the wall: slip of the disc's contact point along +x.
     double vt = vx[i];
     if (rot) vt += om[i] * s.r[i];  // contact point at -r e_y: omega x (-r e_y) = +omega r e_x
-    const double ft = tangential_force(c.mu, c.eta_t, m, fn, vt);
+    const double ft = tangential_force(c.mu, c.eta_t, m, fn, vt, c.tensile_cap());
     w.fy[i] += fn;
     w.fx[i] += ft;
     if (rot) w.tq[i] += s.r[i] * ft;  // (-r e_y) x (ft e_x) = r ft
@@ -325,7 +325,7 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
       const double mr = 1.0 / (s.inv_m[i] + inv_mb);
       const double mu = sc.edge >= 0 ? body.edge_mu[static_cast<std::size_t>(sc.edge)] : body.circle_mu;
       const double fn = normal_force(c, k, mr, sc.delta, vn);
-      const double ft = tangential_force(mu, c.eta_t, mr, fn, vt);  // on the disc along t
+      const double ft = tangential_force(mu, c.eta_t, mr, fn, vt, c.tensile_cap());  // on the disc along t
       const double fdx = fn * nx - ft * ny, fdy = fn * ny + ft * nx;
       w.fx[i] += fdx;
       w.fy[i] += fdy;

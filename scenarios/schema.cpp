@@ -63,6 +63,7 @@ std::vector<KeySpec> make_schema() {
       F("material.eta_t", 8e3, 0.0, 1e8, "1/s", "tangential viscous constant eta_t of Eq. 4 (paper 8e3)"),
       F("material.mu", 0.674, 0.0, 10.0, "", "Coulomb friction coefficient of Eq. 4 (paper 0.674)"),
       S("material.damping", "loading", {"loading", "always"}, "theta(v_n) of Eq. 3: damping only while the contact loads (paper), or always"),
+      S("material.friction_cap", "compressive", {"compressive", "absolute"}, "Coulomb cap of Eq. 4 when the total normal force is tensile (only with damping = always): mu max(F_n, 0), no friction on a pulling contact (ours), or mu abs(F_n) (LAMMPS gran/hooke, for side-by-side runs: docs/lammps.md)"),
       // ---- penetrator
       S("penetrator.shape", "cone", {"cone", "ogive", "disc"}, "cone: polygon tip of full angle angle_deg; ogive: circular-arc tip; disc: disc projectile or ball"),
       F("penetrator.angle_deg", 60.0, 1.0, 179.0, "deg", "full cone angle alpha"),

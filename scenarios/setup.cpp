@@ -25,6 +25,7 @@ granular::BedModel bed_model(const Scenario& sc, bool with_effects) {
   m.grain.eta_t = sc.f("material.eta_t");
   m.grain.mu = sc.f("material.mu");
   m.grain.phase = sc.s("material.damping") == "always" ? granular::DampingPhase::Always : granular::DampingPhase::Loading;
+  m.grain.cap = sc.s("material.friction_cap") == "absolute" ? granular::FrictionCap::Absolute : granular::FrictionCap::Compressive;
   m.bottom.kind = sc.s("bed.bottom") == "standard" ? granular::BottomKind::Standard : granular::BottomKind::Absorbing;
   m.bottom.k_absorb = sc.f("bed.absorbing_k");
   m.bottom.backstop_fraction = sc.f("bed.backstop_fraction");

@@ -191,3 +191,70 @@ TEST_CASE("Eq. 4 viscous branch: a slow disc's slip decays at rate eta_t", "[gra
   // 1e-9 relative.  A Coulomb decay would give 0 (it stops after 12.5 us), a missing force 1.
   CHECK(ratio == Approx(std::exp(-1.0)).epsilon(1e-9));
 }
+
+// material.friction_cap (ContactLaw::cap): the Coulomb cap of Eq. 4 on a contact whose total normal
+// force is tensile (damping = always, the dashpot pulling while the contact opens fast).  Compressive
+// (default): no friction, mu max(F_n, 0) = 0.  Absolute: mu |F_n|, LAMMPS gran/hooke's cap (measured
+// against Debian's lmp on a two-disc and a disc-on-wall collision: docs/lammps.md).  Each contact kind:
+// two grains, a grain on the standard wall, a grain under a disc body; a fast slip so that the cap binds.
+TEST_CASE("Eq. 4 tensile cap: no friction on a pulling contact (compressive), mu |F_n| with friction_cap = absolute",
+          "[granular][contact]") {
+  BedModel m;
+  m.width = 0.05;
+  m.gravity = 0.0;
+  m.bottom.kind = BottomKind::Standard;
+  m.grain.phase = DampingPhase::Always;
+  const double d = 1e-6;  // overlap: k d = 1.5e-3 N, far below the dashpot's pull m_r eta_n |v_n|
+  // 0: grain pair (0, 1) opening along x at 0.5 m/s, slipping along y at 2 m/s
+  // 2: grain on the wall, moving up at 0.5 m/s, slipping along x at 2 m/s
+  // 3: grain below the disc body (r_b = 5 mm, at rest), moving down at 0.5 m/s, slipping along x at 2 m/s
+  const double r = kSmall.radius, rb = 5e-3;
+  BedState s = make_state({{kSmall, 0.01, 0.02, -0.25, 1.0},
+                           {kSmall, 0.01 + 2 * r - d, 0.02, 0.25, -1.0},
+                           {kSmall, 0.03, r - d, 2.0, 0.5},
+                           {kSmall, 0.04, 0.03, 2.0, -0.5}});
+  std::vector<Body> bodies(1);
+  bodies[0].circle_radius = rb;
+  bodies[0].mass = 1.0;
+  bodies[0].k_factor = 1.0;
+  const std::size_t b = s.add_body();
+  s.body(b)[BX] = 0.04;
+  s.body(b)[BY] = 0.03 + r + rb - d;
+  for (const FrictionCap cap : {FrictionCap::Compressive, FrictionCap::Absolute}) {
+    m.grain.cap = cap;
+    const ContactLaw& c = m.grain;
+    NeighborList nl;
+    build_grid(nl.grid, s, m.width, 2.0 * r + m.skin);
+    build_pairs(nl, s, m.width, m.skin, m.bottom.y, 1);
+    ForceWork w;
+    w.threads = 1;
+    build_body_candidates(m, bodies[0], b, s, nl, w, r);
+    compute_forces(m, bodies, s, s.q.data(), nl, w);
+    const double ab = cap == FrictionCap::Absolute ? 1.0 : 0.0;
+    const std::size_t i0 = idx(s, 0), i1 = idx(s, 1), i2 = idx(s, 2), i3 = idx(s, 3);
+    // pair: m_r = m/2, v_n = -0.5 (opening), F_n = k d - m_r eta_n 0.5 < 0 (pulls i0 towards i1: +x)
+    const double fp = c.k * d - 0.5 * kSmall.mass * c.eta_n * 0.5;
+    REQUIRE(fp < 0.0);
+    INFO("cap " << (ab ? "absolute" : "compressive"));
+    CHECK(w.fx[i0] == Approx(-fp).epsilon(1e-12));
+    // slip of i0 relative to i1 along t = (-ny, nx) = (0, 1): +2 m/s, so the friction on i0 is -mu |F_n| along y
+    CHECK(w.fy[i0] == Approx(-ab * c.mu * std::abs(fp)).epsilon(1e-12).margin(1e-300));
+    CHECK(w.fy[i1] == Approx(ab * c.mu * std::abs(fp)).epsilon(1e-12).margin(1e-300));
+    // wall: m_r = m, v_n = -0.5 (leaving), F_n = k d - m eta_n 0.5 < 0; friction against vx = +2
+    const double fw = c.k * d - kSmall.mass * c.eta_n * 0.5;
+    REQUIRE(fw < 0.0);
+    CHECK(w.fy[i2] == Approx(fw).epsilon(1e-12));
+    CHECK(w.fx[i2] == Approx(-ab * c.mu * std::abs(fw)).epsilon(1e-12).margin(1e-300));
+    // body: m_r = m M/(m + M), the disc leaving the body at 0.5 m/s; friction against vx = +2
+    const double mr = 1.0 / (1.0 / kSmall.mass + 1.0);
+    const double fb = c.k * d - mr * c.eta_n * 0.5;
+    REQUIRE(fb < 0.0);
+    CHECK(w.fy[i3] == Approx(-fb).epsilon(1e-12));  // the body pulls the disc up (+y) ... as -F_n along n = -y
+    CHECK(w.fx[i3] == Approx(-ab * c.mu * std::abs(fb)).epsilon(1e-12).margin(1e-300));
+    CHECK(w.body[0].contacts == 1);
+  }
+  // the helper itself: a tensile F_n is capped at 0 (default factor) or at mu |F_n| (factor -1)
+  CHECK(tangential_force(0.5, 8e3, 1e-5, -1e-3, 1.0) == 0.0);
+  CHECK(tangential_force(0.5, 8e3, 1e-5, -1e-3, 1.0, -1.0) == Approx(-0.5e-3).epsilon(1e-14));
+  CHECK(tangential_force(0.5, 8e3, 1e-5, 1e-3, -1.0, -1.0) == Approx(0.5e-3).epsilon(1e-14));
+}
