@@ -26,3 +26,13 @@ add_test(NAME checksums_of_short_runs_unchanged COMMAND ${CMAKE_CURRENT_SOURCE_D
          $<TARGET_FILE:molesim> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checksums "${MOLESIM_TOOLCHAIN}" check)
 set_tests_properties(checksums_of_short_runs_unchanged PROPERTIES LABELS scenario TIMEOUT 600 SKIP_RETURN_CODE 77
                      ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+
+# Side by side with LAMMPS until rest (bench/compare_lammps --short, docs/lammps.md): a 2,000-disc bed
+# settled by LAMMPS, a 12.2 mm ball at 3.6 m/s for 0.2 s, molesim (material.friction_cap = absolute)
+# against LAMMPS gran/hooke within a tolerance from LAMMPS's own dt/3 and 2-rank spread.  ~20-40 s;
+# skipped (exit 77) when lmp is not installed; the settled bed is kept in the build tree and reused.
+add_test(NAME lammps_agreement_until_rest_short
+         COMMAND ${PROJECT_SOURCE_DIR}/bench/compare_lammps --short --skip-without-lmp
+                 --molesim $<TARGET_FILE:molesim> --out ${CMAKE_CURRENT_BINARY_DIR}/compare_lammps_short)
+set_tests_properties(lammps_agreement_until_rest_short PROPERTIES LABELS lammps TIMEOUT 300 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
