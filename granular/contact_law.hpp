@@ -36,6 +36,12 @@
 //    tangent plane every step, which differs from this by O(dtheta^2) per step.  Needs the Verlet
 //    integrator: xi advances once per step with the step's half-step slip (as in LAMMPS), which RK4's
 //    four stages per step cannot share.
+//  * The Coulomb cap of Eq. 4 when the total normal force F_n is tensile (possible only with
+//    DampingPhase::Always: the dashpot pulls at the end of unloading).  FrictionCap::Compressive
+//    (default) caps at mu max(F_n, 0): a contact that pulls carries no friction.  FrictionCap::Absolute
+//    caps at mu |F_n|, as LAMMPS gran/hooke and fix wall/gran hooke do (fn = xmu * fabs(ccel*r); no
+//    clamp of ccel in Debian's LAMMPS 29 Sep 2021); it exists for side-by-side runs with LAMMPS
+//    (docs/lammps.md), not as physics: it lets a pulling contact resist slip.
 #include <algorithm>
 #include <cmath>
 
@@ -43,6 +49,7 @@ namespace molesim::granular {
 
 enum class DampingPhase { Loading, Always };
 enum class TangentialLaw { Viscous, Spring };
+enum class FrictionCap { Compressive, Absolute };
 
 // Parameters of Eq. 3 (normal) and Eq. 4 (tangential).  SI units.
 struct ContactLaw {
@@ -54,6 +61,9 @@ struct ContactLaw {
   TangentialLaw tangential = TangentialLaw::Viscous;
   double kt_factor = 2.0 / 7.0;  // Spring law: k_t = kt_factor * k (LAMMPS's default ratio)
   bool spring() const { return tangential == TangentialLaw::Spring; }
+  FrictionCap cap = FrictionCap::Compressive;
+  // the cap's factor on a tensile F_n for tangential_force: 0 (Compressive) or -1 (Absolute)
+  double tensile_cap() const { return cap == FrictionCap::Absolute ? -1.0 : 0.0; }
 };
 
 // Eq. 3: F_n = k*delta + m_r*eta_n*v_n*theta(v_n).  Returns the repulsive magnitude along n.
@@ -69,8 +79,10 @@ inline double normal_force(const ContactLaw& c, double k, double m_r, double del
 
 // Eq. 4: F_t = min(mu*F_n, m_r*eta_t*|v_t|), directed against the tangential slip v_t.
 // Returns the signed tangential force on the body whose slip is v_t (so it has the sign of -v_t).
-inline double tangential_force(double mu, double eta_t, double m_r, double f_n, double v_t) {
-  const double cap = mu * std::max(f_n, 0.0);
+// tensile = ContactLaw::tensile_cap(): the cap is mu max(F_n, tensile F_n), i.e. mu max(F_n, 0) for 0
+// (bit for bit the same force) and mu |F_n| for -1 (LAMMPS).
+inline double tangential_force(double mu, double eta_t, double m_r, double f_n, double v_t, double tensile = 0.0) {
+  const double cap = mu * std::max(f_n, tensile * f_n);
   const double visc = m_r * eta_t * std::abs(v_t);
   const double mag = std::min(cap, visc);
   return std::copysign(mag, -v_t);  // against the slip; mag = 0 when v_t = 0
@@ -81,8 +93,8 @@ inline double tangential_force(double mu, double eta_t, double m_r, double f_n, 
 // along t) and writes the spring after the Coulomb cap into xi_out.  Written without branches (it runs
 // in the vectorised pair pass): scale = 1 below the cap, cap/|trial| on it.
 inline double tangential_spring(double mu, double eta_t, double kt, double inv_kt, double m_r, double f_n,
-                                double v_t, double xi_in, double& xi_out) {
-  const double cap = mu * std::max(f_n, 0.0);
+                                double v_t, double xi_in, double& xi_out, double tensile = 0.0) {
+  const double cap = mu * std::max(f_n, tensile * f_n);  // as tangential_force: tensile = ContactLaw::tensile_cap()
   const double visc = m_r * eta_t * v_t;
   const double trial = -(kt * xi_in + visc);
   const double mag = std::abs(trial);

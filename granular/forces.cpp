@@ -63,6 +63,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     // the law's parameters as thread-local values, so that they live in registers in the loop
     const ContactLaw c = model.grain;
     [[maybe_unused]] const double kt = c.kt_factor * c.k, inv_kt = Sp ? 1.0 / kt : 0.0;
+    const double tcap = c.tensile_cap();
     const int tid = omp_get_thread_num();
     // One flat sequence over the pair entries of this thread's discs, with the first partner read from
     // nl.i: no inner loop whose varying trip count (0..6 partners) the branch predictor keeps
@@ -134,10 +135,10 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           double ft;  // on i along t
           if constexpr (Sp) {
             double xo;
-            ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), xo);
+            ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), xo, tcap);
             pxi[k] = touch * xo;  // not touching: fn = 0, so ft = 0 and the spring is reset
           } else {
-            ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);
+            ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());
           }
           gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
           gdy[m] = -fn * ny + ft * nx;
@@ -216,10 +217,10 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         }
         double ft;  // on i along t
         if constexpr (Sp) {
-          ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), pxi[k]);
+          ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), pxi[k], tcap);
           pxi[k] *= touch;
         } else {
-          ft = tangential_force(c.mu, c.eta_t, mr, fn, vt);
+          ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());
         }
         const double fix = -fnet * nx - ft * ny;
         const double fiy = -fnet * ny + ft * nx;
@@ -305,9 +306,9 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
     double ft;
     if (sp) {
       double& xi = w.wall_xi[s.id[i]];
-      ft = tangential_spring(c.mu, c.eta_t, ktw, 1.0 / ktw, m, fn, vt, xi + vt * dts, xi);
+      ft = tangential_spring(c.mu, c.eta_t, ktw, 1.0 / ktw, m, fn, vt, xi + vt * dts, xi, c.tensile_cap());
     } else {
-      ft = tangential_force(c.mu, c.eta_t, m, fn, vt);
+      ft = tangential_force(c.mu, c.eta_t, m, fn, vt, c.tensile_cap());
     }
     w.fy[i] += fn;
     w.fx[i] += ft;
@@ -364,9 +365,9 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
       double ft;  // on the disc along t
       if (sp) {
         double& xi = bxi[s.id[i]];
-        ft = tangential_spring(mu, c.eta_t, ktb, 1.0 / ktb, mr, fn, vt, xi + vt * dts, xi);
+        ft = tangential_spring(mu, c.eta_t, ktb, 1.0 / ktb, mr, fn, vt, xi + vt * dts, xi, c.tensile_cap());
       } else {
-        ft = tangential_force(mu, c.eta_t, mr, fn, vt);
+        ft = tangential_force(mu, c.eta_t, mr, fn, vt, c.tensile_cap());
       }
       const double fdx = fn * nx - ft * ny, fdy = fn * ny + ft * nx;
       w.fx[i] += fdx;

@@ -66,6 +66,7 @@ std::vector<KeySpec> make_schema() {
         "tangential law: the paper's Eq. 4 min(mu F_n, m_r eta_t abs(v_t)) (no static friction), or a Cundall-Strack spring k_t xi + m_r eta_t v_t capped at mu F_n (LAMMPS gran/hooke/history: static friction; needs run.integrator = verlet)"),
       F("material.kt_factor", 2.0 / 7.0, 1e-3, 1.0, "", "spring law: tangential stiffness k_t = kt_factor * k (bodies: times their k_factor); LAMMPS's default 2/7"),
       S("material.damping", "loading", {"loading", "always"}, "theta(v_n) of Eq. 3: damping only while the contact loads (paper), or always"),
+      S("material.friction_cap", "compressive", {"compressive", "absolute"}, "Coulomb cap of Eq. 4 when the total normal force is tensile (only with damping = always): mu max(F_n, 0), no friction on a pulling contact (ours), or mu abs(F_n) (LAMMPS gran/hooke, for side-by-side runs: docs/lammps.md)"),
       // ---- penetrator
       S("penetrator.shape", "cone", {"cone", "ogive", "disc"}, "cone: polygon tip of full angle angle_deg; ogive: circular-arc tip; disc: disc projectile or ball"),
       F("penetrator.angle_deg", 60.0, 1.0, 179.0, "deg", "full cone angle alpha"),
