@@ -29,7 +29,7 @@ set_tests_properties(checksums_of_short_runs_unchanged PROPERTIES LABELS scenari
 
 # Side by side with LAMMPS until rest (bench/compare_lammps --short, docs/lammps.md): a 2,000-disc bed
 # settled by LAMMPS, a 12.2 mm ball at 3.6 m/s for 0.2 s, molesim (material.friction_cap = absolute)
-# against LAMMPS gran/hooke within a tolerance from LAMMPS's own dt/3 and 2-rank spread.  ~20-40 s;
+# against LAMMPS gran/hooke within a tolerance from LAMMPS's own dt/3 and 2-rank spread.  25-80 s;
 # skipped (exit 77) when lmp is not installed; the settled bed is kept in the build tree and reused.
 add_test(NAME lammps_agreement_until_rest_short
          COMMAND ${PROJECT_SOURCE_DIR}/bench/compare_lammps --short --skip-without-lmp
