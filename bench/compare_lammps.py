@@ -87,6 +87,9 @@ def law_args(sc, law):
     if mat.get("tangential", "viscous") != "spring":
         fail("--law spring: the scenario has no material.tangential = \"spring\" (this molesim has not got the "
              "Cundall-Strack law, or it was not switched on)", 2)
+    if mat.get("spring_frame", "rotating") != "projected":
+        fail("--law spring: gran/hooke/history projects its shear onto the new tangent each step; the scenario "
+             "needs material.spring_frame = \"projected\" to be the same law", 2)
     kt = mat.get("kt_factor", 2.0 / 7.0) * k
     return "hooke/history", f"{k!r} {kt!r} {en!r} {et!r} {mu!r} 1", "newton          off\n"
 

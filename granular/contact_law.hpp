@@ -49,6 +49,11 @@ namespace molesim::granular {
 
 enum class DampingPhase { Loading, Always };
 enum class TangentialLaw { Viscous, Spring };
+// How a spring follows its contact as the contact normal turns by dtheta in a step (Spring law):
+// Rotating keeps |xi| (the spring turns with the contact: objective, what LAMMPS's newer pair granular
+// does by rescaling); Projected projects the old spring onto the new tangent, xi cos(dtheta), as LAMMPS
+// pair gran/hooke/history and fix wall/gran hooke/history do (shear -= (shear.n) n, no rescale).
+enum class SpringFrame { Rotating, Projected };
 enum class FrictionCap { Compressive, Absolute };
 
 // Parameters of Eq. 3 (normal) and Eq. 4 (tangential).  SI units.
@@ -60,6 +65,7 @@ struct ContactLaw {
   DampingPhase phase = DampingPhase::Loading;
   TangentialLaw tangential = TangentialLaw::Viscous;
   double kt_factor = 2.0 / 7.0;  // Spring law: k_t = kt_factor * k (LAMMPS's default ratio)
+  SpringFrame frame = SpringFrame::Rotating;
   bool spring() const { return tangential == TangentialLaw::Spring; }
   FrictionCap cap = FrictionCap::Compressive;
   // the cap's factor on a tensile F_n for tangential_force: 0 (Compressive) or -1 (Absolute)
@@ -104,6 +110,14 @@ inline double tangential_spring(double mu, double eta_t, double kt, double inv_k
   // pass a force on, so it holds nothing (LAMMPS would store -visc/k_t there: energy that is never released)
   xi_out = slide ? (cap > 0.0 ? -(ft + visc) * inv_kt : 0.0) : xi_in;
   return ft;
+}
+
+// Projected frame: cos(dtheta) = n_old . n_new of a contact whose line of centres is (rx, ry) now, of
+// length d, and was r - dr dt one step ago (dr the relative velocity of the step's drift, the half-step
+// velocity of the Verlet step): LAMMPS's projection of the old shear onto the new tangent, exactly.
+inline double projection_factor(double rx, double ry, double d, double drx_dt, double dry_dt) {
+  const double ox = rx - drx_dt, oy = ry - dry_dt;
+  return (ox * rx + oy * ry) / (std::sqrt(ox * ox + oy * oy) * d);
 }
 
 inline double reduced_mass(double inv_ma, double inv_mb) { return 1.0 / (inv_ma + inv_mb); }

@@ -64,6 +64,8 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     const ContactLaw c = model.grain;
     [[maybe_unused]] const double kt = c.kt_factor * c.k, inv_kt = Sp ? 1.0 / kt : 0.0;
     const double tcap = c.tensile_cap();
+    // Projected spring frame: the line of centres turns at w = (v_j - v_i).t / d = -vt_centres / d
+    [[maybe_unused]] const bool proj = c.frame == SpringFrame::Projected;
     const int tid = omp_get_thread_num();
     // One flat sequence over the pair entries of this thread's discs, with the first partner read from
     // nl.i: no inner loop whose varying trip count (0..6 partners) the branch predictor keeps
@@ -135,7 +137,9 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           double ft;  // on i along t
           if constexpr (Sp) {
             double xo;
-            ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), xo, tcap);
+            // r = x_j - x_i; over the step it changed by (v_j - v_i) dt = -dv dt
+            const double turn = proj ? projection_factor(dx, dy, gd[m], -dvx * dts, -dvy * dts) : 1.0;
+            ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (turn * pxi[k] + vt * dts), xo, tcap);
             pxi[k] = touch * xo;  // not touching: fn = 0, so ft = 0 and the spring is reset
           } else {
             ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());
@@ -217,7 +221,8 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         }
         double ft;  // on i along t
         if constexpr (Sp) {
-          ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (pxi[k] + vt * dts), pxi[k], tcap);
+          const double turn = proj ? projection_factor(dx, dy, d, -dvx * dts, -dvy * dts) : 1.0;
+          ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (turn * pxi[k] + vt * dts), pxi[k], tcap);
           pxi[k] *= touch;
         } else {
           ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());
@@ -365,7 +370,16 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
       double ft;  // on the disc along t
       if (sp) {
         double& xi = bxi[s.id[i]];
-        ft = tangential_spring(mu, c.eta_t, ktb, 1.0 / ktb, mr, fn, vt, xi + vt * dts, xi, c.tensile_cap());
+        // Projected frame: the normal turns with the body (edges) or, on a circle, as the line of centres
+        double turn = 1.0;
+        if (c.frame == SpringFrame::Projected) {
+          if (body.vertices.empty()) {  // a circle: the line of centres body -> disc, moved by (v_i - V) dt
+            turn = projection_factor(dxw, dyw, std::hypot(dxw, dyw), (vx[i] - VX) * dts, (vy[i] - VY) * dts);
+          } else {  // an edge: its normal turns with the body, by W dt
+            turn = std::cos(W * dts);
+          }
+        }
+        ft = tangential_spring(mu, c.eta_t, ktb, 1.0 / ktb, mr, fn, vt, turn * xi + vt * dts, xi, c.tensile_cap());
       } else {
         ft = tangential_force(mu, c.eta_t, mr, fn, vt, c.tensile_cap());
       }

@@ -35,7 +35,7 @@ std::string bed_cache_key(const Scenario& sc) {
     if (!(in(k.key, "bed.") || in(k.key, "material.") || in(k.key, "effects.rotation."))) continue;
     if (k.key == "bed.cache" || k.key == "bed.file") continue;
     // the run's tangential law does not build the bed (granular::relax prepares it under Eq. 4)
-    if (k.key == "material.tangential" || k.key == "material.kt_factor") continue;
+    if (k.key == "material.tangential" || k.key == "material.kt_factor" || k.key == "material.spring_frame") continue;
     os << k.key << "=";
     std::visit([&](const auto& v) {
       using T = std::decay_t<decltype(v)>;

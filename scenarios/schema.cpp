@@ -65,6 +65,8 @@ std::vector<KeySpec> make_schema() {
       S("material.tangential", "viscous", {"viscous", "spring"},
         "tangential law: the paper's Eq. 4 min(mu F_n, m_r eta_t abs(v_t)) (no static friction), or a Cundall-Strack spring k_t xi + m_r eta_t v_t capped at mu F_n (LAMMPS gran/hooke/history: static friction; needs run.integrator = verlet)"),
       F("material.kt_factor", 2.0 / 7.0, 1e-3, 1.0, "", "spring law: tangential stiffness k_t = kt_factor * k (bodies: times their k_factor); LAMMPS's default 2/7"),
+      S("material.spring_frame", "rotating", {"rotating", "projected"},
+        "spring law: the spring turns with its contact keeping its length (objective; LAMMPS pair granular), or is projected onto the new tangent each step, shrinking by cos(dtheta) (LAMMPS gran/hooke/history, for side-by-side runs: docs/lammps.md)"),
       S("material.damping", "loading", {"loading", "always"}, "theta(v_n) of Eq. 3: damping only while the contact loads (paper), or always"),
       S("material.friction_cap", "compressive", {"compressive", "absolute"}, "Coulomb cap of Eq. 4 when the total normal force is tensile (only with damping = always): mu max(F_n, 0), no friction on a pulling contact (ours), or mu abs(F_n) (LAMMPS gran/hooke, for side-by-side runs: docs/lammps.md)"),
       // ---- penetrator

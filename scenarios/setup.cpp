@@ -27,6 +27,7 @@ granular::BedModel bed_model(const Scenario& sc, bool with_effects) {
   m.grain.phase = sc.s("material.damping") == "always" ? granular::DampingPhase::Always : granular::DampingPhase::Loading;
   m.grain.tangential = sc.s("material.tangential") == "spring" ? granular::TangentialLaw::Spring : granular::TangentialLaw::Viscous;
   m.grain.kt_factor = sc.f("material.kt_factor");
+  m.grain.frame = sc.s("material.spring_frame") == "projected" ? granular::SpringFrame::Projected : granular::SpringFrame::Rotating;
   m.grain.cap = sc.s("material.friction_cap") == "absolute" ? granular::FrictionCap::Absolute : granular::FrictionCap::Compressive;
   m.bottom.kind = sc.s("bed.bottom") == "standard" ? granular::BottomKind::Standard : granular::BottomKind::Absorbing;
   m.bottom.k_absorb = sc.f("bed.absorbing_k");

@@ -36,3 +36,12 @@ add_test(NAME lammps_agreement_until_rest_short
                  --molesim $<TARGET_FILE:molesim> --out ${CMAKE_CURRENT_BINARY_DIR}/compare_lammps_short)
 set_tests_properties(lammps_agreement_until_rest_short PROPERTIES LABELS lammps TIMEOUT 300 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+# The same for the static-friction law: molesim material.tangential = spring (spring_frame = projected,
+# friction_cap = absolute) against LAMMPS gran/hooke/history + fix wall/gran hooke/history on a bed
+# LAMMPS settled under that law; the first 127 ms agree to round-off (4.5e-5 mm, while LAMMPS's 1 and 2
+# ranks agree within 1 um).  Its own out directory: the settled bed differs from the hooke one.
+add_test(NAME lammps_spring_agreement_until_rest_short
+         COMMAND ${PROJECT_SOURCE_DIR}/bench/compare_lammps --short --law spring --skip-without-lmp
+                 --molesim $<TARGET_FILE:molesim> --out ${CMAKE_CURRENT_BINARY_DIR}/compare_lammps_spring_short)
+set_tests_properties(lammps_spring_agreement_until_rest_short PROPERTIES LABELS lammps TIMEOUT 300 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

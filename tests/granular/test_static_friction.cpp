@@ -237,3 +237,12 @@ TEST_CASE("spring law: springs survive rebuilds and re-ordering, and travel with
     CHECK(handed[o] == Approx(ref[o]).margin(1e-13));
   }
 }
+
+TEST_CASE("spring law, projected frame: the factor is n_old . n_new of the line of centres", "[granular][friction]") {
+  // a contact whose line of centres (length 1.4 mm) turns by 0.02 rad in a step, moving radially too
+  const double d0 = 1.4e-3, d1 = 1.41e-3, a0 = 0.3, a1 = 0.32;
+  const double ox = d0 * std::cos(a0), oy = d0 * std::sin(a0), rx = d1 * std::cos(a1), ry = d1 * std::sin(a1);
+  // exact to rounding: cos(0.02), whatever the radial motion (r_old = r - dr dt)
+  CHECK(projection_factor(rx, ry, d1, rx - ox, ry - oy) == Approx(std::cos(a1 - a0)).epsilon(1e-14));
+  CHECK(projection_factor(rx, ry, d1, 0.0, 0.0) == Approx(1.0).epsilon(1e-15));  // no motion: no turn
+}
