@@ -105,10 +105,13 @@ inline double tangential_spring(double mu, double eta_t, double kt, double inv_k
   const double trial = -(kt * xi_in + visc);
   const double mag = std::abs(trial);
   const bool slide = mag > cap;
-  const double ft = slide ? trial * (cap / mag) : trial;  // mag > cap >= 0: no division by zero
+  // on the cap trial * cap/|trial| = sign(trial) cap: no division, and nothing evaluated only on one
+  // side of a condition (which would stop the compiler from vectorising the pair pass)
+  const double ft = std::copysign(std::min(mag, cap), trial);
   // on the cap: LAMMPS's rescale; with no cap at all (mu = 0, or no compression) the spring can never
   // pass a force on, so it holds nothing (LAMMPS would store -visc/k_t there: energy that is never released)
-  xi_out = slide ? (cap > 0.0 ? -(ft + visc) * inv_kt : 0.0) : xi_in;
+  const double xi_cap = cap > 0.0 ? -(ft + visc) * inv_kt : 0.0;
+  xi_out = slide ? xi_cap : xi_in;
   return ft;
 }
 

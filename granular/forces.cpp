@@ -55,7 +55,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const std::int8_t* nsh = nl.shift.data();
   const int T = w.threads;
   double* buf = w.buf.data();
-  [[maybe_unused]] double* const pxi = Sp ? w.pair_xi.data() : nullptr;
+  [[maybe_unused]] double* __restrict const pxi = Sp ? w.pair_xi.data() : nullptr;  // restrict: it aliases no other array here, so the pass still vectorises
   std::uint32_t* win = w.window.data();  // per thread: lo, hi of the partners written to its buffer
 
 #pragma omp parallel num_threads(T)
