@@ -1,6 +1,8 @@
 #include "granular/body_contact.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include <limits>
 
 namespace molesim::granular {
@@ -67,6 +69,39 @@ SurfaceContact disc_vs_body(const Body& b, double px, double py, double r) {
   c.py = py - best_sd * c.ny;
   c.edge = deep_edge;
   return c;
+}
+
+double first_touch_height(const Body& b, double theta, double dx, double y, double r) {
+  double best = -std::numeric_limits<double>::infinity();
+  if (b.vertices.empty()) {
+    const double R = b.circle_radius + r;
+    if (std::abs(dx) < R) best = y + std::sqrt(R * R - dx * dx);
+    return best;
+  }
+  const double c = std::cos(theta), s = std::sin(theta);
+  const std::size_t m = b.vertices.size();
+  std::vector<Vec2> w(m);
+  for (std::size_t k = 0; k < m; ++k) w[k] = {c * b.vertices[k].x - s * b.vertices[k].y, s * b.vertices[k].x + c * b.vertices[k].y};
+  for (std::size_t k = 0; k < m; ++k) {  // vertex vs circle: the vertex lands on the disc's upper arc
+    const double d = dx - w[k].x;
+    if (std::abs(d) <= r) best = std::max(best, y + std::sqrt(r * r - d * d) - w[k].y);
+  }
+  for (std::size_t k = 0; k < m; ++k) {  // edge vs circle: the disc centre at distance r outside the edge
+    const Vec2& a = w[k];
+    const Vec2& q = w[(k + 1) % m];
+    const double ex = q.x - a.x, ey = q.y - a.y;
+    const double len = std::sqrt(ex * ex + ey * ey);
+    if (len <= 0.0) continue;
+    const double nx = ey / len, ny = -ex / len;  // outward normal of a CCW edge
+    if (ny > -1e-12) continue;  // an edge facing sideways or up is never the first to land on a disc
+    // (dx - a_x, y - (Y + a_y)) . n = r  ->  Y
+    const double Y = ((dx - a.x) * nx + (y - a.y) * ny - r) / ny;
+    // foot of the perpendicular, relative to a (at height Y + a_y), along the edge
+    const double fx = dx - r * nx - a.x, fy = y - r * ny - (Y + a.y);
+    const double t = (fx * ex + fy * ey) / (len * len);
+    if (t >= 0.0 && t <= 1.0) best = std::max(best, Y);
+  }
+  return best;
 }
 
 double polygon_area(const std::vector<Vec2>& v) {

@@ -17,6 +17,18 @@ struct SurfaceContact {
 // p: disc centre in the body frame; r: disc radius.
 SurfaceContact disc_vs_body(const Body& b, double px, double py, double r);
 
+// First touch of a straight-down sweep (runs/bed.cpp, place_body): the height of the body's origin at
+// which the body, translated straight down with its orientation theta (rad) fixed, first touches the
+// disc of radius r whose centre is (dx, y): dx its horizontal offset from the body's origin (the
+// periodic minimum image is the caller's), y its height in the same frame as the returned height.
+// -infinity when the sweep never touches it.  Circle of radius R: y + sqrt((R + r)^2 - dx^2) for
+// |dx| < R + r.  Polygon (any simple polygon, vertices counter-clockwise): the largest of the vertex
+// vs circle heights (vertex w with |dx - w_x| <= r: y + sqrt(r^2 - (dx - w_x)^2) - w_y) and the edge vs
+// circle heights (the disc centre at distance r on the outward side of the edge's line, with the foot
+// of the perpendicular within the edge); every such height is a touching position, and the first touch
+// is one of them, so the largest is the first touch.
+double first_touch_height(const Body& b, double theta, double dx, double y, double r);
+
 // Polygon helpers used by the tip geometry tests.
 double polygon_area(const std::vector<Vec2>& v);
 bool polygon_is_convex_ccw(const std::vector<Vec2>& v);

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <sstream>
 #include <type_traits>
 #include <variant>
@@ -120,32 +121,41 @@ bool settle_under_effects(const Scenario& sc, granular::BedState& bed, granular:
 }
 
 std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
-                       double x_frac, double gap, double speed, double* surface_y, bool from_surface) {
+                       double x_frac, double gap, double speed, double* surface_y, bool from_surface,
+                       double* touch_y) {
   const double x0 = x_frac * m.width;
   double half = 0.0;
-  for (const auto& v : b.vertices) half = std::max(half, std::abs(v.x));
+  for (const auto& v : b.vertices) half = std::max(half, std::abs(v.x));  // a new body starts at angle 0
   if (b.vertices.empty()) half = b.circle_radius;
-  double top = -1e300;
-  for (std::size_t i = 0; i < s.n; ++i) {
-    const double dx = granular::wrap_dx(s.x()[i] - x0, m.width);
-    if (std::abs(dx) < half + s.r[i]) top = std::max(top, s.y()[i] + s.r[i]);
-  }
   double rmax = 0.0;
   for (double r : s.r) rmax = std::max(rmax, r);
   if (2.0 * (half + rmax) >= m.width)
     throw InputError("bed.width = " + std::to_string(m.width) + " m: the penetrator (" + std::to_string(2.0 * half) +
                      " m wide) must be narrower than the periodic box minus a grain; allowed: bed.width > " +
                      std::to_string(2.0 * (half + rmax)) + " m");
-  if (top < -1e299) top = 0.0;
-  const double surf = granular::free_surface_near(s, m.width, x0, 0.025);
+  const double surf = granular::free_surface_near(s, m.width, x0, kSurfaceHalfWidth);
   if (surface_y) *surface_y = surf;
   const std::size_t k = s.add_body();
   double* bq = s.body(k);
   bq[granular::BX] = x0;
-  // from the surface: the depth record starts at -gap whatever the packing's roughness under the
-  // penetrator (10 um clearance keeps a grain that sticks out higher from starting in contact)
-  const double lowest = from_surface ? std::max(surf + gap, top + 1e-5) : top + gap;
-  bq[granular::BY] = lowest + lowest_point_offset(b);
+  // First touch: the height of the body's origin at which its outline, moving straight down in its
+  // current orientation, first touches a grain (granular::first_touch_height, with the periodic minimum
+  // image in x); the largest over the grains.  No grain under it: the bed's floor.
+  double touch = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < s.n; ++i) {
+    const double dx = granular::wrap_dx(s.x()[i] - x0, m.width);
+    if (std::abs(dx) >= half + s.r[i]) continue;
+    touch = std::max(touch, granular::first_touch_height(b, bq[granular::BTH], dx, s.y()[i], s.r[i]));
+  }
+  const double low_off = lowest_point_offset(b);
+  if (!std::isfinite(touch)) touch = m.bottom.y + low_off;
+  const double touch_low = touch - low_off;  // the lowest point of the body at first touch
+  if (touch_y) *touch_y = touch_low;
+  // from the grain: the body falls `gap` before it touches; from the surface: its lowest point starts
+  // `gap` above the mean free surface (the depth record starts at -gap), raised to the first-touch
+  // height if a grain reaches higher (it then touches at release)
+  const double lowest = from_surface ? std::max(surf + gap, touch_low) : touch_low + gap;
+  bq[granular::BY] = lowest + low_off;
   bq[granular::BVY] = -speed;
   return k;
 }

@@ -24,12 +24,20 @@ std::string bed_cache_key(const scenarios::Scenario& sc);
 // when no such effect is on.
 bool settle_under_effects(const scenarios::Scenario& sc, granular::BedState& bed, granular::RelaxReport* report = nullptr);
 
-// Place a body with its lowest point `gap` above the highest disc under it (from_surface = false, the
-// paper's placement) or `gap` above the local mean free surface (from_surface = true, a lab's release
-// height; lifted to 10 um above the highest disc under it if that one reaches higher), centred at
-// x_frac*width, moving down at `speed`; returns the body index.  Also returns the local free surface
-// (depths are measured from it).
+// Half-width (m) of the window around a body's x in which the local free surface (granular::
+// free_surface_near: the mean of the highest disc tops in 5 mm bins) is taken: the depth zero of
+// impacts and of the mole's insertion depth alike (docs/physics.md, "Depth zero").
+inline constexpr double kSurfaceHalfWidth = 0.025;
+
+// Place a body centred at x_frac*width, moving down at `speed`, by its first touch with the bed: the
+// height at which its outline (circle, or polygon in its current orientation) moving straight down
+// first touches a grain (granular::first_touch_height, exact, periodic in x).  from_surface = false
+// (the paper's placement): its lowest point `gap` above that first-touch point (gap = 0: touching,
+// zero overlap); from_surface = true (a lab's release height): `gap` above the local mean free surface,
+// raised to the first-touch height if a grain reaches higher.  Returns the body index; also the local
+// free surface (depth zero, kSurfaceHalfWidth) and the height of the body's lowest point at first touch.
 std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
-                       double x_frac, double gap, double speed, double* surface_y, bool from_surface = false);
+                       double x_frac, double gap, double speed, double* surface_y, bool from_surface = false,
+                       double* touch_y = nullptr);
 
 }  // namespace molesim::runs

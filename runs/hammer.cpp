@@ -85,7 +85,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // then let the grains settle against the fixed casing.
   bed.clear_bodies();
   const double x0 = 0.5 * model.width;
-  const double surface = granular::free_surface_near(bed, model.width, x0, 0.03);
+  const double surface = granular::free_surface_near(bed, model.width, x0, kSurfaceHalfWidth);
   const double L = mole::tip_length(tip);
   const double y_base = surface - hs.initial_depth + L;
   if (2.0 * (0.5 * tip.base_width + 2e-3) >= model.width)
