@@ -44,11 +44,25 @@ json bed_json(const io::BedInfo& b) {
           {"bed_relax_time_s", b.relax.time}, {"bed_relax_converged", b.relax.converged}, {"bed_build_wall_s", b.build_wall_s}};
 }
 
+// The depth zero and the first touch (docs/physics.md, "Depth zero"), and the forces, impulse and
+// energies in the slice and in 3D (slice / f, the one mapping of docs/physics.md "One slice").
+json impact_mapping_json(const io::ImpactResult& r) {
+  const double f = r.slice_fraction > 0.0 ? r.slice_fraction : 1.0;
+  return {{"surface_y_m", r.surface_y}, {"first_touch_depth_m", r.surface_y - r.touch_y}, {"release_gap_m", r.release_gap},
+          {"slice_thickness_m", r.slice_thickness}, {"slice_fraction", r.slice_fraction}, {"slice_mass_kg", r.mass},
+          {"mass_3d_kg", r.mass / f},
+          {"slice", {{"peak_force_N", r.peak_force}, {"impulse_Ns", r.impulse},
+                     {"initial_kinetic_energy_J", r.initial_kinetic_energy}, {"final_kinetic_energy_J", r.final_kinetic_energy}}},
+          {"3d", {{"peak_force_N", r.peak_force / f}, {"impulse_Ns", r.impulse / f},
+                  {"initial_kinetic_energy_J", r.initial_kinetic_energy / f}, {"final_kinetic_energy_J", r.final_kinetic_energy / f}}}};
+}
+
 json impact_json(const io::ImpactResult& r) {
   json j = {{"name", r.name}, {"final_depth_m", r.final_depth}, {"max_depth_m", r.max_depth}, {"stop_time_s", r.stop_time},
             {"stopped", r.stopped}, {"passed_through_bed", r.passed_through}, {"settled_under_effects", r.settled},
             {"settle_time_s", r.settle_time}, {"particles", r.particles}, {"steps", r.steps}, {"impact_wall_s", r.wall_s},
             {"tip_length_m", r.tip_length}};
+  j.update(impact_mapping_json(r));
   const auto fit = penetration_fit(r);
   j["penetration_phase"] = fit ? json{{"from_s", fit->from_s}, {"to_s", fit->to_s}, {"deceleration_mps2", fit->deceleration},
                                       {"r_squared", fit->r_squared}}
@@ -67,6 +81,7 @@ json tips_json(const TipRuns& in) {
               {"mass_kg", (*in.masses)[i]}, {"stop_time_s", r.stop_time}, {"stopped", r.stopped}, {"steps", r.steps},
               {"wall_s", r.wall_s}};
     j["angle_deg"] = kind == "cone" ? json(angle) : json(nullptr);
+    j.update(impact_mapping_json(r));
     if (!r.incomplete.empty()) j["incomplete"] = r.incomplete;
     tips.push_back(j);
     if (kind == "cone") cones.push_back({angle, r.final_depth});
@@ -98,17 +113,26 @@ json tips_json(const TipRuns& in) {
 
 json strokes_json(const io::HammerResult& r) {
   json a = json::array();
+  const double f = r.slice_fraction > 0.0 ? r.slice_fraction : 1.0;
   for (const auto& s : r.strokes)
     a.push_back({{"index", s.index}, {"depth_m", s.depth}, {"progress_m", s.progress}, {"recoil_m", s.recoil},
                  {"casing_peak_velocity_mps", s.v_peak}, {"energy_closure", s.closure}, {"duration_s", s.duration},
                  {"at_rest", s.at_rest}, {"released_J", s.released}, {"work_bed_J", s.work_bed},
-                 {"work_bed_bedside_J", s.work_bed_bedside}, {"max_overlap_fraction", s.max_overlap_fraction}});
+                 {"work_bed_bedside_J", s.work_bed_bedside}, {"max_overlap_fraction", s.max_overlap_fraction},
+                 {"peak_tip_force_N", s.peak_tip_force}, {"peak_recoil_force_N", s.peak_recoil_force},
+                 {"3d", {{"peak_tip_force_N", s.peak_tip_force / f}, {"peak_recoil_force_N", s.peak_recoil_force / f},
+                         {"released_J", s.released / f}, {"work_bed_J", s.work_bed / f}}}});
   return a;
 }
 
 json hammer_json(const io::HammerResult& r) {
   double worst_closure = 0.0, worst_overlap = 0.0, min_prog = 1e300;
+  double peak_tip = 0.0, peak_recoil = 0.0, released = 0.0, work_bed = 0.0;
   for (const auto& s : r.strokes) {
+    peak_tip = std::max(peak_tip, s.peak_tip_force);
+    peak_recoil = std::max(peak_recoil, s.peak_recoil_force);
+    released += s.released;
+    work_bed += s.work_bed;
     worst_closure = std::max(worst_closure, s.closure);
     worst_overlap = std::max(worst_overlap, s.max_overlap_fraction);
     min_prog = std::min(min_prog, s.progress);
@@ -116,8 +140,16 @@ json hammer_json(const io::HammerResult& r) {
   json j = {{"name", r.name}, {"initial_depth_m", r.initial_depth}, {"final_depth_m", r.final_depth},
             {"mean_progress_per_stroke_m", r.mean_progress}, {"max_energy_closure", worst_closure},
             {"max_overlap_fraction", worst_overlap}, {"min_progress_m", min_prog},
-            {"slice_fraction", r.slice_fraction}, {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time},
+            {"slice_thickness_m", r.slice_thickness}, {"slice_fraction", r.slice_fraction},
+            {"settled_under_effects", r.settled}, {"settle_time_s", r.settle_time},
             {"particles", r.particles}, {"steps", r.steps}, {"run_wall_s", r.wall_s}};
+  // slice values and 3D values (slice / f): the largest over the strokes, and per stroke on average
+  const double f = r.slice_fraction > 0.0 ? r.slice_fraction : 1.0;
+  const double n = r.strokes.empty() ? 1.0 : static_cast<double>(r.strokes.size());
+  j["slice"] = {{"peak_tip_force_N", peak_tip}, {"peak_recoil_force_N", peak_recoil},
+                {"energy_per_stroke_J", released / n}, {"work_into_soil_per_stroke_J", work_bed / n}};
+  j["3d"] = {{"peak_tip_force_N", peak_tip / f}, {"peak_recoil_force_N", peak_recoil / f},
+             {"energy_per_stroke_J", released / n / f}, {"work_into_soil_per_stroke_J", work_bed / n / f}};
   j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
   return j;
 }

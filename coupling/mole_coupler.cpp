@@ -7,7 +7,19 @@
 
 namespace molesim::coupling {
 
-double SliceMapping::fraction() const { return 4.0 * slice_thickness / (std::numbers::pi * mole_diameter); }
+double disc_slice_thickness(double mass, double radius, double grain_density) {
+  return mass / (grain_density * std::numbers::pi * radius * radius);
+}
+
+double cylinder_fraction(double b, double diameter) { return 4.0 * b / (std::numbers::pi * diameter); }
+
+double sphere_fraction(double b, double diameter) {
+  if (b >= diameter) return 1.0;
+  const double q = b / diameter;
+  return 0.5 * q * (3.0 - q * q);
+}
+
+double SliceMapping::fraction() const { return cylinder_fraction(slice_thickness, mole_diameter); }
 
 mole::MoleParams scale_to_slice(const mole::MoleParams& p, const SliceMapping& map) {
   const double f = map.fraction();

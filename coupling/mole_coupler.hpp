@@ -14,12 +14,16 @@
 // The hold makes the scheme first order in dt (global error O(dt)); the test suite checks that the
 // depth after a few strokes converges as dt is halved.
 //
-// 2D slice <-> 3D mole mapping: the bed is a slice of thickness b (one composite disc diameter) with
-// 3D-equivalent disc masses.  A slab of thickness b through the axis of a cylinder of diameter D holds
-// the fraction f = 4 b / (pi D) of its cross-section, so every extensive quantity of the mole is scaled
-// by f for the slice: masses, spring stiffnesses, damper, tether force (hence forces and energies);
-// lengths, velocities, times and accelerations are unchanged (all frequencies k/m are preserved).
-// Bed forces on the slice casing are used as they are; to quote a 3D force or energy divide by f.
+// 2D slice <-> 3D mapping (docs/physics.md, "One slice"): the bed is a slab of thickness b, the same b
+// for the bed, the mole and every projectile, derived from the bed's disc masses and the grains'
+// density: b_i = m_i / (rho_s pi r_i^2) per species, b their mass-weighted mean (scenarios/setup.cpp,
+// slice_thickness).  A slab of thickness b through the axis of a cylinder of diameter D is given the
+// fraction f = 4 b / (pi D) of its cross-section (the 2D body is D wide over the thickness b), so every
+// extensive quantity of the mole is scaled by f for the slice: masses, spring stiffnesses, damper,
+// tether force (hence forces and energies); lengths, velocities, times and accelerations are unchanged
+// (all frequencies k/m are preserved).  A ball of diameter D gets the volume fraction of the slab
+// |z| < b/2 through its centre, f = (b / 2D)(3 - b^2/D^2) for b < D, else 1.  Bed forces on the slice
+// body are used as they are; to quote a 3D force, impulse or energy divide by f.
 #include "coupling/bed.hpp"
 #include "granular/model.hpp"
 #include "mole/three_mass.hpp"
@@ -27,8 +31,17 @@
 
 namespace molesim::coupling {
 
+// b_i = m / (rho_s pi r^2): the thickness of a slab of grain density rho_s (kg/m^3) that holds the
+// mass m (kg) of a disc of radius r (m) over the disc's area.
+double disc_slice_thickness(double mass, double radius, double grain_density);
+// f = 4 b / (pi D): a cylinder (the mole, a polygon penetrator of base width D) cut to the slice b.
+double cylinder_fraction(double b, double diameter);
+// The volume fraction of a ball of diameter D inside the slab of thickness b through its centre:
+// (pi (b R^2 - b^3/12)) / (4/3 pi R^3) = (b / 2D)(3 - b^2/D^2), R = D/2; 1 for b >= D.
+double sphere_fraction(double b, double diameter);
+
 struct SliceMapping {
-  double slice_thickness = 1.5e-3;  // m, b
+  double slice_thickness = 7.39e-3;  // m, b (the paper's discs and quartz: scenarios::slice_thickness)
   double mole_diameter = 0.027;     // m, D
   double fraction() const;          // f = 4 b / (pi D)
 };

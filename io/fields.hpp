@@ -14,9 +14,9 @@
 #include "mole/three_mass.hpp"
 
 // The one remaining guard against a member added to a struct but not to its list below.
-static_assert(sizeof(molesim::io::ImpactResult) == 376 && sizeof(molesim::io::Snapshot) == 224,
+static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 224,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 528 && sizeof(molesim::io::StrokeRecord) == 152,
+static_assert(sizeof(molesim::io::HammerResult) == 536 && sizeof(molesim::io::StrokeRecord) == 168,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 248 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
@@ -84,6 +84,15 @@ void fields(A& a, ImpactResult& r) {
   a("angle_deg", r.angle_deg);
   a("tip_length", r.tip_length);
   a("surface_y", r.surface_y);
+  a("touch_y", r.touch_y);
+  a("release_gap", r.release_gap);
+  a("slice_thickness", r.slice_thickness);
+  a("slice_fraction", r.slice_fraction);
+  a("mass", r.mass);
+  a("peak_force", r.peak_force);
+  a("impulse", r.impulse);
+  a("initial_kinetic_energy", r.initial_kinetic_energy);
+  a("final_kinetic_energy", r.final_kinetic_energy);
   a("t", r.t);
   a("depth", r.depth);
   a("velocity", r.velocity);
@@ -113,6 +122,7 @@ void fields(A& a, HammerResult& r) {
   a("initial_depth", r.initial_depth);
   a("final_depth", r.final_depth);
   a("mean_progress", r.mean_progress);
+  a("slice_thickness", r.slice_thickness);
   a("slice_fraction", r.slice_fraction);
   a("particles", r.particles);
   a("steps", r.steps);
@@ -141,6 +151,8 @@ void fields(A& a, HammerResult& r) {
     e("closure_J", s.closure_J);
     e("max_overlap_fraction", s.max_overlap_fraction);
     e("work_tether_drag", s.work_tether_drag);
+    e("peak_tip_force", s.peak_tip_force);
+    e("peak_recoil_force", s.peak_recoil_force);
   });
   for (const auto& [name, v] : std::initializer_list<std::pair<const char*, std::vector<double>*>>{
            {"t", &r.t}, {"z_h", &r.z_h}, {"z_c", &r.z_c}, {"z_s", &r.z_s}, {"v_h", &r.v_h}, {"v_c", &r.v_c},

@@ -21,7 +21,15 @@ struct ImpactResult {
   std::string name;          // tip name ("cone60", "ogive", "disc")
   double angle_deg = 0.0;    // NaN when not a cone
   double tip_length = 0.0;   // m (0 for discs)
-  double surface_y = 0.0;    // m, local free surface at the impact point
+  double surface_y = 0.0;    // m, local free surface at the impact point (the depth zero)
+  double touch_y = 0.0;      // m, height of the lowest point when the body first touches a grain (place_body)
+  double release_gap = 0.0;  // m, height of the lowest point at release above touch_y (the fall before the touch)
+  double slice_thickness = 0.0;  // m, b of the one 2D-slice mapping
+  double slice_fraction = 1.0;   // f of the penetrator: 3D force, impulse or energy = slice value / f
+  double mass = 0.0;             // kg, the slice body's mass
+  double peak_force = 0.0;       // N (slice), largest step-averaged upward grain force on the penetrator
+  double impulse = 0.0;          // N s (slice), time integral of the upward grain force over the run
+  double initial_kinetic_energy = 0.0, final_kinetic_energy = 0.0;  // J (slice)
   // samples: t (s), depth of the reference point below the free surface (m, + down),
   // velocity (m/s, + down), force = upward grain force on the penetrator (N), tip_depth (m)
   std::vector<double> t, depth, velocity, force, tip_depth;
@@ -56,13 +64,16 @@ struct StrokeRecord {
   double closure_J = 0.0;                     // E_rel - sum (J, slice)
   double max_overlap_fraction = 0.0;          // largest grain overlap / radius near the casing at the end
   double work_tether_drag = 0.0;              // J (slice), work of the tether_drag effect on the casing (<= 0)
+  double peak_tip_force = 0.0;     // N (slice), largest step-averaged grain force resisting the casing (-z, backwards)
+  double peak_recoil_force = 0.0;  // N (slice), largest backward push of the suppressor's brake spring + damper on the casing
 };
 
 struct HammerResult {
   std::string name;
   double angle_deg = 0.0;  // NaN for the ogive
   double initial_depth = 0.0, final_depth = 0.0, mean_progress = 0.0;
-  double slice_fraction = 0.0;
+  double slice_thickness = 0.0;  // m, b of the one 2D-slice mapping
+  double slice_fraction = 0.0;   // f = 4 b / (pi D): 3D force or energy = slice value / f
   bool settled = false;      // the bed was relaxed again under equilibrium-changing effects
   double settle_time = 0.0;  // s simulated of that relaxation
   std::size_t particles = 0;

@@ -20,6 +20,15 @@ void write_impact(H5::Group& g, const ImpactResult& r) {
   h5::attr(g, "stop_time_s", r.stop_time);
   h5::attr(g, "tip_length_m", r.tip_length);
   h5::attr(g, "surface_y_m", r.surface_y);
+  h5::attr(g, "first_touch_depth_m", r.surface_y - r.touch_y);
+  h5::attr(g, "release_gap_m", r.release_gap);
+  h5::attr(g, "slice_thickness_m", r.slice_thickness);
+  h5::attr(g, "slice_fraction", r.slice_fraction);
+  h5::attr(g, "slice_mass_kg", r.mass);
+  h5::attr(g, "peak_force_N", r.peak_force);
+  h5::attr(g, "impulse_Ns", r.impulse);
+  h5::attr(g, "final_kinetic_energy_J", r.final_kinetic_energy);
+  h5::attr(g, "mapping_units", "peak_force_N, impulse_Ns, final_kinetic_energy_J, the force series: slice values (divide by slice_fraction for 3D)");
   h5::attr(g, "bottom", r.bottom);
   if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
   if (!r.probe_depth.empty()) {
@@ -63,6 +72,7 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::attr(g, "initial_depth_m", r.initial_depth);
   h5::attr(g, "final_depth_m", r.final_depth);
   h5::attr(g, "mean_progress_per_stroke_m", r.mean_progress);
+  h5::attr(g, "slice_thickness_m", r.slice_thickness);
   h5::attr(g, "slice_fraction", r.slice_fraction);
   if (!r.incomplete.empty()) h5::attr(g, "incomplete", r.incomplete);
   auto col = [&](auto get) {
@@ -79,6 +89,9 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::write(sg, "energy_closure", col([](const StrokeRecord& s) { return s.closure; }));
   h5::write(sg, "duration_s", col([](const StrokeRecord& s) { return s.duration; }));
   h5::write(sg, "max_overlap_fraction", col([](const StrokeRecord& s) { return s.max_overlap_fraction; }));
+  h5::attr(sg, "units", "forces N in the 2D slice (divide by the group's slice_fraction for the whole mole)");
+  h5::write(sg, "peak_tip_force_N", col([](const StrokeRecord& s) { return s.peak_tip_force; }));
+  h5::write(sg, "peak_recoil_force_N", col([](const StrokeRecord& s) { return s.peak_recoil_force; }));
   H5::Group lg = h5::group(g, "ledger");
   h5::attr(lg, "units", "J in the 2D slice (divide by slice_fraction for the whole mole)");
   h5::write(lg, "released", col([](const StrokeRecord& s) { return s.released; }));

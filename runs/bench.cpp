@@ -31,6 +31,7 @@ Scenario bench_scenario(long particles, const std::string& integ, int nthreads, 
   sc.set("penetrator.shape=disc");
   sc.set("penetrator.radius=0.0223");
   sc.set("penetrator.mass=0.0322");
+  sc.set("penetrator.mass_mode=slice");  // the peer benchmark's 2D disc: its own mass, no 3D mapping
   sc.set("penetrator.k_factor=1");
   for (const auto& a : sets) sc.set(a);
   return sc;

@@ -67,6 +67,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   }
   const granular::BedModel model = bed_model(sc);
   coupling::SliceMapping map{hs.slice_thickness, hs.diameter};
+  res.slice_thickness = map.slice_thickness;
   res.slice_fraction = map.fraction();
   const mole::MoleParams p3 = mole_params(sc);
   const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
@@ -211,6 +212,11 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       ++k;
       ++step_count;
       rec.recoil = std::max(rec.recoil, z0 - ms.z_c);
+      rec.peak_tip_force = std::max(rec.peak_tip_force, -f);  // the grains resisting the casing (-z)
+      {  // the suppressor's brake spring + damper pushing the casing backwards (-F_b on the casing)
+        const double fb = -ps.k_brake * ((ms.z_s - ms.z_c) - geom.brake_rest) - ps.c_brake * (ms.v_s - ms.v_c);
+        rec.peak_recoil_force = std::max(rec.peak_recoil_force, fb);
+      }
       rec.v_peak = std::max(rec.v_peak, ms.v_c);
       if (k % sample_every == 0) {
         res.t.push_back(s.t);

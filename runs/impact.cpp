@@ -57,9 +57,18 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     res.settle_time = rep.time;
   }
   const std::size_t b = place_body(bed, model, body, is.x_frac, is.gap,
-                                   is.speed, &res.surface_y, is.gap_from_surface);
+                                   is.speed, &res.surface_y, is.gap_from_surface, &res.touch_y);
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
   const double low_off = lowest_point_offset(body);
+  res.release_gap = bed.body(b)[granular::BY] - low_off - res.touch_y;
+  res.slice_thickness = is.slice_thickness;
+  res.slice_fraction = is.slice_fraction;
+  res.mass = body.mass;
+  auto kinetic = [&](const double* q) {
+    return 0.5 * body.mass * (q[granular::BVX] * q[granular::BVX] + q[granular::BVY] * q[granular::BVY]) +
+           0.5 * body.inertia * q[granular::BW] * q[granular::BW];
+  };
+  res.initial_kinetic_energy = kinetic(bed.body(b));
   granular::Simulation sim(model, {body}, bed, is.integrator, is.dt, threads(sc));
   const coupling::NativeBed view(sim);  // snapshots through the bed interface (coupling/bed.hpp)
   if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
@@ -139,6 +148,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     }
     ++k;
     const double* bq = s.body(b);
+    res.peak_force = std::max(res.peak_force, sim.body_mean_force(b).y);
     if (k % sample_every == 0) record();
     if (bq[granular::BY] - low_off < model.bottom.y) {  // fell through the whole bed: nothing stops it
       res.passed_through = true;
@@ -173,6 +183,8 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     res.final_depth = sum / cnt;
   }
   res.max_depth = *std::max_element(res.depth.begin(), res.depth.end());
+  res.impulse = s.body(b)[granular::BIY];  // the body's accumulator starts at 0 when it is placed
+  res.final_kinetic_energy = kinetic(s.body(b));
   res.steps = sim.steps();
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (ck) ck->save_result([&](Archive& a) { archive(a, res); });

@@ -161,6 +161,11 @@ std::size_t index_of(const std::string& key) {
 }
 
 void unknown(const std::string& key, const std::string& where) {
+  // keys that were removed: say what replaced them
+  if (key == "mole.slice_thickness")
+    throw InputError(where + ": mole.slice_thickness was removed: the slice thickness b of the bed, the mole and every "
+                     "projectile is derived from the disc masses, b = m/(rho_s pi r^2); allowed: set material.grain_density "
+                     "(kg/m^3, default 2650) instead");
   throw InputError(where + ": unknown key '" + clip(key) + "' (did you mean '" + closest_key(key.substr(0, 200)) + "'?)");
 }
 

@@ -16,6 +16,24 @@ double mean_disc_mass(const Scenario& sc) {
   return (1.0 - f) * sc.f("bed.small_mass") + f * sc.f("bed.large_mass");
 }
 
+SliceThickness slice_thickness(const Scenario& sc) {
+  const double rho = sc.f("material.grain_density"), f = sc.f("bed.large_fraction");
+  const double ms = sc.f("bed.small_mass"), ml = sc.f("bed.large_mass");
+  SliceThickness t;
+  t.small = coupling::disc_slice_thickness(ms, sc.f("bed.small_radius"), rho);
+  t.large = coupling::disc_slice_thickness(ml, sc.f("bed.large_radius"), rho);
+  const double ws = (1.0 - f) * ms, wl = f * ml;  // each species' share of the bed's mass
+  t.b = (ws * t.small + wl * t.large) / (ws + wl);
+  return t;
+}
+
+double penetrator_fraction(const Scenario& sc) {
+  if (sc.s("penetrator.mass_mode") == "slice") return 1.0;
+  const double b = slice_thickness(sc).b;
+  if (sc.s("penetrator.shape") == "disc") return coupling::sphere_fraction(b, 2.0 * sc.f("penetrator.radius"));
+  return coupling::cylinder_fraction(b, sc.f("penetrator.base_width"));
+}
+
 granular::BedModel bed_model(const Scenario& sc, bool with_effects) {
   granular::BedModel m;
   m.width = sc.f("bed.width");
@@ -124,10 +142,13 @@ granular::Body casing_body(const Scenario& sc, const coupling::CasingGeometry& g
 granular::Body penetrator_shape(const Scenario& sc) {
   const double mu = sc.f("penetrator.mu");
   const auto motion = sc.s("penetrator.motion") == "free" ? granular::BodyMotion::Free : granular::BodyMotion::Vertical;
-  const bool by_density = sc.s("penetrator.mass_mode") == "density";
+  const std::string& mode = sc.s("penetrator.mass_mode");
+  // fixed: penetrator.mass is the 3D mass, the slice gets f of it; slice: it is the slice's mass as is;
+  // density: areal density x 2D area is the slice's mass (the areal density is rho_p b)
+  const double slice_mass = mode == "slice" ? sc.f("penetrator.mass") : sc.f("penetrator.mass") * penetrator_fraction(sc);
   if (sc.s("penetrator.shape") == "disc") {
     const double R = sc.f("penetrator.radius");
-    const double mass = by_density ? sc.f("penetrator.areal_density") * std::numbers::pi * R * R : sc.f("penetrator.mass");
+    const double mass = mode == "density" ? sc.f("penetrator.areal_density") * std::numbers::pi * R * R : slice_mass;
     return coupling::make_disc_body(R, mass, mu, sc.f("penetrator.k_factor"), motion);
   }
   const mole::TipSpec t = tip_spec(sc);
@@ -136,9 +157,9 @@ granular::Body penetrator_shape(const Scenario& sc) {
   } catch (const std::invalid_argument& e) {
     throw InputError(std::string("penetrator: ") + e.what());
   }
-  granular::Body b = coupling::make_tip_body(t, sc.f("penetrator.base_height"), sc.f("penetrator.mass"),
+  granular::Body b = coupling::make_tip_body(t, sc.f("penetrator.base_height"), slice_mass,
                                              mu, sc.f("penetrator.k_factor"), motion);
-  if (by_density) {
+  if (mode == "density") {
     const double m0 = b.mass;
     b.mass = sc.f("penetrator.areal_density") * granular::polygon_area(b.vertices);
     b.inertia *= b.mass / m0;
@@ -169,6 +190,8 @@ ImpactSpec impact_spec(const Scenario& sc) {
   s.gap = sc.f("penetrator.gap");
   s.speed = sc.f("penetrator.speed");
   s.gap_from_surface = sc.s("penetrator.gap_from") == "surface";
+  s.slice_thickness = slice_thickness(sc).b;
+  s.slice_fraction = penetrator_fraction(sc);
   s.disc = sc.s("penetrator.shape") == "disc";
   s.probes = sc.i("tips.probes");
   s.probe_spacing = sc.f("tips.probe_spacing");
@@ -178,7 +201,7 @@ ImpactSpec impact_spec(const Scenario& sc) {
 
 HammerSpec hammer_spec(const Scenario& sc) {
   HammerSpec s;
-  s.slice_thickness = sc.f("mole.slice_thickness");
+  s.slice_thickness = slice_thickness(sc).b;  // the bed's b (one slice for the bed and the mole)
   s.diameter = sc.f("mole.diameter");
   s.length = sc.f("mole.length");
   s.hull_mu = sc.f("mole.hull_mu");

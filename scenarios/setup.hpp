@@ -17,6 +17,18 @@ namespace molesim::scenarios {
 // with_effects = false: the model of the cached bed (no candidate effect but rotation).
 granular::BedModel bed_model(const Scenario& sc, bool with_effects = true);
 double mean_disc_mass(const Scenario& sc);  // kg, number-weighted over the two species
+// The one slice thickness of the bed, the mole and every projectile (coupling/mole_coupler.hpp,
+// docs/physics.md "One slice"): b_i = m_i / (rho_s pi r_i^2) for the two species (bed.small_*,
+// bed.large_*, rho_s = material.grain_density) and b their mean weighted by each species' share of the
+// bed's mass (number fraction x disc mass).  m.
+struct SliceThickness {
+  double small = 0.0, large = 0.0, b = 0.0;
+};
+SliceThickness slice_thickness(const Scenario& sc);
+// The slice fraction f of the [penetrator] (3D value = slice value / f): a disc stands for a ball of
+// diameter 2 R (coupling::sphere_fraction), a tip for a cylinder of its base width
+// (coupling::cylinder_fraction); 1 with penetrator.mass_mode = "slice" (a 2D experiment: no 3D body).
+double penetrator_fraction(const Scenario& sc);
 granular::DepositionParams deposition_params(const Scenario& sc);
 granular::Integrator integrator(const Scenario& sc);
 mole::TipSpec tip_spec(const Scenario& sc);  // of [penetrator]
@@ -47,6 +59,7 @@ struct ImpactSpec {
   long snapshots = 0;                                         // run.snapshots
   granular::Integrator integrator = granular::Integrator::RK4;  // run.integrator
   double x_frac = 0.5, gap = 0.0, speed = 0.0;                // penetrator.x (of the width), .gap (m), .speed (m/s)
+  double slice_thickness = 0.0, slice_fraction = 1.0;         // b (m) and the penetrator's f (slice_thickness(), penetrator_fraction())
   bool gap_from_surface = false;                              // penetrator.gap_from = "surface"
   bool disc = false;                                          // penetrator.shape = "disc"
   long probes = 0;                                            // tips.probes (the Fig. 7 probes, when asked for)
@@ -59,7 +72,7 @@ ImpactSpec impact_spec(const Scenario& sc);
 // schedule and rest criteria), read from the keys once (runs/hammer.cpp reads no key).  The 3D
 // mechanism is mole_params(); the tip is mole_tip().
 struct HammerSpec {
-  double slice_thickness = 0.0, diameter = 0.0, length = 0.0;  // mole.slice_thickness, .diameter, .length (m)
+  double slice_thickness = 0.0, diameter = 0.0, length = 0.0;  // b (slice_thickness()), mole.diameter, .length (m)
   double hull_mu = 0.0, tip_mu = 0.0, k_factor = 0.0;         // mole.hull_mu, mole.tip_mu, penetrator.k_factor
   double initial_depth = 0.0, clearance = 0.0;                 // mole.initial_depth, mole.clearance (m)
   double settle_time = 0.0;                                    // mole.settle_time (s)

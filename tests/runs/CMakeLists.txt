@@ -4,3 +4,4 @@ molesim_test(test_coupled SOURCES test_coupled.cpp LINK molesim_runs LABEL coupl
 molesim_test(test_effects_coupled SOURCES test_effects_coupled.cpp LINK molesim_runs LABEL coupled)
 molesim_test(test_placement SOURCES test_placement.cpp LINK molesim_runs LABEL runs)
 molesim_test(test_tip_trend SOURCES test_tip_trend.cpp LINK molesim_runs LABEL runs)
+molesim_test(test_mapping SOURCES test_mapping.cpp LINK molesim_runs LABEL runs)

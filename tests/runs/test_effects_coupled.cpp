@@ -106,7 +106,7 @@ TEST_CASE("tether drag and hull friction effects in a hammering run: booked work
   // 8 N: about the whole mole's weight (3D), so the drag is felt against the recoil-free forward motion
   const Scenario sd = scenario({"effects.tether_drag.enabled=true", "effects.tether_drag.force=8"});
   const HammerResult drag = hammer(sd, "tether drag 8 N");
-  const double f = coupling::SliceMapping{sd.f("mole.slice_thickness"), sd.f("mole.diameter")}.fraction();
+  const double f = coupling::SliceMapping{scenarios::slice_thickness(sd).b, sd.f("mole.diameter")}.fraction();
   const double F = 8.0 * f, vreg = sd.f("effects.tether_drag.v_reg");
   for (const auto& s : drag.strokes) {
     INFO("stroke " << s.index);

@@ -43,6 +43,7 @@ k = 1.5e3
 
 [penetrator]
 mass = 0.02
+mass_mode = "slice"     # 20 g in the slice (a 60 deg tip_study.toml tip), no 3D mapping
 speed = 3.6
 
 [tips]
@@ -110,6 +111,7 @@ relax_max_time = 0.5
 cache = false
 [penetrator]
 mass = 0.02
+mass_mode = "slice"     # 20 g in the slice (a 60 deg tip_study.toml tip), no 3D mapping
 speed = 3.6
 [tips]
 angles_deg = [90, 45]

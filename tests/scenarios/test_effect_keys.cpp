@@ -23,9 +23,11 @@ TEST_CASE("tether drag effect: a penetrator in free space decelerates at F/m and
   Scenario sc = Scenario::defaults();
   sc.set("penetrator.shape=\"disc\"");
   sc.set("penetrator.mass=0.1");
+  sc.set("penetrator.mass_mode=slice");  // the body's own mass, 0.1 kg (no 3D mapping)
   sc.set("effects.tether_drag.enabled=true");
   Body b = molesim::scenarios::penetrator_body(sc);
   REQUIRE(b.drag_force == 0.5);
+  REQUIRE(b.mass == 0.1);
   b.gravity = false;
   BedState s = make_state({{kSmall, 0.01, 0.0005, 0.0, 0.0}});  // one disc far away, at rest on the wall
   const std::size_t k = s.add_body();
