@@ -78,7 +78,8 @@ TEST_CASE("reflecting bottom effect: the rebound equals the standard wall's, not
   double t1 = 0.0, t4 = 0.0;
   rebound({"material.eta_n=0", "effects.reflecting_bottom.enabled=true"}, &t1);
   rebound({"material.eta_n=0", "effects.reflecting_bottom.enabled=true", "effects.reflecting_bottom.k_factor=4"}, &t4);
-  CHECK(t1 == Approx(std::numbers::pi * std::sqrt(kSmall.mass / 1.5e3)).epsilon(0.01));
+  const double k = molesim::scenarios::bed_model(Scenario::defaults()).grain.k;  // the sand's k
+  CHECK(t1 == Approx(std::numbers::pi * std::sqrt(kSmall.mass / k)).epsilon(0.01));
   CHECK(t4 == Approx(0.5 * t1).epsilon(0.01));
 }
 
@@ -88,6 +89,9 @@ TEST_CASE("hull friction effect: a body sliding over a grain feels mu_hull F_n",
   auto ratio = [](const std::vector<std::string>& sets) {
     Scenario sc = Scenario::defaults();
     sc.set("penetrator.shape=\"disc\"");
+    // the paper's eta_t: at this slip speed its viscous branch is above the cap (the sand's fitted
+    // 1.06e3 would put the contact in the viscous branch, F_t/F_n = 0.20)
+    sc.set("material.eta_t=8e3");
     for (const auto& a : sets) sc.set(a);
     BedModel m = molesim::scenarios::bed_model(sc);
     m.bottom.kind = BottomKind::Standard;
