@@ -7,10 +7,12 @@ ensemble mean of the final depth against the lab's 22 +- 1 mm.
 
 Beds: one relaxed bed per (seed, k), built (or taken from the cache) by `molesim export-bed` with the
 scenario's own relaxation and written to a CSV, then read by every impact of that (seed, k) with
-bed.file.  The relaxed bed is an equilibrium of the normal springs alone (the tangential law of Eq. 4
-has no force at zero slip, and the dashpots none at rest), so it depends on k and not on eta_n or
-eta_t: the impacts that vary eta_n or eta_t start from the same packings, and the ensemble spread over
-the seeds is the packing's.  A different k is a different bed (its overlaps scale with 1/k).
+bed.file, so the impacts that vary eta_n or eta_t start from the same packings and the ensemble spread
+over the seeds is the packing's.  The beds are relaxed with the scenario's eta_t and eta_n (not the
+point's): a fit of the impact's law on a sand prepared one way.  CAVEAT (docs/calibration.md): a bed
+relaxed with another eta_t is another packing (eta_t = 1.06e3 packs the drop bed 0.6-1.0 mm denser than
+8e3, and the ball then stops ~2.5 mm shallower), so this fit is NOT that of a run whose bed is relaxed
+with the fitted law.  A different k is a different bed (its overlaps scale with 1/k).
 
 Output: DIR/fit.json (every point; per parameter set the mean, standard deviation and standard error of
 the final depth over the seeds; the linear fit of the mean depth against eta_t, where several eta_t
