@@ -71,6 +71,7 @@ RelaxReport relax(BedModel model, BedState& s, const RelaxParams& p) {
   // keeps long-wavelength modes that the pairwise dashpots hardly damp (a 2,000-disc bed: 2.3 s vs
   // 0.6 s simulated to the energy criterion; the 28,000-disc bed had not reached it after 3 s).
   model.grain.tangential = TangentialLaw::Viscous;
+  if (p.eta_t > 0.0) model.grain.eta_t = p.eta_t;  // the preparation's own eta_t (bed.relax_eta_t)
   Simulation sim(model, {}, s, p.integrator, p.dt, p.threads);
   double mm = 0.0, mr = 0.0;
   for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }

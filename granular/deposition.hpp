@@ -33,6 +33,7 @@ struct RelaxParams {
   double check_every = 1e-3;   // s, ...checked at this interval
   double min_time = 0.05;      // s, never stop before
   double max_time = 3.0;       // s, give up (reported as not converged)
+  double eta_t = 0.0;          // 1/s, Eq. 4's eta_t during the relaxation (<= 0: the model's own)
   int threads = 1;
   Integrator integrator = Integrator::Verlet;
 };

@@ -67,6 +67,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   }
   const granular::BedModel model = bed_model(sc);
   coupling::SliceMapping map{hs.slice_thickness, hs.diameter};
+  res.slice_thickness = map.slice_thickness;
   res.slice_fraction = map.fraction();
   const mole::MoleParams p3 = mole_params(sc);
   const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
@@ -85,7 +86,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // then let the grains settle against the fixed casing.
   bed.clear_bodies();
   const double x0 = 0.5 * model.width;
-  const double surface = granular::free_surface_near(bed, model.width, x0, 0.03);
+  const double surface = granular::free_surface_near(bed, model.width, x0, kSurfaceHalfWidth);
   const double L = mole::tip_length(tip);
   const double y_base = surface - hs.initial_depth + L;
   if (2.0 * (0.5 * tip.base_width + 2e-3) >= model.width)
@@ -211,6 +212,11 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       ++k;
       ++step_count;
       rec.recoil = std::max(rec.recoil, z0 - ms.z_c);
+      rec.peak_tip_force = std::max(rec.peak_tip_force, -f);  // the grains resisting the casing (-z)
+      {  // the suppressor's brake spring + damper pushing the casing backwards (-F_b on the casing)
+        const double fb = -ps.k_brake * ((ms.z_s - ms.z_c) - geom.brake_rest) - ps.c_brake * (ms.v_s - ms.v_c);
+        rec.peak_recoil_force = std::max(rec.peak_recoil_force, fb);
+      }
       rec.v_peak = std::max(rec.v_peak, ms.v_c);
       if (k % sample_every == 0) {
         res.t.push_back(s.t);
