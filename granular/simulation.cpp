@@ -52,8 +52,9 @@ Simulation::Simulation(BedModel model, std::vector<Body> bodies, BedState& state
 }
 
 Simulation::~Simulation() {
-  // hand the springs on with the state (relaxation -> bed cache -> the next run); a failure here can only
-  // be an allocation failure, and losing the springs then is better than terminating
+  // hand the springs on with the state (a settle under effects -> the run; a caller's next Simulation on
+  // the same state); a failure here can only be an allocation failure, and losing the springs then is
+  // better than terminating
   try {
     store_springs();
   } catch (...) {
@@ -117,10 +118,10 @@ void Simulation::rebuild() {
       springs_pending_ = false;
     } else {  // carried by id from the old list: old index of the disc now at i
       const std::size_t ids = std::max(id_count(s_), carry_ids_.size());
-      std::vector<std::uint32_t> old_of(ids + 1, UINT32_MAX);
-      for (std::size_t o = 0; o < carry_ids_.size(); ++o) old_of[carry_ids_[o]] = static_cast<std::uint32_t>(o);
+      carry_old_of_.assign(ids + 1, UINT32_MAX);  // kept between rebuilds: no allocation once sized
+      for (std::size_t o = 0; o < carry_ids_.size(); ++o) carry_old_of_[carry_ids_[o]] = static_cast<std::uint32_t>(o);
       carry_of_.resize(s_.n);
-      for (std::size_t i = 0; i < s_.n; ++i) carry_of_[i] = old_of[s_.id[i]];
+      for (std::size_t i = 0; i < s_.n; ++i) carry_of_[i] = carry_old_of_[s_.id[i]];
       carry_pair_springs(carry_, carry_of_, nl_, work_.pair_xi, work_.threads);
     }
     size_springs(s_, nl_, bodies_.size(), work_);

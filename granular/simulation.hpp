@@ -109,7 +109,7 @@ class Simulation {
   bool primed_ = false;
   bool springs_pending_ = false;  // Spring law: read BedState::spring_* at the next build
   SpringTable carry_;             // Spring law: the old list's springs during a rebuild (scratch)
-  std::vector<std::uint32_t> carry_ids_, carry_of_;  // ids in the old order; old index of each new disc
+  std::vector<std::uint32_t> carry_ids_, carry_of_, carry_old_of_;  // ids in the old order; old index of each new disc; of each id
   long steps_ = 0;
   int health_every_ = 10;
   HealthLimits health_;
