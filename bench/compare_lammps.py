@@ -78,6 +78,17 @@ def data_header(path):
     return atoms, types
 
 
+# the lines every generated LAMMPS input starts with: SI units, 2D discs as spheres, periodic x, a
+# floor in y, one slab of sub-domains along y (the bed is wide and shallow)
+HEADER = """units           si
+dimension       2
+atom_style      sphere
+atom_modify     map array
+boundary        p m p
+processors      * 1 1
+"""
+
+
 def law_args(sc, law):
     """(pair_style/wall style suffix, coefficient string, extra setup lines) for --law hooke|spring."""
     mat = sc["material"]
@@ -136,13 +147,7 @@ def cmd_input(a):
 variable        dt index {run['dt']!r}
 variable        steps index {a.steps}
 variable        every index 10
-units           si
-dimension       2
-atom_style      sphere
-atom_modify     map array
-boundary        p m p
-processors      * 1 1
-{extra}read_data       {a.data}
+{HEADER}{extra}read_data       {a.data}
 neighbor        {bed['skin']!r} multi
 comm_modify     mode multi vel yes
 neigh_modify    delay 0 every 1 check yes collection/type 2 1*{types - 1} {types}
@@ -193,13 +198,7 @@ def cmd_settle(a):
 # large discs at random (number fraction {bed['large_fraction']!r}, seed {a.seed}), jittered by +-{jitter:.3g} m,
 # dropped under gravity with the comparison's law and wall; done when KE per disc < {ke_stop:.3g} J
 # (bed.relax_tolerance * mean(m) g mean(r)) or after {a.max_time} s; then write_data ${{out}} (-var out FILE)
-units           si
-dimension       2
-atom_style      sphere
-atom_modify     map array
-boundary        p m p
-processors      * 1 1
-{extra}region          box block 0 {W!r} 0 {top + 2 * spacing!r} {-rmax!r} {rmax!r} units box
+{HEADER}{extra}region          box block 0 {W!r} 0 {top + 2 * spacing!r} {-rmax!r} {rmax!r} units box
 create_box      2 box
 lattice         sq {spacing!r}
 region          sites block 0 {W - 0.5 * spacing!r} {0.5 * spacing!r} {(nrow + 0.5) * spacing!r} {-rmax!r} {rmax!r} units box
