@@ -107,6 +107,12 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     // (the loop body is ~90 instructions): 27.5 -> 36 M particle-steps/s on one thread.
     constexpr std::uint32_t kBlock = 64;
     alignas(64) double gdx[kBlock], gdy[kBlock], gd[kBlock], ginv[kBlock];
+    // Spring law, projected frame: the factor by which each entry's spring shrinks as the line of
+    // centres turns, from a pass of its own; 1 in the (default) rotating frame.  A select between
+    // projection_factor() and 1 inside pass 2 would be if-converted into a sqrt and a division on every
+    // entry, or, without -fno-trapping-math, keep pass 2 from vectorising at all.
+    [[maybe_unused]] alignas(64) double gturn[kBlock], gmr[kBlock], gtouch[kBlock];
+    if constexpr (Sp && !Fx) std::fill(gturn, gturn + kBlock, 1.0);
     for (std::uint32_t kb = k0; kb < k1; kb += kBlock) {
       const std::uint32_t ke = std::min(kb + kBlock, k1);
       for (std::uint32_t k = kb; k < ke; ++k) {
@@ -120,6 +126,14 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         ginv[k - kb] = 1.0 / d;
       }
       if constexpr (!Fx) {
+        if constexpr (Sp) {
+          if (proj) {
+            for (std::uint32_t k = kb; k < ke; ++k) {
+              const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
+              gturn[m] = projection_factor(gdx[m], gdy[m], gd[m], -(vx[i] - vx[j]) * dts, -(vy[i] - vy[j]) * dts);
+            }
+          }
+        }
         // Pass 2 (plain law): the force of every entry of the block, branch-free, so it vectorises too.
         for (std::uint32_t k = kb; k < ke; ++k) {
           const std::uint32_t i = ni[k], j = nj[k], m = k - kb;
@@ -136,19 +150,35 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           if (Rot) vt += om[i] * ri + om[j] * rj;
           const double mr = 1.0 / (im[i] + im[j]);
           const double fn = touch * normal_force(c, c.k, mr, delta, vn);
-          double ft;  // on i along t
           if constexpr (Sp) {
-            double xo;
-            // r = x_j - x_i; over the step it changed by (v_j - v_i) dt = -dv dt
-            const double turn = proj ? projection_factor(dx, dy, gd[m], -dvx * dts, -dvy * dts) : 1.0;
-            ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, mr, fn, vt, touch * (turn * pxi[k] + vt * dts), xo, tcap);
-            pxi[k] = touch * xo;  // not touching: fn = 0, so ft = 0 and the spring is reset
+            // the spring's part goes to pass 2b: keep what it needs in the block's arrays
+            gdx[m] = nx;
+            gdy[m] = ny;
+            gd[m] = fn;
+            ginv[m] = vt;
+            gmr[m] = mr;
+            gtouch[m] = touch;
           } else {
-            ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());
+            const double ft = tangential_force(c.mu, c.eta_t, mr, fn, vt, c.tensile_cap());  // on i along t
+            gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
+            gdy[m] = -fn * ny + ft * nx;
+            gd[m] = ft;
           }
-          gdx[m] = -fn * nx - ft * ny;  // the block's geometry is no longer needed: its arrays take the force
-          gdy[m] = -fn * ny + ft * nx;
-          gd[m] = ft;
+        }
+        if constexpr (Sp) {
+          // Pass 2b (Spring law): the capped spring update on contiguous arrays only (no gathers), so that
+          // it vectorises; in pass 2 it kept GCC from vectorising the whole pass (2.2x the viscous cost)
+          for (std::uint32_t k = kb; k < ke; ++k) {
+            const std::uint32_t m = k - kb;
+            const double nx = gdx[m], ny = gdy[m], fn = gd[m], vt = ginv[m], touch = gtouch[m];
+            double xo;
+            // r = x_j - x_i; over the step it changed by (v_j - v_i) dt = -dv dt (gturn: the projected frame)
+            const double ft = tangential_spring(c.mu, c.eta_t, kt, inv_kt, gmr[m], fn, vt, touch * (gturn[m] * pxi[k] + vt * dts), xo, tcap);
+            pxi[k] = touch * xo;  // not touching: fn = 0, so ft = 0 and the spring is reset
+            gdx[m] = -fn * nx - ft * ny;
+            gdy[m] = -fn * ny + ft * nx;
+            gd[m] = ft;
+          }
         }
         // Pass 3: accumulate (the scatter, the only part that cannot run in vector lanes)
         for (std::uint32_t k = kb; k < ke; ++k) {
