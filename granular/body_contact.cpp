@@ -7,7 +7,27 @@
 
 namespace molesim::granular {
 
+void body_edges(const Body& b, std::vector<EdgeGeom>& out) {
+  const auto& v = b.vertices;
+  const std::size_t m = v.size();
+  out.resize(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    const Vec2& a = v[e];
+    const Vec2& q = v[(e + 1) % m];
+    const double ex = q.x - a.x, ey = q.y - a.y;
+    const double len2 = ex * ex + ey * ey;
+    out[e] = {a.x, a.y, ex, ey, len2, std::sqrt(len2)};
+  }
+}
+
 SurfaceContact disc_vs_body(const Body& b, double px, double py, double r) {
+  if (b.vertices.empty()) return disc_vs_body(b, {}, px, py, r);
+  std::vector<EdgeGeom> edges;
+  body_edges(b, edges);
+  return disc_vs_body(b, edges, px, py, r);
+}
+
+SurfaceContact disc_vs_body(const Body& b, const std::vector<EdgeGeom>& edges, double px, double py, double r) {
   SurfaceContact c;
   if (b.vertices.empty()) {  // circle
     const double d = std::sqrt(px * px + py * py);
@@ -29,12 +49,11 @@ SurfaceContact disc_vs_body(const Body& b, double px, double py, double r) {
   int best_edge = -1, deep_edge = -1;
   double bx = 0, by = 0;
   for (std::size_t e = 0; e < m; ++e) {
-    const Vec2& a = v[e];
-    const Vec2& q = v[(e + 1) % m];
-    const double ex = q.x - a.x, ey = q.y - a.y;
-    const double len2 = ex * ex + ey * ey;
+    const EdgeGeom& g = edges[e];
+    const double ex = g.ex, ey = g.ey, len2 = g.len2;
+    const Vec2 a{g.ax, g.ay};
     // outward normal of a CCW polygon edge: (ey, -ex)/len
-    const double len = std::sqrt(len2);
+    const double len = g.len;
     const double sd = ((px - a.x) * ey - (py - a.y) * ex) / len;
     if (sd > 0.0) inside = false;
     if (sd > best_sd) { best_sd = sd; deep_edge = static_cast<int>(e); }

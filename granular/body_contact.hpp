@@ -17,6 +17,17 @@ struct SurfaceContact {
 // p: disc centre in the body frame; r: disc radius.
 SurfaceContact disc_vs_body(const Body& b, double px, double py, double r);
 
+// A polygon's edges with what the contact test needs of each (start a, direction e = next - a, |e|^2,
+// |e|), worked out once for many discs: the force stage tests a few hundred discs against the same
+// casing every step, and the square root per edge and disc was most of that stage's cost.  The same
+// expressions as disc_vs_body computes for itself, so the same numbers.
+struct EdgeGeom {
+  double ax, ay, ex, ey, len2, len;
+};
+void body_edges(const Body& b, std::vector<EdgeGeom>& out);
+// as disc_vs_body, with the edges from body_edges (empty for a circle)
+SurfaceContact disc_vs_body(const Body& b, const std::vector<EdgeGeom>& edges, double px, double py, double r);
+
 // First touch of a straight-down sweep (runs/bed.cpp, place_body): the height of the body's origin at
 // which the body, translated straight down with its orientation theta (rad) fixed, first touches the
 // disc of radius r whose centre is (dx, y): dx its horizontal offset from the body's origin (the

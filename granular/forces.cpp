@@ -355,7 +355,11 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
   }
 }
 
-// Stage 4: bodies vs grains.
+// Stage 4: bodies vs grains.  A disc is a candidate of a body at most once, so the candidates of one
+// body can be split among the threads: each writes the forces on its own discs and sums its share of
+// the body's load, and the shares are added in thread order (deterministic at a fixed thread count; one
+// thread sums in candidate order as before).  The casing has a few hundred candidates, each tested
+// against its polygon: serial, this stage was ~8 % of a coupled step, with the other thread idle.
 void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                    const double* q, ForceWork& w, double dts) {
   const std::size_t n = s.n;
@@ -369,6 +373,8 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
   const bool sp = c.spring();
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const Body& body = bodies[b];
+    body_edges(body, w.edges);
+    const std::vector<EdgeGeom>& edges = w.edges;
     double* const bxi = sp ? w.body_xi.data() + b * w.id_count : nullptr;  // by disc id
     const double* bq = q + 6 * n + kBodyBlock * b;
     const double X = bq[BX], Y = bq[BY], TH = bq[BTH], VX = bq[BVX], VY = bq[BVY], W = bq[BW];
@@ -376,15 +382,14 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
     const double k = body.k_factor * c.k;
     const double inv_mb = body.motion == BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
     const double ktb = c.kt_factor * k;
-    BodyLoad load;
-    for (const std::uint32_t i : w.body_candidates[b]) {
+    const auto contact = [&](std::uint32_t i, BodyLoad& load) {
       const double dxw = wrap_dx(x[i] - X, model.width), dyw = y[i] - Y;
       // into the body frame: R(-TH)
       const double px = cs * dxw + sn * dyw, py = -sn * dxw + cs * dyw;
-      const SurfaceContact sc = disc_vs_body(body, px, py, s.r[i]);
+      const SurfaceContact sc = disc_vs_body(body, edges, px, py, s.r[i]);
       if (!sc.touching) {
         if (sp) bxi[s.id[i]] = 0.0;
-        continue;
+        return;
       }
       const double nx = cs * sc.nx - sn * sc.ny, ny = sn * sc.nx + cs * sc.ny;  // world, body -> disc
       const double cx = cs * sc.px - sn * sc.py, cy = sn * sc.px + cs * sc.py;  // contact arm
@@ -424,6 +429,32 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
       load.fy -= fdy;
       load.tq -= cx * fdy - cy * fdx;
       ++load.contacts;
+    };
+    const std::vector<std::uint32_t>& cand = w.body_candidates[b];
+    BodyLoad load;
+    // a share of fewer than ~64 candidates is not worth waking the other thread for
+    const int T = std::min<int>(w.threads, static_cast<int>(cand.size() / 64) + 1);
+    if (T <= 1) {
+      for (const std::uint32_t i : cand) contact(i, load);
+    } else {
+      BodyLoad part[2 * 64];  // per thread (at most 64 threads here; beyond that the extra threads idle)
+      const int nt = std::min(T, 64);
+#pragma omp parallel num_threads(nt)
+      {
+        const int t = omp_get_thread_num(), tn = omp_get_num_threads();
+        const std::size_t lo = cand.size() * static_cast<std::size_t>(t) / static_cast<std::size_t>(tn),
+                          hi = cand.size() * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(tn);
+        BodyLoad mine;
+        for (std::size_t m = lo; m < hi; ++m) contact(cand[m], mine);
+        part[2 * t] = mine;  // 2 t: each share on its own cache line (a BodyLoad is 32 bytes)
+        part[2 * t + 1] = BodyLoad{};
+      }
+      for (int t = 0; t < nt; ++t) {
+        load.fx += part[2 * t].fx;
+        load.fy += part[2 * t].fy;
+        load.tq += part[2 * t].tq;
+        load.contacts += part[2 * t].contacts;
+      }
     }
     w.body[b] = load;
   }

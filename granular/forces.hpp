@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "granular/body_contact.hpp"
 #include "granular/model.hpp"
 #include "granular/neighbor.hpp"
 #include "granular/state.hpp"
@@ -46,6 +47,7 @@ struct ForceWork {
   std::size_t id_count = 0;  // 1 + the largest disc id
   long evaluations = 0;
   StageTimes times;
+  std::vector<EdgeGeom> edges;  // scratch of body_contacts: the current body's polygon edges
 };
 
 // Compute all contact forces for the configuration q (same layout as BedState::q).  Spring law: the

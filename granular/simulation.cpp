@@ -328,6 +328,12 @@ void Simulation::step_verlet() {
     double* qvy = q + 3 * n;
     double* ax = a + 2 * n;
     double* ay = a + 3 * n;
+    // the velocity damping of set_velocity_damping (the hammer's rest phase) folded into this pass:
+    // v <- v exp(-gamma dt) after the kick, as step() does after an RK4 step; fac = 1 when it is off
+    // (x * 1 = x exactly, so an undamped step is unchanged)
+    // (not with the overburden effect, whose correction below comes between the kick and the damping)
+    damped_in_kick_ = damping_ > 0.0 && surface_load_.empty();
+    const double fac = damped_in_kick_ ? std::exp(-damping_ * dt_) : 1.0;
 #pragma omp parallel num_threads(T)
     {
 #pragma omp for simd schedule(static) reduction(| : fast) nowait
@@ -336,8 +342,8 @@ void Simulation::step_verlet() {
         ax[i] = axi;
         ay[i] = ayi;
         const double vx = qvx[i] + hh * axi, vy = qvy[i] + hh * ayi;
-        qvx[i] = vx;
-        qvy[i] = vy;
+        qvx[i] = vx * fac;
+        qvy[i] = vy * fac;
         fast |= !(vx * vx + vy * vy <= vlim2) ? 1 : 0;
       }
       if (rot) {
@@ -347,7 +353,7 @@ void Simulation::step_verlet() {
         for (std::size_t i = 0; i < n; ++i) {
           const double awi = tq[i] * iI[i];
           aw[i] = awi;
-          om[i] += hh * awi;
+          om[i] = (om[i] + hh * awi) * fac;
         }
       }
     }
@@ -387,7 +393,7 @@ void Simulation::step() {
   } else {
     step_verlet();
   }
-  if (damping_ > 0.0) {
+  if (damping_ > 0.0 && !(integ_ == Integrator::Verlet && damped_in_kick_)) {  // else folded into Verlet's last kick
     const double fac = std::exp(-damping_ * dt_);
     const std::size_t n = s_.n;
     double* q = s_.q.data();

@@ -118,6 +118,7 @@ class Simulation {
   long steps_ = 0;
   int health_every_ = 10;
   double damping_ = 0.0;  // 1/s, set_velocity_damping
+  bool damped_in_kick_ = false;  // step_verlet applied damping_ in its last kick
   HealthLimits health_;
   double r_min_ = 0.0;  // smallest disc radius (the per-step speed limit is max_step_travel r_min / dt)
   double r_max_ = 0.0;  // largest disc radius (cell size, body reach): radii do not change during a run

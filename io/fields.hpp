@@ -16,7 +16,7 @@
 // The one remaining guard against a member added to a struct but not to its list below.
 static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 224,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 536 && sizeof(molesim::io::StrokeRecord) == 224,
+static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 224,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 344 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
@@ -134,6 +134,7 @@ void fields(A& a, HammerResult& r) {
   a("incomplete", r.incomplete);
   a("settled", r.settled);
   a("settle_time", r.settle_time);
+  // r.timing: wall times of this process, deliberately not archived (io/results.hpp PhaseTiming)
   a.list("snapshots", r.snapshots, [](auto& e, Snapshot& s) { fields(e, s); });
   a.list("strokes", r.strokes, [](auto& e, StrokeRecord& s) {
     e("index", s.index);

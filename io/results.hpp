@@ -75,6 +75,21 @@ struct StrokeRecord {
   double hammer_blow_impulse = 0.0;  // N s (slice), impulse of the first hammer-anvil impact on the casing
 };
 
+// Where the wall time of a hammer run went, per phase of a stroke (docs/performance.md): "blow" from
+// the stroke's start to the rest phase (the drive, the blows, the bed's response), "rest" the rest
+// phase (hammer.rest_damping), "wait" the undamped wait (hammer.wait).  Per phase: the bed's stages
+// (granular/forces.hpp StageTimes: neighbour list, pair contacts, walls + bodies, and the rest of the
+// step = the Verlet passes and the health checks), the mole (CVODE) with the coupling's own work, and
+// the runner's per-step bookkeeping (samples, rest checks).  Wall seconds of this process: not archived
+// (a resumed run times its own part), not part of the results.
+struct PhaseTiming {
+  long steps = 0;
+  double total = 0.0, neighbour = 0.0, pairs = 0.0, walls_bodies = 0.0, integration = 0.0, mole = 0.0, runner = 0.0;
+};
+struct HammerTiming {
+  PhaseTiming blow, rest, wait;
+};
+
 struct HammerResult {
   std::string name;
   double angle_deg = 0.0;  // NaN for the ogive
@@ -95,6 +110,7 @@ struct HammerResult {
   // body merged with the casing (resting contact) moves with it
   std::vector<double> t, z_h, z_c, z_s, v_h, v_c, v_s, a_h, a_c, a_s, f_bed, f_drive, f_brake, stroke;
   std::vector<Snapshot> snapshots;  // the bed and casing after settling and every hammer.snapshot_every strokes
+  HammerTiming timing;              // not archived (see PhaseTiming)
 };
 
 // Where a run's bed came from.

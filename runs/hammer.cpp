@@ -200,6 +200,34 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
                      std::to_string(granular::tether_drag_min_vreg(dt, pin.mu * pin.force, ps.m_casing)) + " m/s");
   if (pin.on()) coupler.set_lateral_load(pin);
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
+  // Per-step timing by phase of the stroke (io/results.hpp PhaseTiming): one clock read at the start
+  // of each step, one after the coupled step, and the bed's own stage timers (granular StageTimes)
+  using clk = std::chrono::steady_clock;
+  const auto secs = [](clk::duration d) { return std::chrono::duration<double>(d).count(); };
+  io::PhaseTiming* ph = nullptr;  // the phase the open step is charged to
+  clk::time_point t_it{}, t_cs{};
+  granular::StageTimes st0{};
+  const auto open_step = [&](io::PhaseTiming& phase) {
+    ph = &phase;
+    t_it = t_cs = clk::now();
+    st0 = sim.forces().times;
+  };
+  const auto close_step = [&] {
+    if (!ph) return;
+    const auto now = clk::now();
+    const granular::StageTimes& st1 = sim.forces().times;
+    const double t_bed = st1.total - st0.total, nb = st1.neighbour - st0.neighbour, pr = st1.pairs - st0.pairs,
+                 wb = st1.walls_bodies - st0.walls_bodies;
+    ++ph->steps;
+    ph->total += secs(now - t_it);
+    ph->neighbour += nb;
+    ph->pairs += pr;
+    ph->walls_bodies += wb;
+    ph->integration += t_bed - nb - pr - wb;
+    ph->mole += secs(t_cs - t_it) - t_bed;  // the coupled step beyond the bed's: CVODE and the coupling
+    ph->runner += secs(now - t_cs);
+    ph = nullptr;
+  };
   const long snap_every = hs.snapshot_every;
   if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(bed_view, b));
   for (long st = st_next; st <= nstrokes; ++st) {
@@ -226,6 +254,8 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     double t_st = 0.0;
     long k = 0;
     while (t_st < t_max) {
+      close_step();
+      open_step(resting ? res.timing.rest : res.timing.blow);
       double f_drag = 0.0;
       if (drag_on) f_drag = -granular::tether_drag_magnitude(drag_f, drag_v, ms.v_c);
       // rest phase: the mole as one body (its mechanism is at rest) decays at the grains' rate,
@@ -236,6 +266,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       const double f_scoop = pin_fric ? pin.scoop_friction(ms.v_c) : 0.0;
       try {
         f = coupler.step(ms, f_drag + f_damp + f_scoop);
+        t_cs = clk::now();
         if (!std::isfinite(ms.z_c) || !std::isfinite(ms.v_c))
           throw granular::BlowUp(s.t, "the mole's casing state is non-finite in stroke " + std::to_string(st),
                                  granular::likely_cause(sim.integrator(), dt, granular::time_step_limits(sim.model(), granular::species_of(s), sim.bodies())));
@@ -305,6 +336,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         if (t_st >= t_min && quiet >= w_rest) { rec.at_rest = true; break; }
       }
     }
+    close_step();
     sim.set_velocity_damping(0.0);
     coupler.set_lateral_damping(0.0);
     // the wait between blows: bed and mole evolve undamped (the casing's drift is the measurement)
@@ -316,14 +348,18 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
           const double fd = drag_on ? -granular::tether_drag_magnitude(drag_f, drag_v, ms.v_c) : 0.0;
           const double fs = pin_fric ? pin.scoop_friction(ms.v_c) : 0.0;
           const double zp = ms.z_c;
+          open_step(res.timing.wait);
           coupler.step(ms, fd + fs);
+          t_cs = clk::now();
           drag_work += fd * (ms.z_c - zp);
           scoop_work += fs * (ms.z_c - zp);
           ++step_count;
+          close_step();
         }
       } catch (const granular::BlowUp& e) {
         res.incomplete = e.what();
       }
+      ph = nullptr;
       rec.wait_drift = ms.z_c - zw;
     }
     if (!res.incomplete.empty()) break;  // the interrupted stroke is not a stroke
