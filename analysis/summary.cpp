@@ -157,7 +157,7 @@ json hammer_json(const io::HammerResult& r) {
   j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
   // where the wall time went, per phase of a stroke (io/results.hpp PhaseTiming; this process only)
   const auto phase = [&r](const io::PhaseTiming& p) {
-    return json{{"steps", p.steps}, {"wall_s", p.total}, {"bed_neighbour_s", p.neighbour}, {"bed_pairs_s", p.pairs},
+    return json{{"steps", p.steps}, {"neighbour_rebuilds", p.rebuilds}, {"wall_s", p.total}, {"bed_neighbour_s", p.neighbour}, {"bed_pairs_s", p.pairs},
                 {"bed_walls_bodies_s", p.walls_bodies}, {"bed_integration_s", p.integration},
                 {"mole_and_coupling_s", p.mole}, {"runner_s", p.runner},
                 {"particle_steps_per_s", p.total > 0.0 ? static_cast<double>(r.particles) * static_cast<double>(p.steps) / p.total : 0.0}};

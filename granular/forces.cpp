@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "granular/body_contact.hpp"
 #include "granular/contact_history.hpp"
@@ -522,21 +523,40 @@ void build_body_candidates(const BedModel& model, const Body& body, std::size_t 
   double rmax = r_max;  // < 0: not given by the caller
   if (rmax < 0.0)
     for (double r : s.r) rmax = std::max(rmax, r);
-  const double brad = body.bounding_radius();
   const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
-  const double reach = brad + rmax + model.body_skin;
-  const double box = reach + 0.5 * model.skin;  // discs moved < skin/2 since the grid was built
+  // The body's own extent in the world frame (its rotated polygon's box, or the circle's), grown by the
+  // reach of a candidate: a disc whose centre is outside the box grown by r + body_skin cannot touch
+  // the body grown by r + body_skin, so the box only narrows the search; the exact test decides.  (A
+  // search within the bounding circle alone made a long casing test every disc of the bed against its
+  // polygon at every rebuild: ~1 ms per rebuild, serial, at 11,000 discs.)
+  double bx0, bx1, by0, by1;
+  if (body.vertices.empty()) {
+    bx0 = by0 = -body.circle_radius;
+    bx1 = by1 = body.circle_radius;
+  } else {
+    bx0 = by0 = std::numeric_limits<double>::max();
+    bx1 = by1 = -std::numeric_limits<double>::max();
+    for (const Vec2& v : body.vertices) {
+      const double wx = cs * v.x - sn * v.y, wy = sn * v.x + cs * v.y;
+      bx0 = std::min(bx0, wx);
+      bx1 = std::max(bx1, wx);
+      by0 = std::min(by0, wy);
+      by1 = std::max(by1, wy);
+    }
+  }
+  const double grow = rmax + model.body_skin + 0.5 * model.skin;  // discs moved < skin/2 since the grid was built
   const CellGrid& g = nl.grid;
-  const int cy0 = g.cell_y(Y - box), cy1 = g.cell_y(Y + box);
-  const int ncx = std::min(g.nx, static_cast<int>(std::ceil(2.0 * box / g.cell_w)) + 2);
-  const int cx0 = g.cell_x(X - box);
+  const int cy0 = g.cell_y(Y + by0 - grow), cy1 = g.cell_y(Y + by1 + grow);
+  const int ncx = std::min(g.nx, static_cast<int>(std::ceil((bx1 - bx0 + 2.0 * grow) / g.cell_w)) + 2);
+  const int cx0 = g.cell_x(X + bx0 - grow);
   const double* x = s.x();
   const double* y = s.y();
-  if (Y - box > g.y0 + g.ny * g.cell_h || Y + box < g.y0) {  // body far above/below the grains
+  if (Y + by0 - grow > g.y0 + g.ny * g.cell_h || Y + by1 + grow < g.y0) {  // body far above/below the grains
     w.body_ref[b] = {X, Y};
     w.body_ref_th[b] = bq[BTH];
     return;
   }
+  body_edges(body, w.edges);
   for (int cyy = cy0; cyy <= cy1; ++cyy) {
     for (int k = 0; k < ncx; ++k) {
       const int cxx = (cx0 + k) % g.nx;
@@ -544,10 +564,10 @@ void build_body_candidates(const BedModel& model, const Body& body, std::size_t 
       for (std::uint32_t m = g.start[c]; m < g.start[c + 1]; ++m) {
         const std::uint32_t i = g.items[m];
         const double dx = wrap_dx(x[i] - X, model.width), dy = y[i] - Y;
-        const double lim = brad + s.r[i] + model.body_skin;
-        if (dx * dx + dy * dy >= lim * lim) continue;
-        // exact test against the shape grown by the skin (a long casing's bounding circle holds the whole bed)
-        if (disc_vs_body(body, cs * dx + sn * dy, -sn * dx + cs * dy, s.r[i] + model.body_skin).touching) cand.push_back(i);
+        const double lim = s.r[i] + model.body_skin;
+        if (dx < bx0 - lim || dx > bx1 + lim || dy < by0 - lim || dy > by1 + lim) continue;
+        // exact test against the shape grown by the skin
+        if (disc_vs_body(body, w.edges, cs * dx + sn * dy, -sn * dx + cs * dy, lim).touching) cand.push_back(i);
       }
     }
   }

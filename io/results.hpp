@@ -83,7 +83,7 @@ struct StrokeRecord {
 // the runner's per-step bookkeeping (samples, rest checks).  Wall seconds of this process: not archived
 // (a resumed run times its own part), not part of the results.
 struct PhaseTiming {
-  long steps = 0;
+  long steps = 0, rebuilds = 0;  // rebuilds: neighbour-list builds within the phase
   double total = 0.0, neighbour = 0.0, pairs = 0.0, walls_bodies = 0.0, integration = 0.0, mole = 0.0, runner = 0.0;
 };
 struct HammerTiming {

@@ -207,10 +207,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   io::PhaseTiming* ph = nullptr;  // the phase the open step is charged to
   clk::time_point t_it{}, t_cs{};
   granular::StageTimes st0{};
+  std::size_t nb0 = 0;
   const auto open_step = [&](io::PhaseTiming& phase) {
     ph = &phase;
     t_it = t_cs = clk::now();
     st0 = sim.forces().times;
+    nb0 = sim.neighbors().builds;
   };
   const auto close_step = [&] {
     if (!ph) return;
@@ -219,6 +221,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     const double t_bed = st1.total - st0.total, nb = st1.neighbour - st0.neighbour, pr = st1.pairs - st0.pairs,
                  wb = st1.walls_bodies - st0.walls_bodies;
     ++ph->steps;
+    ph->rebuilds += static_cast<long>(sim.neighbors().builds - nb0);
     ph->total += secs(now - t_it);
     ph->neighbour += nb;
     ph->pairs += pr;
