@@ -162,7 +162,9 @@ json hammer_json(const io::HammerResult& r) {
                 {"mole_and_coupling_s", p.mole}, {"runner_s", p.runner},
                 {"particle_steps_per_s", p.total > 0.0 ? static_cast<double>(r.particles) * static_cast<double>(p.steps) / p.total : 0.0}};
   };
-  j["time_split"] = {{"blow", phase(r.timing.blow)}, {"rest", phase(r.timing.rest)}, {"wait", phase(r.timing.wait)}};
+  // only where it was measured: a run computed on another MPI rank comes without its timing
+  if (r.timing.blow.steps + r.timing.rest.steps + r.timing.wait.steps > 0)
+    j["time_split"] = {{"blow", phase(r.timing.blow)}, {"rest", phase(r.timing.rest)}, {"wait", phase(r.timing.wait)}};
   return j;
 }
 

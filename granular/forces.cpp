@@ -23,17 +23,19 @@ namespace {
 // Rot is a template parameter so that the common case (rotation off, as in the paper) carries no
 // per-pair test and no torque traffic.
 //
-// Threads: thread t owns a contiguous range of discs [b_t, b_t+1) (a split by pair entries, below)
-// and computes the entries of its discs.  The force on a disc of its own range goes straight into
-// w.fx/fy/tq (only t writes there); the reaction on a partner j of another thread's range goes into
-// t's buffer (w.buf + 3nt), and t records the window [lo, hi) of such j.  The discs are ordered cell
-// by cell, so the windows are a couple of cell rows at the range boundaries.  Stage 2: each thread adds
-// into its own range the buffers of the other threads, in thread order, over their windows only, and
-// zeroes what it read: the buffers are all zero between calls, so nothing is cleared in full.  The
-// result is deterministic at a fixed thread count; with two threads each sum has two terms, so it is
-// the same whichever thread adds them.  With one thread every write is direct and stage 2 is empty.
-// Sp: the Spring law (contact_law.hpp): the entry's spring pxi[k] advances by v_t dts and is capped;
-// an entry that does not touch gets 0 (its contact opened).  Each entry belongs to one thread's range.
+// Chunks (Par): the discs are split into C contiguous ranges ("chunks") with about the same number of
+// list entries each, C = chunk_count(n) from the bed size alone (never from the thread count).  A chunk
+// computes the entries of its discs; the force on a disc of its own range goes straight into
+// w.fx/fy/tq (only this chunk writes there), the reaction on a partner j of another chunk's range goes
+// into the chunk's buffer, which covers the window of indices its entries can reach (a couple of cell
+// rows beyond its range: the discs are stored cell by cell), and the chunk records the window [lo, hi)
+// it actually wrote.  Stage 2: each chunk adds into its own range the buffers of the other chunks, in
+// chunk order, over their windows only, and zeroes what it read: the buffers are all zero between calls.
+// So every force is the same sum in the same order whichever thread ran which chunk and however many
+// threads there are: a run's result does not depend on the thread count, and the threads can take the
+// chunks dynamically (on this 2-vCPU machine one vCPU runs ~30 % slower than the other for minutes at
+// a time, which a static split by threads turned into waiting at the barrier).  A bed too small for two
+// chunks (C = 1) writes everything directly.
 template <bool Rot, bool Fx, bool Par, bool Sp>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
                    ForceWork& w, double dts) {
@@ -59,9 +61,11 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
   const int T = w.threads;
   double* buf = w.buf.data();
   [[maybe_unused]] double* __restrict const pxi = Sp ? w.pair_xi.data() : nullptr;  // restrict: it aliases no other array here, so the pass still vectorises
-  std::uint32_t* win = w.window.data();  // per thread: lo, hi of the partners written to its buffer
+  std::uint32_t* win = w.window.data();  // per chunk: lo, hi of the partners written to its buffer
+  const ChunkPlan& plan = w.plan;
+  const int nchunks = Par ? static_cast<int>(plan.b.size()) - 1 : 1;
 
-#pragma omp parallel num_threads(T)
+#pragma omp parallel num_threads(Par ? T : 1)
   {
     // the law's parameters as thread-local values, so that they live in registers in the loop
     const ContactLaw c = model.grain;
@@ -69,31 +73,30 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
     const double tcap = c.tensile_cap();
     // Projected spring frame: the line of centres turns at w = (v_j - v_i).t / d = -vt_centres / d
     [[maybe_unused]] const bool proj = c.frame == SpringFrame::Projected;
-    const int tid = omp_get_thread_num();
-    // One flat sequence over the pair entries of this thread's discs, with the first partner read from
+    // One flat sequence over the pair entries of a chunk's discs, with the first partner read from
     // nl.i: no inner loop whose varying trip count (0..6 partners) the branch predictor keeps
     // missing.  Plain law (Fx = false): no
     // branch on "touching" either: about three entries in four touch, at random, so the force of a
     // non-touching entry is computed and multiplied by touch = 0 (then fn = 0 and ft = 0: the entry
     // adds exactly zero).  d > 0 always: two disc centres never coincide.  With effect hooks
     // (Fx = true: Hertz, cohesion, rolling resistance) the loop branches as the effects need.
-    // The split is by pair entries, not by discs: the cost is per entry, and the entry count per disc
-    // varies with depth (loose surface, dense bottom), so an even disc split left one thread ~10 %
-    // more work (perf, 2 threads).  Boundaries fall on disc boundaries (first disc whose entries start
-    // at or after tid/nt of all entries), so the fixed-order reduction below stays deterministic.
-    const int nt = omp_get_num_threads();
-    const auto split = [&](int t) {
-      const std::uint64_t want = static_cast<std::uint64_t>(start[n]) * static_cast<std::uint64_t>(t) / static_cast<std::uint64_t>(nt);
-      return static_cast<std::size_t>(std::lower_bound(start, start + n + 1, want) - start);
-    };
-    const std::size_t b0 = split(tid), b1 = tid + 1 == nt ? n : split(tid + 1);
-    const std::uint32_t k0 = start[b0], k1 = start[b1];
+    // The chunks are cut by pair entries, not by discs: the cost is per entry, and the entry count per
+    // disc varies with depth (loose surface, dense bottom).
     double* const ofx = w.fx.data();  // own range: direct
     double* const ofy = w.fy.data();
     double* const otq = w.tq.data();
-    double* const bfx = T > 1 ? buf + static_cast<std::size_t>(tid) * 3 * n : ofx;  // other ranges: buffer
-    double* const bfy = T > 1 ? bfx + n : ofy;
-    double* const btq = T > 1 ? bfy + n : otq;
+    // (a plain loop, not a lambda: captured by reference, the arrays were re-read through the closure
+    // and the block passes no longer vectorised: 31 -> 18 M particle-steps/s)
+#pragma omp for schedule(static)
+    for (int ch = 0; ch < nchunks; ++ch) {
+    const std::size_t b0 = Par ? plan.b[static_cast<std::size_t>(ch)] : 0, b1 = Par ? plan.b[static_cast<std::size_t>(ch) + 1] : n;
+    const std::uint32_t k0 = start[b0], k1 = start[b1];
+    // other chunks' discs: the buffer, indexed j - wlo over the chunk's window
+    const std::size_t wlo = Par ? plan.wlo[static_cast<std::size_t>(ch)] : 0;
+    const std::size_t wlen = Par ? plan.whi[static_cast<std::size_t>(ch)] - wlo : 0;
+    double* const bfx = Par ? buf + plan.off[static_cast<std::size_t>(ch)] : ofx;
+    double* const bfy = Par ? bfx + wlen : ofy;
+    double* const btq = Par ? bfy + wlen : otq;
     std::fill(ofx + b0, ofx + b1, 0.0);
     std::fill(ofy + b0, ofy + b1, 0.0);
     if (Rot) std::fill(otq + b0, otq + b1, 0.0);
@@ -187,18 +190,19 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
           const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
           double* const fxj = own_j ? ofx : bfx;
           double* const fyj = own_j ? ofy : bfy;
+          const std::size_t jj = own_j ? j : j - wlo;
           if (Par) {
             lo = std::min(lo, own_j ? lo : j);
             hi = std::max(hi, own_j ? hi : j + 1);
           }
           ofx[i] += gdx[m];
           ofy[i] += gdy[m];
-          fxj[j] -= gdx[m];
-          fyj[j] -= gdy[m];
+          fxj[jj] -= gdx[m];
+          fyj[jj] -= gdy[m];
           if (Rot) {
             double* const tqj = own_j ? otq : btq;
             otq[i] += r[i] * gd[m];  // (r_i n) x (ft t) = r_i ft
-            tqj[j] += r[j] * gd[m];  // (-r_j n) x (-ft t) = r_j ft
+            tqj[jj] += r[j] * gd[m];  // (-r_j n) x (-ft t) = r_j ft
           }
         }
         continue;
@@ -207,6 +211,7 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         const std::uint32_t i = ni[k], j = nj[k];
         // i is always in the own range; j is when (j - b0) < own_len (unsigned: j < b0 wraps high)
         const bool own_j = !Par || static_cast<std::size_t>(j) - b0 < own_len;
+        const std::size_t jj = own_j ? j : j - wlo;
         double* const fx = ofx;
         double* const fy = ofy;
         double* const tq = otq;
@@ -229,8 +234,8 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
               const double fax = fcoh * dx / d, fay = fcoh * dy / d;  // on i, towards j
               fx[i] += fax;
               fy[i] += fay;
-              fxj[j] -= fax;
-              fyj[j] -= fay;
+              fxj[jj] -= fax;
+              fyj[jj] -= fay;
             }
           }
           continue;
@@ -265,39 +270,47 @@ void pair_contacts(const BedModel& model, const BedState& s, const double* q, co
         const double fiy = -fnet * ny + ft * nx;
         fx[i] += fix;
         fy[i] += fiy;
-        fxj[j] -= fix;
-        fyj[j] -= fiy;
+        fxj[jj] -= fix;
+        fyj[jj] -= fiy;
         if (Rot) {
           tq[i] += ri * ft;   // (r_i n) x (ft t) = r_i ft
-          tqj[j] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
+          tqj[jj] += rj * ft;  // (-r_j n) x (-ft t) = r_j ft
           if (Fx && roll) {
             const double mroll = rolling_torque(fxs.rolling.mu_r, c.eta_t, mr, ri * rj / rs, fn, om[i] - om[j]);
             tq[i] += mroll;
-            tqj[j] -= mroll;
+            tqj[jj] -= mroll;
           }
         }
       }
     }
-    if (T > 1) {
-      win[2 * tid] = lo;
-      win[2 * tid + 1] = hi;
+    if (Par) {
+      win[2 * ch] = lo;
+      win[2 * ch + 1] = hi;
     }
-#pragma omp barrier
-    // Stage 2: into the own range, the other threads' buffers in thread order, over their windows;
-    // the buffers are zeroed where read (they are all zero again at the end)
-    if (T > 1) {
-      for (int t = 0; t < nt; ++t) {
-        if (t == tid) continue;
-        const std::size_t a = std::max<std::size_t>(win[2 * t], b0), e = std::min<std::size_t>(win[2 * t + 1], b1);
-        double* sb = buf + static_cast<std::size_t>(t) * 3 * n;
-        for (std::size_t i = a; i < e; ++i) {
-          ofx[i] += sb[i];
-          ofy[i] += sb[n + i];
-          sb[i] = 0.0;
-          sb[n + i] = 0.0;
-          if (Rot) {
-            otq[i] += sb[2 * n + i];
-            sb[2 * n + i] = 0.0;
+    }  // chunks (implicit barrier)
+    if (Par) {
+      // Stage 2: into each chunk's range, the other chunks' buffers in chunk order,
+      // over their windows; the buffers are zeroed where read (they are all zero again at the end)
+#pragma omp for schedule(static)
+      for (int ch = 0; ch < nchunks; ++ch) {
+        const std::size_t b0 = plan.b[static_cast<std::size_t>(ch)], b1 = plan.b[static_cast<std::size_t>(ch) + 1];
+        for (int t = 0; t < nchunks; ++t) {
+          if (t == ch) continue;
+          const std::size_t a = std::max<std::size_t>(win[2 * t], b0), e = std::min<std::size_t>(win[2 * t + 1], b1);
+          if (a >= e) continue;
+          const std::size_t tl = plan.wlo[static_cast<std::size_t>(t)], tlen = plan.whi[static_cast<std::size_t>(t)] - tl;
+          double* sbx = buf + plan.off[static_cast<std::size_t>(t)];  // indexed i - tl (the window's start)
+          double* sby = sbx + tlen;
+          double* sbt = sby + tlen;
+          for (std::size_t i = a; i < e; ++i) {
+            ofx[i] += sbx[i - tl];
+            ofy[i] += sby[i - tl];
+            sbx[i - tl] = 0.0;
+            sby[i - tl] = 0.0;
+            if (Rot) {
+              otq[i] += sbt[i - tl];
+              sbt[i - tl] = 0.0;
+            }
           }
         }
       }
@@ -357,9 +370,8 @@ void bottom_wall(const BedModel& model, const BedState& s, const double* q, cons
 }
 
 // Stage 4: bodies vs grains.  A disc is a candidate of a body at most once, so the candidates of one
-// body can be split among the threads: each writes the forces on its own discs and sums its share of
-// the body's load, and the shares are added in thread order (deterministic at a fixed thread count; one
-// thread sums in candidate order as before).  The casing has a few hundred candidates, each tested
+// body can be split into shares run by any thread: each writes the forces on its own discs and sums its
+// part of the body's load, and the parts are added in share order (the same sums at any thread count).  The casing has a few hundred candidates, each tested
 // against its polygon: serial, this stage was ~8 % of a coupled step, with the other thread idle.
 void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                    const double* q, ForceWork& w, double dts) {
@@ -433,24 +445,22 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
     };
     const std::vector<std::uint32_t>& cand = w.body_candidates[b];
     BodyLoad load;
-    // a share of fewer than ~64 candidates is not worth waking the other thread for
-    const int T = std::min<int>(w.threads, static_cast<int>(cand.size() / 64) + 1);
-    if (T <= 1) {
+    // shares of ~64 candidates or more (at most 8), from the candidate count alone: the load is the
+    // same sum, share by share in order, whatever the thread count
+    const int S = static_cast<int>(std::clamp<std::size_t>(cand.size() / 64, 1, 8));
+    if (S == 1) {
       for (const std::uint32_t i : cand) contact(i, load);
     } else {
-      BodyLoad part[2 * 64];  // per thread (at most 64 threads here; beyond that the extra threads idle)
-      const int nt = std::min(T, 64);
-#pragma omp parallel num_threads(nt)
-      {
-        const int t = omp_get_thread_num(), tn = omp_get_num_threads();
-        const std::size_t lo = cand.size() * static_cast<std::size_t>(t) / static_cast<std::size_t>(tn),
-                          hi = cand.size() * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(tn);
+      BodyLoad part[2 * 8];  // share t at 2 t: each on its own cache line (a BodyLoad is 32 bytes)
+#pragma omp parallel for schedule(dynamic, 1) num_threads(std::min(w.threads, S))
+      for (int t = 0; t < S; ++t) {
+        const std::size_t lo = cand.size() * static_cast<std::size_t>(t) / static_cast<std::size_t>(S),
+                          hi = cand.size() * static_cast<std::size_t>(t + 1) / static_cast<std::size_t>(S);
         BodyLoad mine;
         for (std::size_t m = lo; m < hi; ++m) contact(cand[m], mine);
-        part[2 * t] = mine;  // 2 t: each share on its own cache line (a BodyLoad is 32 bytes)
-        part[2 * t + 1] = BodyLoad{};
+        part[2 * t] = mine;
       }
-      for (int t = 0; t < nt; ++t) {
+      for (int t = 0; t < S; ++t) {
         load.fx += part[2 * t].fx;
         load.fy += part[2 * t].fy;
         load.tq += part[2 * t].tq;
@@ -463,16 +473,91 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
 
 }  // namespace
 
+int chunk_count(std::size_t n) {
+  // a power of two (1, 2, 4, ... 64): the chunks are handed out to the threads in contiguous blocks
+  // (schedule(static): each thread keeps the discs it integrates, in its own cache), and a power of
+  // two splits evenly over 2, 4 or 8 threads; 11 chunks on 2 threads left one thread 20 % more work.
+  // One chunk per 512 discs or more: a bed of one chunk runs its pair stage on one thread (with 1,024
+  // the diagnosis's 2,000-disc beds did, and its self-check took twice as long)
+  std::size_t c = 1;
+  while (2 * c <= n / 512 && c < 64) c *= 2;
+  return static_cast<int>(c);
+}
+
+void plan_chunks(const NeighborList& nl, std::size_t n, ForceWork& w) {
+  ChunkPlan& p = w.plan;
+  const int C = chunk_count(n);
+  const std::uint32_t* start = nl.start.data();
+  const std::uint32_t* nj = nl.j.data();
+  p.b.resize(static_cast<std::size_t>(C) + 1);
+  for (int c = 0; c < C; ++c) {  // first disc whose entries start at or after c/C of all entries
+    const std::uint64_t want = static_cast<std::uint64_t>(start[n]) * static_cast<std::uint64_t>(c) / static_cast<std::uint64_t>(C);
+    p.b[static_cast<std::size_t>(c)] = static_cast<std::uint32_t>(std::lower_bound(start, start + n + 1, want) - start);
+  }
+  p.b[static_cast<std::size_t>(C)] = static_cast<std::uint32_t>(n);
+  p.wlo.resize(static_cast<std::size_t>(C));
+  p.whi.resize(static_cast<std::size_t>(C));
+  p.off.resize(static_cast<std::size_t>(C));
+  std::size_t total = 0;
+  for (std::size_t c = 0; c < static_cast<std::size_t>(C); ++c) {
+    // the window: where the partners of this chunk's entries can lie (fixed until the next build).
+    // Discs stored cell by cell (the Simulation sorts them at every build): the half stencil of a disc
+    // in cell row y reaches rows y and y + 1 only, so the window is from the start of the chunk's first
+    // row to the end of the row above its last one.  Otherwise: the partners themselves.
+    const std::uint32_t b0 = p.b[c], b1 = p.b[c + 1];
+    std::uint32_t lo = static_cast<std::uint32_t>(n), hi = 0;
+    const CellGrid& g = nl.grid;
+    if (b1 <= b0) {
+      lo = hi = b0;
+    } else if (g.sorted && g.cell_of.size() == n && g.nx > 0) {
+      const std::size_t nx = static_cast<std::size_t>(g.nx), rows = static_cast<std::size_t>(g.ny);
+      const std::size_t r0 = g.cell_of[b0] / nx, r1 = std::min(rows, g.cell_of[b1 - 1] / nx + 2);
+      lo = g.start[r0 * nx];
+      hi = g.start[r1 * nx];
+    } else {
+      for (std::uint32_t k = start[b0]; k < start[b1]; ++k) {
+        const std::uint32_t j = nj[k];
+        if (j < b0 || j >= b1) {
+          lo = std::min(lo, j);
+          hi = std::max(hi, j + 1);
+        }
+      }
+      if (lo >= hi) lo = hi = b0;
+    }
+    p.wlo[c] = lo;
+    p.whi[c] = hi;
+    p.off[c] = total;
+    total += 3 * static_cast<std::size_t>(hi - lo);  // fx | fy | tq over the window
+  }
+  // The buffer is all zero between calls (every slot a chunk writes lies in the window it records,
+  // which stage 2 reads and zeroes), so a new layout needs only the growth zeroed: resize, never assign
+  // (assign reallocated and page-faulted half a megabyte at every list build)
+  if (w.buf.size() < total) {
+    w.buf.reserve(total + total / 4);
+    w.buf.resize(total, 0.0);
+  }
+  w.window.resize(2 * static_cast<std::size_t>(C));
+  p.total = total;
+  p.builds = nl.builds;
+  p.n = n;
+  p.entries = start[n];
+}
+
 void compute_forces(const BedModel& model, const std::vector<Body>& bodies, const BedState& s,
                     const double* q, const NeighborList& nl, ForceWork& w, double dt_spring) {
   const std::size_t n = s.n;
-  const std::size_t nbuf = w.threads > 1 ? static_cast<std::size_t>(w.threads) * 3 * n : 0;
-  if (w.fx.size() != n || w.buf.size() != nbuf) {
-    w.buf.assign(nbuf, 0.0);  // all zero; pair_contacts leaves it so
-    w.window.assign(2 * static_cast<std::size_t>(std::max(1, w.threads)), 0);
+  if (w.fx.size() != n) {
     w.fx.assign(n, 0.0);
     w.fy.assign(n, 0.0);
     w.tq.assign(n, 0.0);  // stays zero while the rotation effect is off
+  }
+  // the chunks of the pair stage: from the bed size alone, laid out again after every list build
+  const bool par = chunk_count(n) > 1;
+  const ChunkPlan& pl = w.plan;
+  if (par && (pl.builds != nl.builds || pl.n != n || pl.entries != nl.start[n] || w.buf.size() < pl.total)) {
+    const auto tp = std::chrono::steady_clock::now();
+    plan_chunks(nl, n, w);  // part of the list build: timed with the neighbour stage
+    w.times.neighbour += std::chrono::duration<double>(std::chrono::steady_clock::now() - tp).count();
   }
   w.body.assign(bodies.size(), BodyLoad{});
   const bool sp = model.grain.spring();
@@ -484,7 +569,7 @@ void compute_forces(const BedModel& model, const std::vector<Body>& bodies, cons
   const Effects& fx = model.effects;
   const bool hooks = fx.hertz.enabled || fx.cohesion.enabled || (fx.rotation.enabled && fx.rolling.enabled);
   // Par: more than one thread (one thread writes everything directly, with no ownership test)
-  const bool rot = fx.rotation.enabled, par = w.threads > 1;
+  const bool rot = fx.rotation.enabled;
   const double dts = dt_spring;
   // every combination of the four switches, each a loop of its own (no per-pair test of them)
   const int sel = (rot ? 8 : 0) | (hooks ? 4 : 0) | (par ? 2 : 0) | (sp ? 1 : 0);

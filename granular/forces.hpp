@@ -31,10 +31,20 @@ struct StageTimes {
   double total = 0.0;      // whole steps (the rest is integration)
 };
 
+// The pair stage's chunks (granular/forces.cpp): C + 1 disc boundaries with about equal list entries
+// between them, and per chunk the window [wlo, whi) of other chunks' discs its entries reach, whose
+// reactions it keeps in buf from off on.  Laid out once per neighbour-list build.
+struct ChunkPlan {
+  std::size_t builds = static_cast<std::size_t>(-1), n = 0, entries = 0, total = 0;
+  std::vector<std::uint32_t> b, wlo, whi;
+  std::vector<std::size_t> off;
+};
+
 struct ForceWork {
   int threads = 1;
-  std::vector<double> buf;         // threads * 3n (none on one thread): fx | fy | tq of the reactions on other threads' discs; all zero between calls
-  std::vector<std::uint32_t> window;  // per thread: [lo, hi) of the discs it wrote into its buffer
+  std::vector<double> buf;         // per chunk, over its window: fx | fy | tq of the reactions on other chunks' discs; all zero between calls
+  std::vector<std::uint32_t> window;  // per chunk: [lo, hi) of the discs it wrote into its buffer
+  ChunkPlan plan;
   std::vector<double> fx, fy, tq;  // reduced grain forces and torques
   std::vector<BodyLoad> body;      // per body
   std::vector<std::vector<std::uint32_t>> body_candidates;  // discs near each body
@@ -49,6 +59,12 @@ struct ForceWork {
   StageTimes times;
   std::vector<EdgeGeom> edges;  // scratch of body_contacts: the current body's polygon edges
 };
+
+// Chunks of the pair stage for a bed of n discs: the largest power of two <= n / 512 within [1, 64],
+// never the thread count, so
+// that the forces (and so a run) are the same sums whatever the thread count.
+int chunk_count(std::size_t n);
+void plan_chunks(const NeighborList& nl, std::size_t n, ForceWork& w);
 
 // Compute all contact forces for the configuration q (same layout as BedState::q).  Spring law: the
 // springs advance by v_t * dt_spring before the force (once per step: the Verlet step passes its dt,

@@ -479,6 +479,7 @@ double Simulation::elastic_energy() {
 Simulation::Memory Simulation::memory() const {
   Memory m{nl_, work_, acc_, last_mean_force_, surface_load_, need_rebuild_, primed_, steps_};
   m.work.buf.clear();
+  m.work.plan = {};
   return m;
 }
 
@@ -487,7 +488,8 @@ void Simulation::restore(Memory m) {
   nl_ = std::move(m.nl);
   work_ = std::move(m.work);
   work_.threads = threads;
-  work_.buf.clear();  // per-thread scratch: compute_forces sizes it
+  work_.buf.clear();  // per-chunk scratch: compute_forces lays it out again
+  work_.plan = {};
   acc_ = std::move(m.acc);
   last_mean_force_ = std::move(m.last_mean_force);
   surface_load_ = std::move(m.surface_load);

@@ -59,7 +59,7 @@ std::vector<KeySpec> make_schema() {
       F("bed.relax_max_time", 3.0, 0.01, 100.0, "s", "relaxation gives up after this much simulated time (a warning)"),
       F("bed.skin", 0.5e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list (0.4-0.6 mm is the throughput optimum of the impact benchmark, docs/performance.md)"),
       S("bed.file", "", {}, "initial bed from a file instead of deposition: a LAMMPS data file (atom_style sphere, 2D) or a .csv (docs/interchange.md); \"\" = build by deposition. Its box width must equal bed.width; bed.particles, the species and the seed are then ignored"),
-      B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed.*, material.* and rotation key, the relaxation's thread count and the bed builder's version)"),
+      B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed.*, material.* and rotation key and the bed builder's version)"),
       // ---- grain contact law
       F("material.k", 1e3, 1e-3, 1e9, "N/m", "normal stiffness k of Eq. 3 (paper 1e3; the steel-ball drop on an ensemble of beds cannot tell it from 1.5e3, docs/calibration.md)"),
       F("material.eta_n", 1e4, 0.0, 1e8, "1/s", "normal damping eta_n of Eq. 3 (paper 1e4)"),

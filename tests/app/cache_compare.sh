@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A run that built its bed and one that read it from the cache give identical results.h5 (h5diff,
 # exact) and summary.json apart from the named fields that say where the bed came from and the wall
-# times; and a bed built at another thread count is a different cache entry (never reused).
+# times; and a run at another thread count reuses the bed (the pair sums are the same at any thread
+# count, granular/forces.cpp) and gives the same results.h5.
 #   usage: cache_compare.sh MOLESIM SOURCE_DIR WORK_DIR
 set -uo pipefail
 bin="$1"; src="$2"; work="$3"
@@ -22,7 +23,17 @@ h5diff "$work/built/results.h5" "$work/cached/results.h5" || fail "results.h5 di
   wall_s impact_wall_s bed_build_wall_s bed_from_cache || fail "summary.json differ"
 n1=$(ls "$MOLESIM_CACHE/beds" | wc -l)
 "$bin" "${args[@]/run.threads=1/run.threads=2}" --out "$work/t2" || fail "2-thread run"
-[ "$(from_cache "$work/t2/summary.json")" = False ] || fail "the 2-thread run reused the 1-thread bed"
+[ "$(from_cache "$work/t2/summary.json")" = True ] || fail "the 2-thread run did not reuse the 1-thread bed"
 n2=$(ls "$MOLESIM_CACHE/beds" | wc -l)
-[ "$n2" -eq $((n1 + 1)) ] || fail "expected one more cache entry, have $n1 then $n2"
-echo "built and cached beds give identical results; another thread count builds its own bed"
+[ "$n2" -eq "$n1" ] || fail "expected no new cache entry, have $n1 then $n2"
+# every dataset bit for bit (the scenario attribute records run.threads, so h5diff of the files differs there)
+/usr/bin/python3 - "$work/built/results.h5" "$work/t2/results.h5" <<'PY' || fail "the 2-thread run's datasets differ"
+import sys, h5py, numpy as np
+a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
+names = []
+a.visit(lambda k: names.append(k) if isinstance(a[k], h5py.Dataset) else None)
+bad = [k for k in names if k not in b or a[k].shape != b[k].shape or a[k][()].tobytes() != b[k][()].tobytes()]
+print(f"{len(names)} datasets, {len(bad)} differ: {bad[:5]}")
+sys.exit(1 if bad or not names else 0)
+PY
+echo "built and cached beds give identical results; another thread count reuses the bed, same results"

@@ -15,6 +15,7 @@
 #include "granular/deposition.hpp"
 #include "granular/forces.hpp"
 #include "granular/neighbor.hpp"
+#include "granular/simulation.hpp"
 
 using namespace molesim::granular;
 
@@ -79,13 +80,14 @@ TEST_CASE("Neighbour list holds every pair within the cut-off once, sorted or no
   }
 }
 
-TEST_CASE("Flat force loop equals the brute-force sum of Eq. 3/4 over all pairs, on 1 to 3 threads and on a second call", "[granular][neighbor]") {
-  const double width = 0.03;
+TEST_CASE("Flat force loop equals the brute-force sum of Eq. 3/4 over all pairs, bit for bit the same on 1 to 3 threads and on a second call", "[granular][neighbor]") {
+  const double width = 0.06;
   BedModel m;
   m.width = width;
   m.skin = 0.5e-3;
   m.bottom.y = -1.0;  // no wall contact
-  BedState s = jiggled_bed(1200, width, 0.1e-3);
+  BedState s = jiggled_bed(4200, width, 0.1e-3);
+  REQUIRE(chunk_count(s.n) == 8);  // the pair stage in chunks, with reactions across chunk boundaries
   NeighborList nl;
   build_grid(nl.grid, s, width, 2.0 * 0.9e-3 + m.skin);
   sort_by_cell(nl.grid, s, 1);
@@ -110,17 +112,65 @@ TEST_CASE("Flat force loop equals the brute-force sum of Eq. 3/4 over all pairs,
       bx[i] += fx; by[i] += fy; bx[j] -= fx; by[j] -= fy;
       fmax = std::max(fmax, std::hypot(fx, fy));
     }
-  REQUIRE(contacts > 400);  // the jiggle makes about half of the resting contacts overlap
+  REQUIRE(contacts > 1500);  // the jiggle makes about half of the resting contacts overlap
+  std::vector<double> fx1, fy1;
   for (const int threads : {1, 2, 3}) {
     ForceWork w;
     w.threads = threads;
-    // twice with the same work arrays: the per-thread buffers must be left zero by the first call
+    // twice with the same work arrays: the per-chunk buffers must be left zero by the first call
     for (int call = 1; call <= 2; ++call) {
       compute_forces(m, {}, s, s.q.data(), nl, w);
       double worst = 0.0;
       for (std::size_t i = 0; i < s.n; ++i) worst = std::max({worst, std::abs(w.fx[i] - bx[i]), std::abs(w.fy[i] - by[i])});
       INFO("threads " << threads << ", call " << call << ": worst difference " << worst << " N, largest contact force " << fmax << " N");
       CHECK(worst <= 1e-13 * fmax);  // ~6 contacts per disc summed in another order: a few ulp (2.2e-16) of fmax
+      // the chunks, not the threads, fix the order of every sum: the same bits on any thread count
+      if (threads == 1 && call == 1) {
+        fx1 = w.fx;
+        fy1 = w.fy;
+      } else {
+        CHECK(w.fx == fx1);
+        CHECK(w.fy == fy1);
+      }
     }
+  }
+}
+
+TEST_CASE("A run is the same bit for bit on 1 and 2 threads (chunked pair sums), viscous and spring law, with a body", "[granular][neighbor]") {
+  // A deposited bed, shaken, with a heavy free disc dropped onto it: contacts open and close, the list
+  // is rebuilt, the springs are carried over, the body's load is summed in shares.
+  const double width = 0.06;
+  BedState s0 = jiggled_bed(4200, width, 0.05e-3);
+  for (std::size_t i = 0; i < s0.n; ++i) {
+    s0.vx()[i] *= 1e-3;  // ~0.05 m/s: lively, not absurd
+    s0.vy()[i] *= 1e-3;
+  }
+  double top = 0.0;
+  for (std::size_t i = 0; i < s0.n; ++i) top = std::max(top, s0.y()[i] + s0.r[i]);
+  Body ball;
+  ball.name = "ball";
+  ball.circle_radius = 5e-3;
+  ball.mass = 5e-3;
+  ball.inertia = 0.5 * ball.mass * ball.circle_radius * ball.circle_radius;
+  const std::size_t b = s0.add_body();
+  s0.body(b)[BX] = 0.5 * width;
+  s0.body(b)[BY] = top + ball.circle_radius;
+  s0.body(b)[BVY] = -2.0;
+  for (const TangentialLaw law : {TangentialLaw::Viscous, TangentialLaw::Spring}) {
+    BedModel m;
+    m.width = width;
+    m.skin = 0.5e-3;
+    m.grain.tangential = law;
+    std::vector<std::vector<double>> q;
+    for (const int threads : {1, 2}) {
+      BedState s = s0;
+      Simulation sim(m, {ball}, s, Integrator::Verlet, 2e-5, threads);
+      for (int k = 0; k < 400; ++k) sim.step();
+      INFO("law " << (law == TangentialLaw::Spring ? "spring" : "viscous") << ", threads " << threads << ", rebuilds " << sim.neighbors().builds);
+      CHECK(sim.neighbors().builds > 3);
+      CHECK(sim.forces().body[0].contacts > 0);
+      q.push_back(sim.state().q);
+    }
+    CHECK(q[0] == q[1]);
   }
 }

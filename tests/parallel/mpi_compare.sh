@@ -17,7 +17,7 @@ compare() {  # serial vs MPI: HDF5 bit for bit (h5diff without tolerance compare
   local kind="$1"; shift
   case "$kind" in
     tips) WALL_FIELDS=(wall_s bed_build_wall_s) ;;
-    hammer) WALL_FIELDS=(wall_s run_wall_s bed_build_wall_s) ;;
+    hammer) WALL_FIELDS=(wall_s run_wall_s bed_build_wall_s time_split) ;;  # time_split: wall times, of this process's runs only
   esac
   "$bin" "$kind" "$@" --out "$work/serial" -q --no-plot || fail "serial $kind run"
   "${MPIRUN[@]}" "$bin" "$kind" "$@" --out "$work/mpi" -q --no-plot || fail "mpirun $kind run"

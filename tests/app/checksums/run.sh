@@ -18,6 +18,10 @@ export MOLESIM_CACHE="$work/cache" OMP_NUM_THREADS=1
 common=(--set run.threads=1 -q --no-plot)
 "$bin" impact "$src/scenarios/tip_study.toml" --set bed.particles=800 --set bed.width=0.04 --set run.duration=0.03 \
   --set run.snapshots=2 "${common[@]}" --out "$work/impact" || fail "impact"
+# a bed of four chunks of the pair stage (granular/forces.cpp chunk_count: one per 512 discs, a power of
+# two), beside the smaller runs (one or two chunks)
+"$bin" impact "$src/scenarios/tip_study.toml" --set bed.particles=2600 --set bed.width=0.07 --set run.duration=0.02 \
+  --set run.snapshots=1 "${common[@]}" --out "$work/impact_chunked" || fail "impact_chunked"
 "$bin" tips "$src/scenarios/tip_study.toml" --set bed.particles=1500 --set bed.width=0.05 --set "tips.angles_deg=[90,60]" \
   --set tips.ogive=false --set run.duration=0.05 "${common[@]}" --out "$work/tips" || fail "tips"
 "$bin" hammer "$src/scenarios/hammering.toml" --set bed.particles=2000 --set bed.width=0.08 --set mole.initial_depth=0.02 \
@@ -27,7 +31,7 @@ small=(--set bed.particles=600 --set bed.width=0.04 --set run.duration=0.02)
   --workers 1 --out "$work/data.h5" || fail "export-data"
 "$bin" diagnose --data "$work/data.h5" "${small[@]}" --effects tether_drag --iterations 1 --ensemble 1 --workers 1 \
   -q --no-plot --out "$work/diagnosis" || fail "diagnose"
-/usr/bin/python3 "$here/checksums.py" "$work/impact" "$work/tips" "$work/hammer" "$work/diagnosis" > "$work/checksums.txt" \
+/usr/bin/python3 "$here/checksums.py" "$work/impact" "$work/impact_chunked" "$work/tips" "$work/hammer" "$work/diagnosis" > "$work/checksums.txt" \
   || fail "checksums.py"
 if [ "$mode" = record ]; then
   { echo "# toolchain: $toolchain"; cat "$work/checksums.txt"; } > "$golden"
