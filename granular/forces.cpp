@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "granular/body_contact.hpp"
 #include "granular/contact_history.hpp"
@@ -514,6 +515,13 @@ void plan_chunks(const NeighborList& nl, std::size_t n, ForceWork& w) {
       const std::size_t r0 = g.cell_of[b0] / nx, r1 = std::min(rows, g.cell_of[b1 - 1] / nx + 2);
       lo = g.start[r0 * nx];
       hi = g.start[r1 * nx];
+      // every partner outside the chunk must lie in the window (a write beyond it would land in
+      // another chunk's buffer): checked at the first layout and every 16th after (a pass over the
+      // entries, ~0.1 % of a run so)
+      if (p.layouts % 16 == 0)
+        for (std::uint32_t k = start[b0]; k < start[b1]; ++k)
+          if ((nj[k] < b0 || nj[k] >= b1) && (nj[k] < lo || nj[k] >= hi))
+            throw std::logic_error("plan_chunks: a pair partner outside its chunk's window");
     } else {
       for (std::uint32_t k = start[b0]; k < start[b1]; ++k) {
         const std::uint32_t j = nj[k];
@@ -538,6 +546,7 @@ void plan_chunks(const NeighborList& nl, std::size_t n, ForceWork& w) {
   }
   w.window.resize(2 * static_cast<std::size_t>(C));
   p.total = total;
+  ++p.layouts;
   p.builds = nl.builds;
   p.n = n;
   p.entries = start[n];

@@ -35,7 +35,7 @@ struct StageTimes {
 // between them, and per chunk the window [wlo, whi) of other chunks' discs its entries reach, whose
 // reactions it keeps in buf from off on.  Laid out once per neighbour-list build.
 struct ChunkPlan {
-  std::size_t builds = static_cast<std::size_t>(-1), n = 0, entries = 0, total = 0;
+  std::size_t builds = static_cast<std::size_t>(-1), n = 0, entries = 0, total = 0, layouts = 0;
   std::vector<std::uint32_t> b, wlo, whi;
   std::vector<std::size_t> off;
 };
