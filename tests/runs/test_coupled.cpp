@@ -270,11 +270,12 @@ TEST_CASE("coupled: Mars ratchet: the free HP3 mole in Mars gravity with a hull 
   }
   REQUIRE(earth.strokes.size() == 3);
   REQUIRE(m.strokes.size() == 3);
-  // strokes 2-3 end at rest (the first one also settles the casing into its carved hole)
-  for (std::size_t k = 1; k < 3; ++k) {
-    CHECK(earth.strokes[k].at_rest);
-    CHECK(m.strokes[k].at_rest);
-  }
+  // Earth's strokes 2-3 end at rest (the first one also settles the casing into its carved hole).
+  // Mars's are not required to: the bed's rest threshold is an energy, m g r per disc, so under Mars
+  // gravity it is 0.38x Earth's while the bed rings as long, and a Mars stroke may end at the cap
+  // (mars_free.toml: 131 of 200 strokes at rest; here strokes 2-3 rested or not depending on the
+  // summation order of the pair sums, i.e. on round-off: issue 18's chunks flipped stroke 3)
+  for (std::size_t k = 1; k < 3; ++k) CHECK(earth.strokes[k].at_rest);
   // Strokes 2-3 (the first one also carries the settling into the carved hole): less net progress on
   // Mars, by more than the dt-convergence noise of a stroke (2 %, the convergence test above).
   const double pe = earth.strokes[1].progress + earth.strokes[2].progress;
