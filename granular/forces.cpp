@@ -33,10 +33,11 @@ namespace {
 // it actually wrote.  Stage 2: each chunk adds into its own range the buffers of the other chunks, in
 // chunk order, over their windows only, and zeroes what it read: the buffers are all zero between calls.
 // So every force is the same sum in the same order whichever thread ran which chunk and however many
-// threads there are: a run's result does not depend on the thread count, and the threads can take the
-// chunks dynamically (on this 2-vCPU machine one vCPU runs ~30 % slower than the other for minutes at
-// a time, which a static split by threads turned into waiting at the barrier).  A bed too small for two
-// chunks (C = 1) writes everything directly.
+// threads there are: a run's result does not depend on the thread count.  The chunks go to the threads
+// in contiguous blocks (schedule(static)), so that each thread's discs stay in its core's cache; a
+// dynamic schedule would balance unequal cores but moved the discs between caches and made the Verlet
+// passes 3x slower (docs/performance.md "Issue 18").  A bed too small for two chunks (C = 1) writes
+// everything directly.
 template <bool Rot, bool Fx, bool Par, bool Sp>
 void pair_contacts(const BedModel& model, const BedState& s, const double* q, const NeighborList& nl,
                    ForceWork& w, double dts) {
