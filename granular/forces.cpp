@@ -397,52 +397,19 @@ void body_contacts(const BedModel& model, const std::vector<Body>& bodies, const
     const double k = body.k_factor * c.k;
     const double inv_mb = body.motion == BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
     const double ktb = c.kt_factor * k;
+    const BodyKinematics bk{X, Y, W, VX, VY, cs, sn, k, ktb, inv_mb};
+    double no_spring = 0.0;
     const auto contact = [&](std::uint32_t i, BodyLoad& load) {
-      const double dxw = wrap_dx(x[i] - X, model.width), dyw = y[i] - Y;
-      // into the body frame: R(-TH)
-      const double px = cs * dxw + sn * dyw, py = -sn * dxw + cs * dyw;
-      const SurfaceContact sc = disc_vs_body(body, edges, px, py, s.r[i]);
-      if (!sc.touching) {
-        if (sp) bxi[s.id[i]] = 0.0;
-        return;
-      }
-      const double nx = cs * sc.nx - sn * sc.ny, ny = sn * sc.nx + cs * sc.ny;  // world, body -> disc
-      const double cx = cs * sc.px - sn * sc.py, cy = sn * sc.px + cs * sc.py;  // contact arm
-      const double vbx = VX - W * cy, vby = VY + W * cx;  // body point velocity
-      double vdx = vx[i], vdy = vy[i];
-      if (rot) {  // disc contact point at -r n: omega x (-r n) = omega r (ny, -nx)
-        vdx += om[i] * s.r[i] * ny;
-        vdy -= om[i] * s.r[i] * nx;
-      }
-      const double rvx = vbx - vdx, rvy = vby - vdy;
-      const double vn = rvx * nx + rvy * ny;       // body approaching the disc: loading
-      const double vt = -(rvx * -ny + rvy * nx);   // slip of the disc relative to the body along t
-      const double mr = 1.0 / (s.inv_m[i] + inv_mb);
-      const double mu = sc.edge >= 0 ? body.edge_mu[static_cast<std::size_t>(sc.edge)] : body.circle_mu;
-      const double fn = normal_force(c, k, mr, sc.delta, vn);
-      double ft;  // on the disc along t
-      if (sp) {
-        double& xi = bxi[s.id[i]];
-        // Projected frame: the normal turns with the body (edges) or, on a circle, as the line of centres
-        double turn = 1.0;
-        if (c.frame == SpringFrame::Projected) {
-          if (body.vertices.empty()) {  // a circle: the line of centres body -> disc, moved by (v_i - V) dt
-            turn = projection_factor(dxw, dyw, std::hypot(dxw, dyw), (vx[i] - VX) * dts, (vy[i] - VY) * dts);
-          } else {  // an edge: its normal turns with the body, by W dt
-            turn = std::cos(W * dts);
-          }
-        }
-        ft = tangential_spring(mu, c.eta_t, ktb, 1.0 / ktb, mr, fn, vt, turn * xi + vt * dts, xi, c.tensile_cap());
-      } else {
-        ft = tangential_force(mu, c.eta_t, mr, fn, vt, c.tensile_cap());
-      }
-      const double fdx = fn * nx - ft * ny, fdy = fn * ny + ft * nx;
-      w.fx[i] += fdx;
-      w.fy[i] += fdy;
-      if (rot) w.tq[i] -= s.r[i] * ft;  // (-r n) x (ft t) = -r ft, since n x t = 1
-      load.fx -= fdx;
-      load.fy -= fdy;
-      load.tq -= cx * fdy - cy * fdx;
+      const DiscAtBody d{wrap_dx(x[i] - X, model.width), y[i] - Y, vx[i], vy[i], rot ? om[i] : 0.0, s.r[i], s.inv_m[i]};
+      double& xi = sp ? bxi[s.id[i]] : no_spring;
+      const DiscBodyForce f = disc_body_force(c, rot, body, edges, bk, d, xi, dts);
+      if (!f.touching) return;
+      w.fx[i] += f.fx;
+      w.fy[i] += f.fy;
+      if (rot) w.tq[i] += f.tq_disc;
+      load.fx -= f.fx;
+      load.fy -= f.fy;
+      load.tq += f.tq_body;
       ++load.contacts;
     };
     const std::vector<std::uint32_t>& cand = w.body_candidates[b];
