@@ -26,6 +26,18 @@ find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(tomlplusplus 3 REQUIRED CONFIG)
 find_package(Catch2 2.13 REQUIRED CONFIG)
+# The second bed engine (coupling/lammps_bed.cpp, bed.engine = "lammps"): Debian's liblammps-dev.
+# Optional: without it molesim builds with the native engine only and a scenario that asks for LAMMPS
+# gets one line and exit 2.  MOLESIM_LAMMPS=OFF builds without it even where it is installed.
+option(MOLESIM_LAMMPS "Build the LAMMPS bed engine when liblammps-dev is found" ON)
+if(MOLESIM_LAMMPS)
+  find_package(LAMMPS CONFIG QUIET)
+endif()
+if(LAMMPS_FOUND)
+  message(STATUS "LAMMPS engine: on (liblammps ${LAMMPS_VERSION})")
+else()
+  message(STATUS "LAMMPS engine: off (liblammps-dev not found, or MOLESIM_LAMMPS=OFF)")
+endif()
 
 add_library(molesim_warnings INTERFACE)
 target_compile_options(molesim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow)

@@ -72,6 +72,7 @@ Prepared prepare(const Common& o, const std::string& command) {
   spread_on_every_rank([&] {
     p.sc = Scenario::load_file(o.scenario, o.sets);
     preflight(p.sc);
+    engine_preflight(p.sc, command);
   });
   const auto bed_bytes = spread(1, [&](std::size_t) {
     prepare_out(o.out);
@@ -85,7 +86,8 @@ Prepared prepare(const Common& o, const std::string& command) {
   });
   if (!spread_is_root()) codec::decode(bed_bytes[0], p.bed, p.bed_info);
   // checkpoints are written by rank 0 only (under MPI the other ranks' sub-runs are not checkpointed)
-  if (spread_is_root() && p.sc.f("run.checkpoint_every") > 0.0)
+  // (the LAMMPS engine keeps no checkpoints yet: docs/lammps.md)
+  if (spread_is_root() && p.sc.f("run.checkpoint_every") > 0.0 && bed_engine(p.sc) == BedEngine::Native)
     p.ck = Checkpoints::start(o.out, p.sc.f("run.checkpoint_every"),
                               Manifest{command, p.sc.to_toml(), p.sc.origin, threads(p.sc), p.bed_info, p.bed});
   return p;

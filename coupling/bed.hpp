@@ -12,6 +12,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "granular/model.hpp"
+
 namespace molesim::coupling {
 
 struct BodyPose {  // bed frame: x along the surface, y up (m, rad, m/s, rad/s)
@@ -32,6 +34,9 @@ struct BedFrame {  // a picture of the bed at time t, world frame
   std::vector<int> id;                   // the grain's original index (engines may reorder grains)
   std::vector<double> outline_x, outline_y;  // the body's outline, closed (first point repeated)
 };
+
+// The closed outline of body b at pose (x, y, theta) appended to fr (a disc: 48 chords), for every engine.
+void append_outline(const granular::Body& b, double x, double y, double theta, BedFrame& fr);
 
 class Bed {
  public:

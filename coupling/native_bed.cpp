@@ -4,6 +4,23 @@
 
 namespace molesim::coupling {
 
+void append_outline(const granular::Body& b, double x, double y, double theta, BedFrame& fr) {
+  const double c = std::cos(theta), sn = std::sin(theta);
+  if (b.vertices.empty()) {  // a disc: 48 chords
+    for (int k = 0; k <= 48; ++k) {
+      const double a = 2.0 * M_PI * k / 48.0;
+      fr.outline_x.push_back(x + b.circle_radius * std::cos(a));
+      fr.outline_y.push_back(y + b.circle_radius * std::sin(a));
+    }
+  } else {
+    for (std::size_t k = 0; k <= b.vertices.size(); ++k) {
+      const auto& v = b.vertices[k % b.vertices.size()];
+      fr.outline_x.push_back(x + c * v.x - sn * v.y);
+      fr.outline_y.push_back(y + sn * v.x + c * v.y);
+    }
+  }
+}
+
 BodyPose NativeBed::pose(std::size_t body) const {
   const double* q = sim_.state().body(body);
   return {q[granular::BX], q[granular::BY], q[granular::BTH], q[granular::BVX], q[granular::BVY], q[granular::BW]};
@@ -38,22 +55,8 @@ BedFrame NativeBed::frame(std::size_t body) const {
   const auto& f = sim_.forces();
   fr.force.resize(s.n);
   for (std::size_t i = 0; i < s.n; ++i) fr.force[i] = f.fx.size() == s.n ? std::hypot(f.fx[i], f.fy[i]) : 0.0;
-  const granular::Body& b = sim_.bodies()[body];
   const double* bq = s.body(body);
-  const double c = std::cos(bq[granular::BTH]), sn = std::sin(bq[granular::BTH]);
-  if (b.vertices.empty()) {  // a disc: 48 chords
-    for (int k = 0; k <= 48; ++k) {
-      const double a = 2.0 * M_PI * k / 48.0;
-      fr.outline_x.push_back(bq[granular::BX] + b.circle_radius * std::cos(a));
-      fr.outline_y.push_back(bq[granular::BY] + b.circle_radius * std::sin(a));
-    }
-  } else {
-    for (std::size_t k = 0; k <= b.vertices.size(); ++k) {
-      const auto& v = b.vertices[k % b.vertices.size()];
-      fr.outline_x.push_back(bq[granular::BX] + c * v.x - sn * v.y);
-      fr.outline_y.push_back(bq[granular::BY] + sn * v.x + c * v.y);
-    }
-  }
+  append_outline(sim_.bodies()[body], bq[granular::BX], bq[granular::BY], bq[granular::BTH], fr);
   return fr;
 }
 

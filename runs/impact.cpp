@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#include <memory>
+#include <optional>
+
+#include "coupling/lammps_bed.hpp"
 #include "coupling/native_bed.hpp"
 #include "granular/simulation.hpp"
 #include "mole/tip.hpp"
@@ -64,15 +68,29 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   res.slice_thickness = is.slice_thickness;
   res.slice_fraction = is.slice_fraction;
   res.mass = body.mass;
-  auto kinetic = [&](const double* q) {
-    return 0.5 * body.mass * (q[granular::BVX] * q[granular::BVX] + q[granular::BVY] * q[granular::BVY]) +
-           0.5 * body.inertia * q[granular::BW] * q[granular::BW];
+  auto kinetic = [&](const coupling::BodyPose& p) {
+    return 0.5 * body.mass * (p.vx * p.vx + p.vy * p.vy) + 0.5 * body.inertia * p.omega * p.omega;
   };
-  res.initial_kinetic_energy = kinetic(bed.body(b));
-  granular::Simulation sim(model, {body}, bed, is.integrator, is.dt, threads(sc));
-  const coupling::NativeBed view(sim);  // snapshots through the bed interface (coupling/bed.hpp)
-  if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
-  granular::BedState& s = sim.state();
+  {
+    const double* q0 = bed.body(b);
+    res.initial_kinetic_energy = kinetic({0.0, 0.0, 0.0, q0[granular::BVX], q0[granular::BVY], q0[granular::BW]});
+  }
+  // The engine (bed.engine): the loop below sees it through the bed interface (coupling/bed.hpp) only;
+  // the Fig. 7 probes and the checkpoints read the native engine's state and exist on it only
+  // (scenarios::engine_preflight refuses the LAMMPS engine for the commands that need them).
+  const bool native = bed_engine(sc) == BedEngine::Native;
+  std::optional<granular::Simulation> sim_;
+  std::optional<coupling::NativeBed> native_view;
+  std::unique_ptr<coupling::Bed> other;
+  if (native) {
+    sim_.emplace(model, std::vector<granular::Body>{body}, bed, is.integrator, is.dt, threads(sc));
+    native_view.emplace(*sim_);
+    if (model.bottom.kind == granular::BottomKind::Absorbing) sim_->freeze_wall_preload();
+  } else {
+    other = coupling::make_lammps_bed(model, {body}, bed, is.dt);
+  }
+  coupling::Bed& view = native ? static_cast<coupling::Bed&>(*native_view) : *other;
+  granular::BedState& s = native ? sim_->state() : bed;  // native only (probes, checkpoints)
 
   // Fig. 7 probes: the discs within 3 mm of points equally spaced below the initial tip, tracked by id
   std::vector<std::vector<std::uint32_t>> probe_ids;
@@ -108,21 +126,21 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   double next_snap = 0.0;
   const double v_stop = is.stop_speed, w_stop = is.stop_window;
   double rest_since = -1.0;
+  long k = 0;
   auto record = [&]() {
-    const double* bq = s.body(b);
-    res.t.push_back(s.t);
-    res.depth.push_back(res.surface_y - (bq[granular::BY] - ref_off));
-    res.tip_depth.push_back(res.surface_y - (bq[granular::BY] - low_off));
-    res.velocity.push_back(-bq[granular::BVY]);
-    res.force.push_back(sim.steps() > 0 ? sim.body_mean_force(b).y : 0.0);
+    const coupling::BodyPose bq = view.pose(b);
+    res.t.push_back(view.time());
+    res.depth.push_back(res.surface_y - (bq.y - ref_off));
+    res.tip_depth.push_back(res.surface_y - (bq.y - low_off));
+    res.velocity.push_back(-bq.vy);
+    res.force.push_back((native ? sim_->steps() : k) > 0 ? view.load(b).fy : 0.0);
     if (with_probes) probe_values();
   };
   record();
-  long k = 0;
   // Checkpoint: everything the loop below continues from (io/checkpoint.hpp).  The set-up
   // above is repeated on resume (it is cheap and deterministic); its results are then overwritten.
   auto state_io = [&](Archive& a) {
-    archive_running_bed(a, s, sim);
+    archive_running_bed(a, s, *sim_);
     Archive ra = a.sub("result");
     archive(ra, res);
     a("probe_ids", probe_ids);
@@ -133,42 +151,46 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     a("wall_s", wall);
     if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
   };
-  if (ck) ck->load("state", state_io);
-  while (s.t < t_end - 0.5 * dt) {
-    if (s.t >= next_snap - 0.5 * dt) {
+  if (ck && native) ck->load("state", state_io);
+  while (view.time() < t_end - 0.5 * dt) {
+    if (view.time() >= next_snap - 0.5 * dt) {
       res.snapshots.push_back(take_snapshot(view, b));
       next_snap += snap_dt;
     }
     try {
-      sim.step();
-      if (!std::isfinite(s.body(b)[granular::BY])) sim.check_health();  // between the periodic checks
+      view.step();
+      if (!std::isfinite(view.pose(b).y)) {  // between the periodic checks
+        if (native) sim_->check_health();
+        else throw granular::BlowUp(view.time(), "the penetrator's position is not finite", "the LAMMPS engine's state blew up (dt too large for the contacts?)");
+      }
     } catch (const granular::BlowUp& e) {
       res.incomplete = e.what();
       break;
     }
     ++k;
-    const double* bq = s.body(b);
-    res.peak_force = std::max(res.peak_force, sim.body_mean_force(b).y);
+    const coupling::BodyPose bq = view.pose(b);
+    res.peak_force = std::max(res.peak_force, view.load(b).fy);
     if (k % sample_every == 0) record();
-    if (bq[granular::BY] - low_off < model.bottom.y) {  // fell through the whole bed: nothing stops it
+    if (bq.y - low_off < model.bottom.y) {  // fell through the whole bed: nothing stops it
       res.passed_through = true;
       break;
     }
-    const double speed = std::hypot(bq[granular::BVX], bq[granular::BVY]);
-    if (speed < v_stop && s.t > 0.005) {
-      if (rest_since < 0.0) rest_since = s.t;
-      if (s.t - rest_since >= w_stop) { res.stopped = true; break; }
+    const double speed = std::hypot(bq.vx, bq.vy), t = view.time();
+    if (speed < v_stop && t > 0.005) {
+      if (rest_since < 0.0) rest_since = t;
+      if (t - rest_since >= w_stop) { res.stopped = true; break; }
     } else {
       rest_since = -1.0;
     }
-    if (progress && k % 200 == 0) progress(s.t, t_end, k);
-    if (ck && k % 64 == 0 && ck->due()) ck->save(state_io);
+    if (progress && k % 200 == 0) progress(t, t_end, k);
+    if (ck && native && k % 64 == 0 && ck->due()) ck->save(state_io);
   }
   if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
     if (k % sample_every != 0) record();
     res.snapshots.push_back(take_snapshot(view, b));
   }
-  res.stop_time = res.stopped ? rest_since : s.t;
+  const double t_last = view.time();
+  res.stop_time = res.stopped ? rest_since : t_last;
   // Final depth: mean depth over the last stop_window of the run.  When the penetrator has come to
   // rest that window is the rest period; when it is still rocking on the elastic bed (soft grains,
   // loading-only damping) the mean over the window is the depth it oscillates about.
@@ -176,16 +198,16 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     double sum = 0.0;
     int cnt = 0;
     for (std::size_t k2 = res.t.size(); k2-- > 0;) {
-      if (res.t[k2] < s.t - w_stop && cnt > 0) break;
+      if (res.t[k2] < t_last - w_stop && cnt > 0) break;
       sum += res.depth[k2];
       ++cnt;
     }
     res.final_depth = sum / cnt;
   }
   res.max_depth = *std::max_element(res.depth.begin(), res.depth.end());
-  res.impulse = s.body(b)[granular::BIY];  // the body's accumulator starts at 0 when it is placed
-  res.final_kinetic_energy = kinetic(s.body(b));
-  res.steps = sim.steps();
+  res.impulse = view.load(b).impulse_y;  // the body's accumulator starts at 0 when it is placed
+  res.final_kinetic_energy = kinetic(view.pose(b));
+  res.steps = native ? sim_->steps() : k;
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (ck) ck->save_result([&](Archive& a) { archive(a, res); });
   return res;

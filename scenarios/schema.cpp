@@ -58,6 +58,8 @@ std::vector<KeySpec> make_schema() {
       F("bed.relax_eta_t", 8e3, 0.0, 1e8, "1/s", "eta_t of Eq. 4 while the bed is prepared (the paper's sand, 8e3): every bed is relaxed under the paper's viscous law with it, then the run's own law and material.eta_t take over (docs/physics.md)"),
       F("bed.relax_max_time", 3.0, 0.01, 100.0, "s", "relaxation gives up after this much simulated time (a warning)"),
       F("bed.skin", 0.5e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list (0.4-0.6 mm is the throughput optimum of the impact benchmark, docs/performance.md)"),
+      S("bed.engine", "native", {"native", "lammps"}, "the engine that runs the grains: molesim's own DEM (granular/), or LAMMPS as a library (liblammps, coupling/lammps_bed.cpp; `molesim impact` only so far, with the laws LAMMPS has: docs/lammps.md, \"The LAMMPS engine\")"),
+      I("bed.dimension", 2, 2, 3, "", "2: discs in a slice (the paper's bed); 3: spheres (not built yet on either engine: refused)"),
       S("bed.file", "", {}, "initial bed from a file instead of deposition: a LAMMPS data file (atom_style sphere, 2D) or a .csv (docs/interchange.md); \"\" = build by deposition. Its box width must equal bed.width; bed.particles, the species and the seed are then ignored"),
       B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed.*, material.* and rotation key and the bed builder's version)"),
       // ---- grain contact law

@@ -4,6 +4,7 @@
 #include <numbers>
 #include <string>
 
+#include "coupling/lammps_bed.hpp"
 #include "coupling/penetrator.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/timestep.hpp"
@@ -134,6 +135,20 @@ void preflight(const Scenario& sc) {
   } catch (const std::invalid_argument& e) {
     throw InputError(e.what());
   }
+}
+
+BedEngine bed_engine(const Scenario& sc) { return sc.s("bed.engine") == "lammps" ? BedEngine::Lammps : BedEngine::Native; }
+
+void engine_preflight(const Scenario& sc, const std::string& command) {
+  if (sc.i("bed.dimension") == 3)
+    throw InputError("bed.dimension = 3: 3D beds of spheres are not built yet on either engine; allowed: 2");
+  if (bed_engine(sc) != BedEngine::Lammps) return;
+  if (!coupling::lammps_available())
+    throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
+  if (command != "impact")
+    throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`); allowed: 'native'");
+  const std::string why = coupling::lammps_unsupported(bed_model(sc), {penetrator_body(sc)}, integrator(sc));
+  if (!why.empty()) throw InputError(why);
 }
 
 granular::Body penetrator_body(const Scenario& sc) {

@@ -1,0 +1,533 @@
+#include "coupling/lammps_bed.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "granular/body_contact.hpp"
+#include "granular/forces.hpp"
+
+#ifdef MOLESIM_HAVE_LAMMPS
+#include <mpi.h>
+#define LAMMPS_LIB_MPI 1
+#include <library.h>
+
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+#endif
+
+namespace molesim::coupling {
+
+namespace {
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+}  // namespace
+
+std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                               granular::Integrator integrator) {
+  const std::string pre = "bed.engine = 'lammps': ";
+  const granular::ContactLaw& c = model.grain;
+  if (integrator != granular::Integrator::Verlet)
+    return pre + "run.integrator = 'rk4' is not LAMMPS's integrator; allowed: 'verlet'";
+  if (c.phase != granular::DampingPhase::Always)
+    return pre + "material.damping = 'loading' has no LAMMPS gran style (their dashpot acts always, no theta(v_n)); allowed: 'always'";
+  if (c.cap != granular::FrictionCap::Absolute)
+    return pre + "material.friction_cap = 'compressive' is not LAMMPS's cap (mu |F_n|); allowed: 'absolute'";
+  if (c.spring() && c.frame != granular::SpringFrame::Projected)
+    return pre + "material.spring_frame = 'rotating' is not gran/hooke/history's rule (it projects the spring); allowed: 'projected'";
+  if (model.bottom.kind != granular::BottomKind::Standard)
+    return pre + "bed.bottom = 'absorbing' (Eq. 10) is not a LAMMPS wall; allowed: 'standard' (fix wall/gran)";
+  const granular::Effects& e = model.effects;
+  if (e.hertz.enabled) return pre + "effects.hertz is on; the LAMMPS engine maps the Hookean law only; allowed: off";
+  if (e.cohesion.enabled) return pre + "effects.cohesion is on; not mapped to LAMMPS yet; allowed: off";
+  if (e.rolling.enabled) return pre + "effects.rolling_resistance is on; not mapped to LAMMPS yet; allowed: off";
+  if (e.overburden.enabled) return pre + "effects.overburden is on; not mapped to LAMMPS yet; allowed: off";
+  if (e.rotation.enabled && e.rotation.inertia_factor != 0.5)
+    return pre + "effects.rotation.inertia_factor = " + num(e.rotation.inertia_factor) +
+           " is not fix nve/sphere's disc (I = m r^2 / 2); allowed: 0.5";
+  for (const auto& b : bodies)
+    if (b.drag_force > 0.0 && b.motion != granular::BodyMotion::Prescribed)
+      return pre + "effects.tether_drag on a free penetrator is not in the LAMMPS engine yet; allowed: off";
+  return "";
+}
+
+#ifndef MOLESIM_HAVE_LAMMPS
+
+bool lammps_available() { return false; }
+
+std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel&, const std::vector<granular::Body>&,
+                                     const granular::BedState&, double) {
+  throw std::runtime_error("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev)");
+}
+
+#else
+
+bool lammps_available() { return true; }
+
+namespace {
+
+using granular::BX;
+using granular::BY;
+using granular::BTH;
+using granular::BVX;
+using granular::BVY;
+using granular::BW;
+
+// MPI for LAMMPS when molesim itself was not started under mpirun (app/main.cpp): initialised once,
+// SERIALIZED (the worker thread calls MPI while the main thread waits), finalised at exit.
+struct MpiForLammps {
+  bool ours = false;
+  MpiForLammps() {
+    int init = 0;
+    MPI_Initialized(&init);
+    if (init) return;
+    int provided = 0;
+    MPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided);
+    ours = true;
+  }
+  ~MpiForLammps() {
+    int fin = 0;
+    MPI_Finalized(&fin);
+    if (ours && !fin) MPI_Finalize();
+  }
+};
+void ensure_mpi() { static MpiForLammps m; }
+
+struct BodyDyn {  // the native engine's body block (granular/state.hpp) and its last force
+  double q[granular::kBodyBlock] = {};
+  double fx = 0.0, fy = 0.0, tq = 0.0;  // grain load of the last force evaluation
+  double power = 0.0;                  // its power on the body, F . v + tq W (at the evaluation's v)
+  double mean_fx = 0.0, mean_fy = 0.0; // step average of the last step
+  // body-frame box of the body's outline (m), for the contact test's quick rejection
+  double bx0 = 0.0, bx1 = 0.0, by0 = 0.0, by1 = 0.0;
+};
+
+class LammpsBed final : public Bed {
+ public:
+  LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+            const granular::BedState& bed, double dt);
+  ~LammpsBed() override;
+  LammpsBed(const LammpsBed&) = delete;
+  LammpsBed& operator=(const LammpsBed&) = delete;
+
+  double dt() const override { return dt_; }
+  double time() const override { return t_; }
+  BodyPose pose(std::size_t b) const override {
+    const double* q = dyn_[b].q;
+    return {q[BX], q[BY], q[BTH], q[BVX], q[BVY], q[BW]};
+  }
+  void set_pose(std::size_t b, const BodyPose& p) override {
+    double* q = dyn_[b].q;
+    q[BX] = p.x;
+    q[BY] = p.y;
+    q[BTH] = p.theta;
+    q[BVX] = p.vx;
+    q[BVY] = p.vy;
+    q[BW] = p.omega;
+  }
+  void step() override;
+  BodyLoad load(std::size_t b) const override {
+    const BodyDyn& d = dyn_[b];
+    return {d.mean_fx, d.mean_fy, d.q[granular::BIX], d.q[granular::BIY], d.q[granular::BWORK]};
+  }
+  double grain_kinetic_energy() const override;
+  BedFrame frame(std::size_t body) const override;
+
+ private:
+  void run_worker();
+  static void callback(void* self, int64_t step, int nlocal, int* tags, double** x, double** fext);
+  void body_forces(int nlocal, const int* tags, double** x, double** fext, double dts);
+  void hand_over_and_wait();  // worker side: give the turn to molesim, wait for it back
+  void resume_lammps();       // main side: give the turn to LAMMPS, wait for the next pause
+  // LAMMPS's per-atom arrays now (valid while it is paused), and the full-step velocity of local atom
+  // i from them (LAMMPS is paused before its second half kick)
+  struct Atoms {
+    int nlocal;
+    double **x, **v, **f, **fe, **omega, **torque;
+    double *radius, *rmass;
+    int* tag;
+  };
+  Atoms atoms() const;
+  void full_velocity(const Atoms& a, int i, double& vx, double& vy, double& om) const;
+
+  granular::BedModel model_;
+  std::vector<granular::Body> bodies_;
+  std::vector<std::vector<granular::EdgeGeom>> edges_;
+  std::vector<BodyDyn> dyn_;
+  std::vector<std::uint32_t> id_of_tag_;  // LAMMPS tag -> the disc's original id (tags 1..n)
+  std::vector<double> xi_;                // body springs by (body, tag)
+  double dt_ = 0.0, t_ = 0.0, r_max_ = 0.0;
+  void* h_ = nullptr;
+
+  // strict alternation between this (main) thread and LAMMPS's worker thread
+  std::thread worker_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  bool lammps_turn_ = false, paused_ = false, finished_ = false, stop_ = false;
+  long calls_ = 0;
+};
+
+
+LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                     const granular::BedState& bed, double dt)
+    : model_(model), bodies_(bodies), dt_(dt), t_(bed.t) {
+  ensure_mpi();
+  const std::size_t n = bed.n;
+  if (n == 0) throw std::runtime_error("bed.engine = 'lammps': the bed has no grains");
+  char a0[] = "molesim", a1[] = "-screen", a2[] = "none", a3[] = "-log", a4[] = "none", a5[] = "-nocite";
+  char* argv[] = {a0, a1, a2, a3, a4, a5, nullptr};
+  // LAMMPS as Debian builds it has no exceptions: an error in a command ends the process with LAMMPS's
+  // message.  The commands are ours and checked first (lammps_unsupported), so that would be a bug.
+  h_ = lammps_open(6, argv, MPI_COMM_SELF, nullptr);  // one rank per molesim process (its own domain)
+  if (!h_) throw std::runtime_error("bed.engine = 'lammps': liblammps did not start");
+
+  double ymin = 1e300, ymax = -1e300;
+  for (std::size_t i = 0; i < n; ++i) {
+    ymin = std::min(ymin, bed.y()[i] - bed.r[i]);
+    ymax = std::max(ymax, bed.y()[i] + bed.r[i]);
+    r_max_ = std::max(r_max_, bed.r[i]);
+  }
+  const granular::ContactLaw& c = model.grain;
+  const bool rot = model.effects.rotation.enabled, sp = c.spring();
+  const double kw = c.k * model.bottom.k_factor;
+  // Eq. 3/4 as LAMMPS's Hookean gran styles (bench/compare_lammps.py has the term-by-term conversion):
+  // kn = k, kt = kt_factor k (spring law), gamma_n = eta_n, gamma_t = eta_t, xmu = mu, dampflag 1
+  const std::string style = sp ? "hooke/history" : "hooke";
+  auto law = [&](double k) {
+    return num(k) + " " + num(sp ? c.kt_factor * k : 0.0) + " " + num(c.eta_n) + " " + num(c.eta_t) + " " + num(c.mu) + " 1";
+  };
+  std::ostringstream in;
+  in << "units si\ndimension 2\natom_style sphere\natom_modify map array\n"
+     << "boundary p m p\n"  // periodic sides; the height follows the grains (nothing is lost upwards)
+     << "newton off\ncomm_modify vel yes\n"
+     << "region box block 0 " << num(model.width) << " " << num(std::min(model.bottom.y, ymin) - 2.0 * r_max_) << " "
+     << num(ymax + 0.05) << " -0.5 0.5\n"
+     << "create_box 1 box\n";
+  lammps_commands_string(h_, in.str().c_str());
+
+  std::vector<int> tag(n), type(n, 1);
+  std::vector<double> x(3 * n, 0.0), v(3 * n, 0.0);
+  id_of_tag_.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    tag[i] = static_cast<int>(i + 1);
+    id_of_tag_[i + 1] = bed.id[i];
+    x[3 * i] = bed.x()[i] - model.width * std::floor(bed.x()[i] / model.width);  // into [0, W)
+    x[3 * i + 1] = bed.y()[i];
+    v[3 * i] = bed.vx()[i];
+    v[3 * i + 1] = bed.vy()[i];
+  }
+  const int made = lammps_create_atoms(h_, static_cast<int>(n), tag.data(), type.data(), x.data(), v.data(), nullptr, 0);
+  if (made != static_cast<int>(n)) {
+    lammps_close(h_);
+    throw std::runtime_error("bed.engine = 'lammps': LAMMPS took " + std::to_string(made) + " of " + std::to_string(n) + " grains");
+  }
+  std::vector<double> r(bed.r.begin(), bed.r.end()), m(bed.m.begin(), bed.m.end());
+  char radius[] = "radius", rmass[] = "rmass", omega[] = "omega";
+  lammps_scatter_atoms(h_, radius, 1, 1, r.data());
+  lammps_scatter_atoms(h_, rmass, 1, 1, m.data());
+  if (rot) {
+    std::vector<double> w(3 * n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) w[3 * i + 2] = bed.w()[i];
+    lammps_scatter_atoms(h_, omega, 1, 3, w.data());
+  }
+
+  std::ostringstream s2;
+  s2 << "neighbor " << num(model.skin) << " bin\nneigh_modify delay 0 every 1 check yes\n"
+     << "pair_style gran/" << style << " " << law(c.k) << "\npair_coeff * *\n"
+     << "timestep " << num(dt) << "\n"
+     // post_force order = definition order: the wall, then molesim's bodies (the callback sees the grain
+     // forces without gravity, the contact forces a frame reports), then gravity, then enforce2d
+     << "fix molesim_floor all wall/gran " << style << " " << law(kw) << " yplane " << num(model.bottom.y) << " NULL\n"
+     << "fix molesim_bodies all external pf/callback 1 1\n"
+     << "fix molesim_gravity all gravity " << num(model.gravity) << " vector 0 -1 0\n"
+     << (rot ? "fix molesim_nve all nve/sphere disc\n" : "fix molesim_nve all nve\n")
+     << "fix molesim_2d all enforce2d\n"
+     // the worker's run ends when molesim sets the fix's scalar to 1 (the destructor)
+     << "variable molesim_stop equal f_molesim_bodies\n"
+     << "fix molesim_halt all halt 1 v_molesim_stop > 0.5 error continue\n"
+     << "thermo 0\n";
+  lammps_commands_string(h_, s2.str().c_str());
+  lammps_set_fix_external_callback(h_, "molesim_bodies", &LammpsBed::callback, this);
+  lammps_fix_external_set_energy_global(h_, "molesim_bodies", 0.0);
+
+  // the bodies: their blocks from the bed, edges and outline boxes once
+  dyn_.resize(bodies_.size());
+  edges_.resize(bodies_.size());
+  xi_.assign(bodies_.size() * (n + 1), 0.0);
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const double* bq = bed.body(b);
+    std::copy(bq, bq + granular::kBodyBlock, dyn_[b].q);  // pose, velocity and the accumulators
+    granular::body_edges(bodies_[b], edges_[b]);
+    BodyDyn& d = dyn_[b];
+    if (bodies_[b].vertices.empty()) {
+      d.bx0 = d.by0 = -bodies_[b].circle_radius;
+      d.bx1 = d.by1 = bodies_[b].circle_radius;
+    } else {
+      d.bx0 = d.by0 = 1e300;
+      d.bx1 = d.by1 = -1e300;
+      for (const auto& p : bodies_[b].vertices) {
+        d.bx0 = std::min(d.bx0, p.x);
+        d.bx1 = std::max(d.bx1, p.x);
+        d.by0 = std::min(d.by0, p.y);
+        d.by1 = std::max(d.by1, p.y);
+      }
+    }
+  }
+  // start LAMMPS's one run; its set-up evaluates the forces at t0 (the first callback) and pauses
+  worker_ = std::thread([this] { run_worker(); });
+  bool ended;
+  {
+    std::unique_lock<std::mutex> lk(m_);
+    cv_.wait(lk, [this] { return paused_ || finished_; });
+    ended = finished_;
+  }
+  if (ended) {
+    worker_.join();
+    lammps_close(h_);
+    throw std::runtime_error("bed.engine = 'lammps': LAMMPS ended its run at the start");
+  }
+}
+
+void LammpsBed::run_worker() {
+  {
+    std::unique_lock<std::mutex> lk(m_);
+    lammps_turn_ = true;
+  }
+  lammps_command(h_, "run 2000000000 post no");
+  std::lock_guard<std::mutex> lk(m_);
+  finished_ = true;
+  cv_.notify_all();
+}
+
+LammpsBed::~LammpsBed() {
+  if (worker_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      stop_ = true;
+      lammps_turn_ = true;
+      paused_ = false;
+    }
+    cv_.notify_all();
+    worker_.join();
+  }
+  if (h_) lammps_close(h_);
+}
+
+void LammpsBed::hand_over_and_wait() {
+  std::unique_lock<std::mutex> lk(m_);
+  paused_ = true;
+  lammps_turn_ = false;
+  cv_.notify_all();
+  cv_.wait(lk, [this] { return lammps_turn_; });
+}
+
+void LammpsBed::resume_lammps() {
+  std::unique_lock<std::mutex> lk(m_);
+  paused_ = false;
+  lammps_turn_ = true;
+  cv_.notify_all();
+  cv_.wait(lk, [this] { return paused_ || finished_; });
+  if (finished_) throw std::runtime_error("bed.engine = 'lammps': LAMMPS ended its run unexpectedly at t = " + num(t_));
+}
+
+void LammpsBed::callback(void* self, int64_t, int nlocal, int* tags, double** x, double** fext) {
+  auto* me = static_cast<LammpsBed*>(self);
+  if (me->stop_) {  // the destructor: no more forces, end the run at this step's end
+    for (int i = 0; i < nlocal; ++i) fext[i][0] = fext[i][1] = fext[i][2] = 0.0;
+    lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
+    return;
+  }
+  // the first call is LAMMPS's set-up (the forces at t0): the springs do not advance, as LAMMPS's own
+  // pair history does not in a set-up
+  me->body_forces(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
+  ++me->calls_;
+  me->hand_over_and_wait();
+  if (me->stop_) lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
+}
+
+void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fext, double dts) {
+  auto** v = static_cast<double**>(lammps_extract_atom(h_, "v"));
+  auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+  auto* rmass = static_cast<double*>(lammps_extract_atom(h_, "rmass"));
+  const granular::ContactLaw& c = model_.grain;
+  const bool rot = model_.effects.rotation.enabled, sp = c.spring();
+  double** omega = rot ? static_cast<double**>(lammps_extract_atom(h_, "omega")) : nullptr;
+  double** torque = rot ? static_cast<double**>(lammps_extract_atom(h_, "torque")) : nullptr;
+  for (int i = 0; i < nlocal; ++i) fext[i][0] = fext[i][1] = fext[i][2] = 0.0;
+  const std::size_t ntag = id_of_tag_.size();
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const granular::Body& body = bodies_[b];
+    BodyDyn& d = dyn_[b];
+    const double* q = d.q;
+    const double cs = std::cos(q[BTH]), sn = std::sin(q[BTH]);
+    const double k = body.k_factor * c.k;
+    const granular::BodyKinematics bk{q[BX], q[BY], q[BW], q[BVX], q[BVY], cs, sn, k, c.kt_factor * k,
+                                      body.motion == granular::BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass};
+    double fx = 0.0, fy = 0.0, tq = 0.0;
+    double no_spring = 0.0;
+    for (int i = 0; i < nlocal; ++i) {
+      const double dxw = granular::wrap_dx(x[i][0] - q[BX], model_.width), dyw = x[i][1] - q[BY];
+      const double px = cs * dxw + sn * dyw, py = -sn * dxw + cs * dyw, ri = radius[i];
+      double& xi = sp ? xi_[b * ntag + static_cast<std::size_t>(tags[i])] : no_spring;
+      if (px < d.bx0 - ri || px > d.bx1 + ri || py < d.by0 - ri || py > d.by1 + ri) {  // cannot touch
+        if (sp) xi = 0.0;
+        continue;
+      }
+      const granular::DiscAtBody disc{dxw, dyw, v[i][0], v[i][1], rot ? omega[i][2] : 0.0, ri, 1.0 / rmass[i]};
+      const granular::DiscBodyForce f = granular::disc_body_force(c, rot, body, edges_[b], bk, disc, xi, dts);
+      if (!f.touching) continue;
+      fext[i][0] += f.fx;
+      fext[i][1] += f.fy;
+      if (rot) torque[i][2] += f.tq_disc;
+      fx -= f.fx;
+      fy -= f.fy;
+      tq += f.tq_body;
+    }
+    d.fx = fx;
+    d.fy = fy;
+    d.tq = tq;
+    d.power = fx * q[BVX] + fy * q[BVY] + tq * q[BW];
+  }
+}
+
+// One step, in the native engine's order (granular/simulation.cpp, step_verlet): bodies kick and drift,
+// the grains kick and drift and every force is evaluated at the new positions (LAMMPS, with the bodies'
+// contacts in the callback), then the bodies' second half kick and the trapezoidal impulse and work.
+void LammpsBed::step() {
+  const double h = dt_, hh = 0.5 * dt_, g = model_.gravity;
+  struct Old {
+    double fx, fy, power;
+  };
+  std::vector<Old> old(bodies_.size());
+  auto accel = [&](std::size_t b, double& ax, double& ay, double& aw) {
+    const granular::Body& body = bodies_[b];
+    const BodyDyn& d = dyn_[b];
+    const double gb = body.gravity ? g : 0.0;
+    ax = ay = aw = 0.0;
+    if (body.motion == granular::BodyMotion::Vertical) {
+      ay = d.fy / body.mass - gb;
+    } else if (body.motion == granular::BodyMotion::Free) {
+      ax = d.fx / body.mass;
+      ay = d.fy / body.mass - gb;
+      aw = d.tq / body.inertia;
+    }
+  };
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    BodyDyn& d = dyn_[b];
+    old[b] = {d.fx, d.fy, d.power};
+    double ax, ay, aw;
+    accel(b, ax, ay, aw);
+    double* q = d.q;
+    q[BVX] += hh * ax;
+    q[BVY] += hh * ay;
+    q[BW] += hh * aw;
+    if (bodies_[b].motion != granular::BodyMotion::Vertical) {
+      q[BX] += h * q[BVX];
+      q[BTH] += h * q[BW];
+    }
+    q[BY] += h * q[BVY];
+  }
+  resume_lammps();  // LAMMPS: the grains' step up to the force evaluation; the callback's body loads
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    BodyDyn& d = dyn_[b];
+    double ax, ay, aw;
+    accel(b, ax, ay, aw);
+    double* q = d.q;
+    q[BVX] += hh * ax;
+    q[BVY] += hh * ay;
+    q[BW] += hh * aw;
+    const double ix = hh * (old[b].fx + d.fx), iy = hh * (old[b].fy + d.fy);
+    q[granular::BIX] += ix;
+    q[granular::BIY] += iy;
+    q[granular::BWORK] += hh * (old[b].power + d.power);
+    d.mean_fx = ix / dt_;
+    d.mean_fy = iy / dt_;
+  }
+  t_ += dt_;
+}
+
+LammpsBed::Atoms LammpsBed::atoms() const {
+  Atoms a{};
+  a.nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
+  a.x = static_cast<double**>(lammps_extract_atom(h_, "x"));
+  a.v = static_cast<double**>(lammps_extract_atom(h_, "v"));
+  a.f = static_cast<double**>(lammps_extract_atom(h_, "f"));
+  a.fe = lammps_fix_external_get_force(h_, "molesim_bodies");
+  a.radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+  a.rmass = static_cast<double*>(lammps_extract_atom(h_, "rmass"));
+  a.tag = static_cast<int*>(lammps_extract_atom(h_, "id"));
+  if (model_.effects.rotation.enabled) {
+    a.omega = static_cast<double**>(lammps_extract_atom(h_, "omega"));
+    a.torque = static_cast<double**>(lammps_extract_atom(h_, "torque"));
+  }
+  return a;
+}
+
+void LammpsBed::full_velocity(const Atoms& a, int i, double& vx, double& vy, double& om) const {
+  const double hh = 0.5 * dt_;
+  // paused inside the callback: f holds the pair and wall forces; the bodies' (fe) and gravity come next
+  vx = a.v[i][0] + hh * (a.f[i][0] + a.fe[i][0]) / a.rmass[i];
+  vy = a.v[i][1] + hh * ((a.f[i][1] + a.fe[i][1]) / a.rmass[i] - model_.gravity);
+  om = a.omega ? a.omega[i][2] + hh * a.torque[i][2] / (0.5 * a.rmass[i] * a.radius[i] * a.radius[i]) : 0.0;
+}
+
+double LammpsBed::grain_kinetic_energy() const {
+  const Atoms a = atoms();
+  double e = 0.0;
+  for (int i = 0; i < a.nlocal; ++i) {
+    double vx, vy, om;
+    full_velocity(a, i, vx, vy, om);
+    e += 0.5 * a.rmass[i] * (vx * vx + vy * vy) + 0.25 * a.rmass[i] * a.radius[i] * a.radius[i] * om * om;
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {  // as the native engine: the free bodies too
+    const granular::Body& body = bodies_[b];
+    const double* q = dyn_[b].q;
+    if (body.motion == granular::BodyMotion::Prescribed) continue;
+    e += 0.5 * body.mass * (q[BVX] * q[BVX] + q[BVY] * q[BVY]);
+    if (body.motion == granular::BodyMotion::Free) e += 0.5 * body.inertia * q[BW] * q[BW];
+  }
+  return e;
+}
+
+BedFrame LammpsBed::frame(std::size_t body) const {
+  const Atoms a = atoms();
+  BedFrame fr;
+  fr.t = t_;
+  // by tag, i.e. in the order the bed was handed over
+  std::vector<int> at(id_of_tag_.size(), -1);
+  for (int i = 0; i < a.nlocal; ++i) at[static_cast<std::size_t>(a.tag[i])] = i;
+  for (std::size_t tg = 1; tg < at.size(); ++tg) {
+    const int i = at[tg];
+    if (i < 0) continue;
+    double vx, vy, om;
+    full_velocity(a, i, vx, vy, om);
+    fr.x.push_back(a.x[i][0]);
+    fr.y.push_back(a.x[i][1]);
+    fr.r.push_back(a.radius[i]);
+    fr.vx.push_back(vx);
+    fr.vy.push_back(vy);
+    fr.force.push_back(std::hypot(a.f[i][0] + a.fe[i][0], a.f[i][1] + a.fe[i][1]));
+    fr.id.push_back(static_cast<int>(id_of_tag_[tg]));
+  }
+  const double* bq = dyn_[body].q;
+  append_outline(bodies_[body], bq[BX], bq[BY], bq[BTH], fr);
+  return fr;
+}
+
+}  // namespace
+
+std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                                     const granular::BedState& bed, double dt) {
+  return std::make_unique<LammpsBed>(model, bodies, bed, dt);
+}
+
+#endif
+
+}  // namespace molesim::coupling

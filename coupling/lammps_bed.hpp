@@ -1,0 +1,49 @@
+#pragma once
+// The second bed engine: LAMMPS (Debian's liblammps, driven in-process through its C library API) runs
+// the grains; molesim keeps the bodies.  The coupling sees it only through the bed interface (bed.hpp),
+// like the native engine (native_bed.hpp).  docs/lammps.md, "The LAMMPS engine", has the whole design;
+// in short:
+//   * grains: LAMMPS atoms (atom_style sphere, dimension 2, periodic in x), the same law as the native
+//     engine where LAMMPS has it: Eq. 3 with damping always (gran/hooke has no theta(v_n) switch), Eq. 4
+//     viscous (gran/hooke) or the spring law (gran/hooke/history, LAMMPS's projected frame), Coulomb cap
+//     mu |F_n| (material.friction_cap = "absolute"), the standard bottom wall (fix wall/gran), gravity,
+//     velocity Verlet (fix nve; fix nve/sphere disc with the rotation effect).  Anything else is refused
+//     by lammps_unsupported() with one line naming the key, before a run starts.
+//   * bodies: molesim's own.  Their contacts with the grains are molesim's grain-body law
+//     (granular::disc_body_force, the one the native engine uses), evaluated in a `fix external`
+//     callback on LAMMPS's positions and half-step velocities; the forces go to the grains through the
+//     fix, the reaction to the body.  Free bodies (the impact's projectile) are integrated here by the
+//     same velocity Verlet as the native engine's, prescribed ones (the mole's casing) move as set.
+//   * control: one `run` of LAMMPS on a worker thread, paused in the callback of every step until the
+//     next step() (strict alternation: one of the two threads runs at a time).  `run 1` per step would
+//     recompute every force twice (LAMMPS's setup before a run evaluates the forces again).
+//   * state between steps: positions at t, velocities at t - dt/2 (LAMMPS is paused before its second
+//     half kick); frame() and grain_kinetic_energy() complete the kick, v + dt/2 F/m, with the step's
+//     whole force, so they report the state at t as the native engine does.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "coupling/bed.hpp"
+#include "granular/model.hpp"
+#include "granular/state.hpp"
+#include "granular/timestep.hpp"
+
+namespace molesim::coupling {
+
+// Was this molesim built with liblammps (CMake found LAMMPS)?
+bool lammps_available();
+
+// "" when the LAMMPS engine can run this model and these bodies at this integrator; otherwise a
+// one-line reason naming the key, its value and what the engine allows.
+std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                               granular::Integrator integrator);
+
+// The bed `bed` (its discs and the bodies' blocks: pose, velocity) handed to LAMMPS.  Throws
+// std::runtime_error when LAMMPS is not built in or refuses the set-up (with LAMMPS's message).
+// Pair springs of the Spring law are not carried over (LAMMPS's history cannot be set from outside):
+// the grain contacts start unstretched, as a LAMMPS data file does.
+std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                                     const granular::BedState& bed, double dt);
+
+}  // namespace molesim::coupling
