@@ -196,6 +196,7 @@ int main(int argc, char** argv) {
     if (check->parsed()) {
       const Scenario csc = Scenario::load_file(check_file, check_sets);
       preflight(csc);
+      engine_preflight(csc, "");  // the engine's checks that do not depend on the command
       const std::string t = csc.to_toml();
       if (root) std::cout << t;
       return 0;

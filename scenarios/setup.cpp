@@ -145,7 +145,7 @@ void engine_preflight(const Scenario& sc, const std::string& command) {
   if (bed_engine(sc) != BedEngine::Lammps) return;
   if (!coupling::lammps_available())
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
-  if (command != "impact")
+  if (!command.empty() && command != "impact")
     throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`); allowed: 'native'");
   const std::string why = coupling::lammps_unsupported(bed_model(sc), {penetrator_body(sc)}, integrator(sc));
   if (!why.empty()) throw InputError(why);

@@ -99,7 +99,8 @@ mole::TipSpec mole_tip(const Scenario& sc);
 void preflight(const Scenario& sc);
 
 // Which engine runs the grains (bed.engine), and its checks for `command` ("impact", "tips", "hammer",
-// ...): bed.dimension, a LAMMPS engine built in, a command and a model it can run.  Throws InputError
+// ...; "" for the checks that do not depend on it): bed.dimension, a LAMMPS engine built in, a command
+// and a model it can run.  Throws InputError
 // (one line naming the key, its value and what is allowed).
 enum class BedEngine { Native, Lammps };
 BedEngine bed_engine(const Scenario& sc);

@@ -9,6 +9,7 @@ PKGS=(cmake ninja-build g++ pkg-config libeigen3-dev libsundials-dev libboost-de
       catch2 nlohmann-json3-dev libcli11-dev libtomlplusplus-dev libbenchmark-dev libopenmpi-dev openmpi-bin
       python3-numpy python3-matplotlib python3-h5py
       lammps                                 # bench/compare_lammps and ctest lammps_agreement_until_rest_short (~20 s)
+      liblammps-dev                          # the LAMMPS bed engine (bed.engine = "lammps", coupling/lammps_bed.cpp)
       paraview python3-paraview ffmpeg)   # pvpython for the XDMF test (ctest -L viz); ffmpeg for the impact movie
 missing=()
 for p in "${PKGS[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p"); done
