@@ -51,8 +51,10 @@ struct MpiSession {
   MpiSession(int& argc, char**& argv) {
     if (!launched_under_mpi()) return;
     int provided = 0;
-    // FUNNELED: OpenMP threads run physics, only the main thread calls MPI (parallel/spread.cpp)
-    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+    // MULTIPLE: OpenMP threads run physics and only the main thread calls MPI for the spread
+    // (parallel/spread.cpp), but the LAMMPS engine's worker threads (coupling/lammps_bed.cpp) call MPI
+    // too, one per engine, and `hammer.compare_tips` may run several engines at once
+    MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
     on = true;
   }
   ~MpiSession() {

@@ -7,6 +7,7 @@
 //   out: the step-averaged grain force on the body, its time integral (impulse) and the work of the
 //        grains on it since the start (cumulative, from the engine's own quadrature),
 //        the bed's time, and the kinetic energy of the grains (rest checks);
+//   the rest phase's velocity damping of the grains (on/off);
 //   a frame: the grains and a body's outline now, for snapshots (results.h5, XDMF, plots).
 // A virtual call per bed step (not per pair): the cost is nil against the step itself.
 #include <cstddef>
@@ -49,6 +50,9 @@ class Bed {
   virtual void step() = 0;
   virtual BodyLoad load(std::size_t body) const = 0;
   virtual double grain_kinetic_energy() const = 0;
+  // From the next step on, the grains' velocities (and spins) decay as v exp(-gamma dt) per step, applied
+  // after the step's second half kick (the hammer's rest phase, docs/coupling.md); 0 = off.
+  virtual void set_velocity_damping(double gamma) = 0;
   virtual BedFrame frame(std::size_t body) const = 0;
 };
 

@@ -81,7 +81,8 @@ using granular::BVY;
 using granular::BW;
 
 // MPI for LAMMPS when molesim itself was not started under mpirun (app/main.cpp): initialised once,
-// SERIALIZED (the worker thread calls MPI while the main thread waits), finalised at exit.
+// MULTIPLE (each engine's worker thread calls MPI, and `hammer.compare_tips` may run several engines
+// at once on threads of one process), finalised at exit.
 struct MpiForLammps {
   bool ours = false;
   MpiForLammps() {
@@ -89,7 +90,7 @@ struct MpiForLammps {
     MPI_Initialized(&init);
     if (init) return;
     int provided = 0;
-    MPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided);
+    MPI_Init_thread(nullptr, nullptr, MPI_THREAD_MULTIPLE, &provided);
     ours = true;
   }
   ~MpiForLammps() {
@@ -138,6 +139,7 @@ class LammpsBed final : public Bed {
     return {d.mean_fx, d.mean_fy, d.q[granular::BIX], d.q[granular::BIY], d.q[granular::BWORK]};
   }
   double grain_kinetic_energy() const override;
+  void set_velocity_damping(double gamma) override { damping_ = gamma; }
   BedFrame frame(std::size_t body) const override;
 
  private:
@@ -156,6 +158,9 @@ class LammpsBed final : public Bed {
   };
   Atoms atoms() const;
   void full_velocity(const Atoms& a, int i, double& vx, double& vy, double& om) const;
+  // the native engine's v <- fac (v_half + dt/2 a) after the kick, done before LAMMPS's kick:
+  // v_half <- fac v_half + (fac - 1) dt/2 a, so that LAMMPS's kick then lands on fac (v_half + dt/2 a)
+  void damp_grains(double fac);
 
   granular::BedModel model_;
   std::vector<granular::Body> bodies_;
@@ -164,6 +169,7 @@ class LammpsBed final : public Bed {
   std::vector<std::uint32_t> id_of_tag_;  // LAMMPS tag -> the disc's original id (tags 1..n)
   std::vector<double> xi_;                // body springs by (body, tag)
   double dt_ = 0.0, t_ = 0.0, r_max_ = 0.0;
+  double damping_ = 0.0;  // 1/s, set_velocity_damping
   void* h_ = nullptr;
 
   // strict alternation between this (main) thread and LAMMPS's worker thread
@@ -435,6 +441,7 @@ void LammpsBed::step() {
     q[BY] += h * q[BVY];
   }
   resume_lammps();  // LAMMPS: the grains' step up to the force evaluation; the callback's body loads
+  if (damping_ > 0.0) damp_grains(std::exp(-damping_ * dt_));
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     BodyDyn& d = dyn_[b];
     double ax, ay, aw;
@@ -476,6 +483,20 @@ void LammpsBed::full_velocity(const Atoms& a, int i, double& vx, double& vy, dou
   vx = a.v[i][0] + hh * (a.f[i][0] + a.fe[i][0]) / a.rmass[i];
   vy = a.v[i][1] + hh * ((a.f[i][1] + a.fe[i][1]) / a.rmass[i] - model_.gravity);
   om = a.omega ? a.omega[i][2] + hh * a.torque[i][2] / (0.5 * a.rmass[i] * a.radius[i] * a.radius[i]) : 0.0;
+}
+
+void LammpsBed::damp_grains(double fac) {
+  const Atoms a = atoms();
+  const double hh = 0.5 * dt_, g = model_.gravity;
+  for (int i = 0; i < a.nlocal; ++i) {
+    const double ax = (a.f[i][0] + a.fe[i][0]) / a.rmass[i], ay = (a.f[i][1] + a.fe[i][1]) / a.rmass[i] - g;
+    a.v[i][0] = fac * a.v[i][0] + (fac - 1.0) * hh * ax;
+    a.v[i][1] = fac * a.v[i][1] + (fac - 1.0) * hh * ay;
+    if (a.omega) {
+      const double aw = a.torque[i][2] / (0.5 * a.rmass[i] * a.radius[i] * a.radius[i]);
+      a.omega[i][2] = fac * a.omega[i][2] + (fac - 1.0) * hh * aw;
+    }
+  }
 }
 
 double LammpsBed::grain_kinetic_energy() const {

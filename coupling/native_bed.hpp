@@ -15,6 +15,7 @@ class NativeBed final : public Bed {
   void step() override { sim_.step(); }
   BodyLoad load(std::size_t body) const override;
   double grain_kinetic_energy() const override { return sim_.kinetic_energy(); }
+  void set_velocity_damping(double gamma) override { sim_.set_velocity_damping(gamma); }
   BedFrame frame(std::size_t body) const override;
 
  private:

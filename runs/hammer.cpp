@@ -3,7 +3,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <optional>
 
+#include "coupling/lammps_bed.hpp"
 #include "coupling/mole_coupler.hpp"
 #include "coupling/native_bed.hpp"
 #include "granular/body_contact.hpp"
@@ -45,6 +48,29 @@ double max_overlap_near(const granular::Simulation& sim, std::size_t b, double r
       const double d = std::sqrt(dx * dx + dy * dy);
       const double delta = s.r[i] + s.r[j] - d;
       if (delta > 0.0) worst = std::max(worst, delta / std::min(s.r[i], s.r[j]));
+    }
+  }
+  return worst;
+}
+
+// The same from a frame of any engine (coupling/bed.hpp): the grains within `reach` of the body, their
+// overlap with it and with every other grain (periodic in x), without a neighbour list.
+double max_overlap_near(const coupling::BedFrame& fr, const granular::Body& body, const coupling::BodyPose& p,
+                        double W, double reach) {
+  const double c = std::cos(p.theta), sn = std::sin(p.theta);
+  double worst = 0.0;
+  const std::size_t n = fr.x.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dxw = granular::wrap_dx(fr.x[i] - p.x, W), dyw = fr.y[i] - p.y;
+    const double dx = c * dxw + sn * dyw, dy = -sn * dxw + c * dyw;  // the body's frame
+    if (!granular::disc_vs_body(body, dx, dy, fr.r[i] + reach).touching) continue;
+    const auto c0 = granular::disc_vs_body(body, dx, dy, fr.r[i]);
+    if (c0.touching) worst = std::max(worst, c0.delta / fr.r[i]);
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double ex = granular::wrap_dx(fr.x[j] - fr.x[i], W), ey = fr.y[j] - fr.y[i];
+      const double delta = fr.r[i] + fr.r[j] - std::sqrt(ex * ex + ey * ey);
+      if (delta > 0.0) worst = std::max(worst, delta / std::min(fr.r[i], fr.r[j]));
     }
   }
   return worst;
@@ -114,9 +140,21 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   bed.body(b)[granular::BY] = y_base;
   res.particles = bed.n;
   if (bed.n < 10) throw InputError("bed.particles = " + std::to_string(hs.particles) + ": fewer than 10 discs remain around the mole");
-  granular::Simulation sim(model, {casing}, bed, hs.integrator, hs.dt, threads(sc));
-  coupling::NativeBed bed_view(sim);  // the coupling (and the snapshots) see the bed only through coupling/bed.hpp
-  granular::BedState& s = sim.state();
+  // The engine (bed.engine): the coupling, the snapshots and the loop below see it through the bed
+  // interface (coupling/bed.hpp); the checkpoints, the bed's stage timers and the neighbour list of the
+  // overlap report are the native engine's (none on the LAMMPS engine: docs/lammps.md).
+  const bool native = bed_engine(sc) == BedEngine::Native;
+  std::optional<granular::Simulation> sim_;
+  std::optional<coupling::NativeBed> native_view;
+  std::unique_ptr<coupling::Bed> other;
+  if (native) {
+    sim_.emplace(model, std::vector<granular::Body>{casing}, bed, hs.integrator, hs.dt, threads(sc));
+    native_view.emplace(*sim_);
+  } else {
+    other = coupling::make_lammps_bed(model, {casing}, bed, hs.dt);
+  }
+  coupling::Bed& bed_view = native ? static_cast<coupling::Bed&>(*native_view) : *other;
+  granular::BedState& s = native ? sim_->state() : bed;
   double mm = 0.0, mr = 0.0;
   for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
   mm /= static_cast<double>(s.n);
@@ -126,9 +164,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   mole::MoleState ms;
   double depth_prev = hs.initial_depth;
   long step_count = 0, st_next = 1;
-  double y_ref = s.body(b)[granular::BY];  // z_c = 0 (the casing is held fixed while the grains settle)
+  double y_ref = bed_view.pose(b).y;  // z_c = 0 (the casing is held fixed while the grains settle)
   auto state_io = [&](Archive& a) {
-    archive_running_bed(a, s, sim);
+    archive_running_bed(a, s, *sim_);
     Archive ra = a.sub("result");
     archive(ra, res);
     Archive mo = a.sub("mole");
@@ -141,32 +179,32 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     a("wall_s", wall);
     if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
   };
-  const bool resumed = ck && ck->load("state", state_io);
+  const bool resumed = ck && native && ck->load("state", state_io);
   if (!resumed) {
     // settle with the standard wall's static reaction frozen into the absorbing wall
-    if (model.bottom.kind == granular::BottomKind::Absorbing) sim.freeze_wall_preload();
-    const long nset = std::lround(hs.settle_time / sim.dt());
+    if (model.bottom.kind == granular::BottomKind::Absorbing) sim_->freeze_wall_preload();  // native only (lammps_unsupported)
+    const long nset = std::lround(hs.settle_time / bed_view.dt());
     double quiet = 0.0;
     for (long k = 0; k < nset; ++k) {
       try {
-        sim.step();
+        bed_view.step();
       } catch (const granular::BlowUp& e) {
         res.incomplete = std::string("while settling around the casing: ") + e.what();
         res.initial_depth = res.final_depth = hs.initial_depth;
         return res;
       }
       if (k % 20 == 0) {
-        quiet = sim.kinetic_energy() < ke_rest ? quiet + 20 * sim.dt() : 0.0;
+        quiet = bed_view.grain_kinetic_energy() < ke_rest ? quiet + 20 * bed_view.dt() : 0.0;
         if (quiet > hs.rest_window) break;
       }
     }
-    y_ref = s.body(b)[granular::BY];
+    y_ref = bed_view.pose(b).y;
   }
 
   mole::MoleIntegrator mole(ps);
   coupling::MoleCoupler coupler(bed_view, b, mole, y_ref);
   res.initial_depth = hs.initial_depth;
-  const double dt = sim.dt();
+  const double dt = bed_view.dt();
   const long sample_every = std::max(1L, std::lround(hs.sample_every / dt));
   const long nstrokes = hs.strokes;
   const double t_max = hs.stroke_max_time, t_min = hs.min_stroke_time;
@@ -182,9 +220,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const double z_bottom_guard = (y_ref - L) - (model.bottom.y + 0.01);
   const double drag_f = casing.drag_force * map.fraction();
   const double drag_v = casing.drag_vreg;
-  if (drag_on && granular::tether_drag_rate(sim.dt(), drag_f, ps.m_casing, drag_v) >= 2.0)
+  if (drag_on && granular::tether_drag_rate(dt, drag_f, ps.m_casing, drag_v) >= 2.0)
     throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
-                     std::to_string(granular::tether_drag_min_vreg(sim.dt(), drag_f, ps.m_casing)) + " m/s");
+                     std::to_string(granular::tether_drag_min_vreg(dt, drag_f, ps.m_casing)) + " m/s");
   // Pinning (coupling/lateral_load.hpp): the scoop's load F_L = f x mole.lateral_load along +x makes the
   // casing's x a degree of freedom of the coupler, m_tot x'' = F_L + F_bed,x (m_tot: the three slice
   // masses); the scoop's friction -mu_s F_L tanh(v_c / v_reg) acts along the axis, held over each coupled
@@ -207,21 +245,22 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   io::PhaseTiming* ph = nullptr;  // the phase the open step is charged to
   clk::time_point t_it{}, t_cs{};
   granular::StageTimes st0{};
+  const granular::StageTimes no_stages{};  // the LAMMPS engine: its time is all "integration"
   std::size_t nb0 = 0;
   const auto open_step = [&](io::PhaseTiming& phase) {
     ph = &phase;
     t_it = t_cs = clk::now();
-    st0 = sim.forces().times;
-    nb0 = sim.neighbors().builds;
+    st0 = native ? sim_->forces().times : no_stages;
+    nb0 = native ? sim_->neighbors().builds : 0;
   };
   const auto close_step = [&] {
     if (!ph) return;
     const auto now = clk::now();
-    const granular::StageTimes& st1 = sim.forces().times;
+    const granular::StageTimes& st1 = native ? sim_->forces().times : no_stages;
     const double t_bed = st1.total - st0.total, nb = st1.neighbour - st0.neighbour, pr = st1.pairs - st0.pairs,
                  wb = st1.walls_bodies - st0.walls_bodies;
     ++ph->steps;
-    ph->rebuilds += static_cast<long>(sim.neighbors().builds - nb0);
+    ph->rebuilds += native ? static_cast<long>(sim_->neighbors().builds - nb0) : 0;
     ph->total += secs(now - t_it);
     ph->neighbour += nb;
     ph->pairs += pr;
@@ -271,8 +310,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         f = coupler.step(ms, f_drag + f_damp + f_scoop);
         t_cs = clk::now();
         if (!std::isfinite(ms.z_c) || !std::isfinite(ms.v_c))
-          throw granular::BlowUp(s.t, "the mole's casing state is non-finite in stroke " + std::to_string(st),
-                                 granular::likely_cause(sim.integrator(), dt, granular::time_step_limits(sim.model(), granular::species_of(s), sim.bodies())));
+          throw granular::BlowUp(bed_view.time(), "the mole's casing state is non-finite in stroke " + std::to_string(st),
+                                 native ? granular::likely_cause(sim_->integrator(), dt, granular::time_step_limits(sim_->model(), granular::species_of(s), sim_->bodies()))
+                                        : std::string("the LAMMPS engine's state blew up (dt too large for the contacts?)"));
       } catch (const granular::BlowUp& e) {
         res.incomplete = e.what();
         break;
@@ -305,7 +345,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       }
       rec.v_peak = std::max(rec.v_peak, ms.v_c);
       if (keep_series && k % sample_every == 0) {
-        res.t.push_back(s.t);
+        res.t.push_back(bed_view.time());
         res.z_h.push_back(ms.z_h);
         res.z_c.push_back(ms.z_c);
         res.z_s.push_back(ms.z_s);
@@ -328,19 +368,19 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
           (ps.brake_preload <= 0.0 || ms.suppressor_on_stop)) {
         resting = true;
         rec.rest_phase_start = t_st;
-        sim.set_velocity_damping(hs.rest_damping);
+        bed_view.set_velocity_damping(hs.rest_damping);
         coupler.set_lateral_damping(hs.rest_damping);
       }
       if (k % 10 == 0) {
         const bool still = std::abs(ms.v_c) < v_rest && std::abs(ms.v_h - ms.v_c) < v_rest &&
                            std::abs(ms.v_s - ms.v_c) < v_rest && std::abs(coupler.lateral_velocity()) < v_rest &&
-                           sim.kinetic_energy() < ke_rest;
+                           bed_view.grain_kinetic_energy() < ke_rest;
         quiet = still ? quiet + 10 * dt : 0.0;
         if (t_st >= t_min && quiet >= w_rest) { rec.at_rest = true; break; }
       }
     }
     close_step();
-    sim.set_velocity_damping(0.0);
+    bed_view.set_velocity_damping(0.0);
     coupler.set_lateral_damping(0.0);
     // the wait between blows: bed and mole evolve undamped (the casing's drift is the measurement)
     if (res.incomplete.empty() && hs.wait > 0.0) {
@@ -384,11 +424,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.work_rest_damping = damp_work;
     rec.work_tether_drag = drag_work;
     rec.work_scoop = scoop_work;
-    rec.lateral_offset = granular::wrap_dx(s.body(b)[granular::BX] - x0, model.width);
+    rec.lateral_offset = granular::wrap_dx(bed_view.pose(b).x - x0, model.width);
     rec.work_bed_bedside = -(coupler.bed_work() - bed_w0);
     rec.closure = led.released > 0.0 ? std::abs(led.closure) / led.released : 0.0;
     rec.closure_J = led.closure;
-    rec.max_overlap_fraction = max_overlap_near(sim, b, 0.02);
+    rec.max_overlap_fraction = native ? max_overlap_near(*sim_, b, 0.02)
+                                      : max_overlap_near(bed_view.frame(b), casing, bed_view.pose(b), model.width, 0.02);
     res.strokes.push_back(rec);
     if (snap_every > 0 && st % snap_every == 0) res.snapshots.push_back(take_snapshot(bed_view, b));
   }

@@ -145,9 +145,12 @@ void engine_preflight(const Scenario& sc, const std::string& command) {
   if (bed_engine(sc) != BedEngine::Lammps) return;
   if (!coupling::lammps_available())
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
-  if (!command.empty() && command != "impact")
-    throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`); allowed: 'native'");
-  const std::string why = coupling::lammps_unsupported(bed_model(sc), {penetrator_body(sc)}, integrator(sc));
+  if (!command.empty() && command != "impact" && command != "hammer")
+    throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact` and `molesim hammer`); allowed: 'native'");
+  // the impact's penetrator is a free body of the bed; the hammer's casing is prescribed by the mole
+  std::vector<granular::Body> bodies;
+  if (command != "hammer") bodies.push_back(penetrator_body(sc));
+  const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc));
   if (!why.empty()) throw InputError(why);
 }
 

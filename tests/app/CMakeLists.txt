@@ -48,10 +48,11 @@ set_tests_properties(lammps_spring_agreement_until_rest_short PROPERTIES LABELS 
 
 # The LAMMPS bed engine against the native one (tests/app/engine_compare.py, docs/lammps.md "The LAMMPS
 # engine"): one bed, a disc at 3.6 m/s for 0.3 s under two laws; identical to 1e-8 m over 20 ms, and the
-# whole trajectory within 2x LAMMPS's own dt/3 sensitivity; plus the engine's refusals.  ~25 s;
+# whole trajectory within 2x LAMMPS's own dt/3 sensitivity; a 3-stroke hammer to rest the same way; plus the
+# engine's refusals.  ~150 s alone;
 # skipped (exit 77) when molesim was built without liblammps.
 add_test(NAME lammps_engine_equals_native_engine
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_compare.py $<TARGET_FILE:molesim>
                  ${CMAKE_CURRENT_BINARY_DIR}/engine_compare)
-set_tests_properties(lammps_engine_equals_native_engine PROPERTIES LABELS "lammps;engine" TIMEOUT 300 SKIP_RETURN_CODE 77
+set_tests_properties(lammps_engine_equals_native_engine PROPERTIES LABELS "lammps;engine" TIMEOUT 900 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

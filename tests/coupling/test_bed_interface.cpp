@@ -35,6 +35,7 @@ class SpringBed final : public coupling::Bed {
   }
   coupling::BodyLoad load(std::size_t) const override { return l; }
   double grain_kinetic_energy() const override { return 0.0; }
+  void set_velocity_damping(double) override {}
   coupling::BedFrame frame(std::size_t) const override { return {}; }
 };
 }  // namespace
