@@ -60,13 +60,14 @@ set(MOLESIM_BED_BUILDER_SOURCES)
 file(GLOB _granular_src ${PROJECT_SOURCE_DIR}/granular/*.cpp ${PROJECT_SOURCE_DIR}/granular/*.hpp)
 list(SORT _granular_src)
 # (the effect units too: the rotation unit translates its keys into the cached bed's model; and the
-# field list and HDF5 archive the cache file is written with)
+# field list and HDF5 archive the cache file is written with; and the LAMMPS engine, whose 3D builder
+# deposits and settles the 3D beds)
 file(GLOB _effect_src ${PROJECT_SOURCE_DIR}/scenarios/effects/*.cpp ${PROJECT_SOURCE_DIR}/scenarios/effects/*.hpp)
 list(SORT _effect_src)
 list(APPEND MOLESIM_BED_BUILDER_SOURCES ${_granular_src} ${_effect_src} ${PROJECT_SOURCE_DIR}/scenarios/setup.cpp
      ${PROJECT_SOURCE_DIR}/scenarios/schema.cpp ${PROJECT_SOURCE_DIR}/runs/bed.cpp
      ${PROJECT_SOURCE_DIR}/io/bed_cache.cpp ${PROJECT_SOURCE_DIR}/io/fields.hpp ${PROJECT_SOURCE_DIR}/io/checkpoint.cpp
-     ${PROJECT_SOURCE_DIR}/io/h5.cpp)
+     ${PROJECT_SOURCE_DIR}/io/h5.cpp ${PROJECT_SOURCE_DIR}/coupling/lammps_bed.cpp)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MOLESIM_BED_BUILDER_SOURCES})
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(_bed_id "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}} sanitize=${MOLESIM_SANITIZE} fuzz=${MOLESIM_FUZZ} native=${MOLESIM_NATIVE}")

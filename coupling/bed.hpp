@@ -31,6 +31,7 @@ struct BodyLoad {  // grains on the body (N, N s, J); +y up
 struct BedFrame {  // a picture of the bed at time t, world frame
   double t = 0.0;
   std::vector<double> x, y, r, vx, vy;   // per grain (m, m/s)
+  std::vector<double> z;                 // per grain (m): 3D engines only (empty in 2D)
   std::vector<double> force;             // per grain, |contact force| of the last evaluation (N)
   std::vector<int> id;                   // the grain's original index (engines may reorder grains)
   std::vector<double> outline_x, outline_y;  // the body's outline, closed (first point repeated)

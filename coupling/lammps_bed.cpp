@@ -15,7 +15,13 @@
 #define LAMMPS_LIB_MPI 1
 #include <library.h>
 
+#include <unistd.h>
+
+#include <atomic>
 #include <condition_variable>
+#include <cstring>
+#include <filesystem>
+#include <random>
 #include <mutex>
 #include <thread>
 #endif
@@ -31,8 +37,16 @@ std::string num(double v) {
 }  // namespace
 
 std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                               granular::Integrator integrator) {
+                               granular::Integrator integrator, int dimension) {
   const std::string pre = "bed.engine = 'lammps': ";
+  if (dimension == 3) {  // what the 3D body contacts (body_forces_3d) do not cover yet
+    if (model.grain.spring())
+      return "bed.dimension = 3: material.tangential = 'spring' has no 3D body contact yet (the grains' would); allowed: 'viscous'";
+    if (model.effects.rotation.enabled) return "bed.dimension = 3: effects.rotation is not built in 3D yet; allowed: off";
+    for (const auto& b : bodies)
+      if (b.motion == granular::BodyMotion::Free)
+        return "bed.dimension = 3: penetrator.motion = 'free' (a body that turns) is not built in 3D; allowed: 'vertical'";
+  }
   const granular::ContactLaw& c = model.grain;
   if (integrator != granular::Integrator::Verlet)
     return pre + "run.integrator = 'rk4' is not LAMMPS's integrator; allowed: 'verlet'";
@@ -62,9 +76,20 @@ std::string lammps_unsupported(const granular::BedModel& model, const std::vecto
 
 bool lammps_available() { return false; }
 
+namespace {
+[[noreturn]] void no_lammps() {
+  throw std::runtime_error("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev)");
+}
+}  // namespace
+
 std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel&, const std::vector<granular::Body>&,
                                      const granular::BedState&, double) {
-  throw std::runtime_error("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev)");
+  no_lammps();
+}
+Bed3DReport build_lammps_bed_3d(const granular::BedModel&, const Bed3DSpec&, const std::string&) { no_lammps(); }
+std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel&, const std::vector<granular::Body>&,
+                                        const std::string&, double) {
+  no_lammps();
 }
 
 #else
@@ -114,6 +139,10 @@ class LammpsBed final : public Bed {
  public:
   LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
             const granular::BedState& bed, double dt);
+  // 3D: the spheres of a LAMMPS data file (build_lammps_bed_3d); bodies are vertical bodies of
+  // revolution about the vertical axis through (pose.x, bed.width / 2)
+  LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies, const std::string& data_file,
+            double dt);
   ~LammpsBed() override;
   LammpsBed(const LammpsBed&) = delete;
   LammpsBed& operator=(const LammpsBed&) = delete;
@@ -143,9 +172,12 @@ class LammpsBed final : public Bed {
   BedFrame frame(std::size_t body) const override;
 
  private:
+  void finish_setup();  // fixes, the callback, the bodies' geometry
+  void start();         // the worker's run, up to the forces at t0
   void run_worker();
   static void callback(void* self, int64_t step, int nlocal, int* tags, double** x, double** fext);
   void body_forces(int nlocal, const int* tags, double** x, double** fext, double dts);
+  void body_forces_3d(int nlocal, const int* tags, double** x, double** fext, double dts);
   void hand_over_and_wait();  // worker side: give the turn to molesim, wait for it back
   void resume_lammps();       // main side: give the turn to LAMMPS, wait for the next pause
   // LAMMPS's per-atom arrays now (valid while it is paused), and the full-step velocity of local atom
@@ -157,7 +189,7 @@ class LammpsBed final : public Bed {
     int* tag;
   };
   Atoms atoms() const;
-  void full_velocity(const Atoms& a, int i, double& vx, double& vy, double& om) const;
+  void full_velocity(const Atoms& a, int i, double* v, double& om) const;  // v: 3 components
   // the native engine's v <- fac (v_half + dt/2 a) after the kick, done before LAMMPS's kick:
   // v_half <- fac v_half + (fac - 1) dt/2 a, so that LAMMPS's kick then lands on fac (v_half + dt/2 a)
   void damp_grains(double fac);
@@ -170,7 +202,10 @@ class LammpsBed final : public Bed {
   std::vector<double> xi_;                // body springs by (body, tag)
   double dt_ = 0.0, t_ = 0.0, r_max_ = 0.0;
   double damping_ = 0.0;  // 1/s, set_velocity_damping
+  int dim_ = 2;
+  bool started_ = false;
   void* h_ = nullptr;
+  std::string log_;  // LAMMPS's log file (open_lammps)
 
   // strict alternation between this (main) thread and LAMMPS's worker thread
   std::thread worker_;
@@ -181,34 +216,102 @@ class LammpsBed final : public Bed {
 };
 
 
+// LAMMPS's log of each open instance, in the temporary directory.  LAMMPS as Debian builds it has no
+// exceptions: an error in a command ends the process (exit 1) with the message on its screen and log
+// only.  The screen is off (LAMMPS's chatter is not molesim's output), so an exit handler prints the
+// log's ERROR lines to stderr; a closed instance's log is removed.
+std::mutex log_m;
+std::vector<std::string>& open_logs() {
+  static std::vector<std::string> logs;
+  return logs;
+}
+void print_lammps_errors() {
+  std::lock_guard<std::mutex> lk(log_m);
+  for (const auto& f : open_logs()) {
+    std::FILE* in = std::fopen(f.c_str(), "r");
+    if (!in) continue;
+    char line[1024];
+    while (std::fgets(line, sizeof line, in))
+      if (std::strncmp(line, "ERROR", 5) == 0) std::fprintf(stderr, "molesim: error: LAMMPS engine: %s", line);
+    std::fclose(in);
+    std::remove(f.c_str());
+  }
+}
+
+void* open_lammps(std::string& log) {
+  ensure_mpi();
+  static std::atomic<long> count{0};
+  static const bool registered = std::atexit(print_lammps_errors) == 0;
+  (void)registered;
+  log = (std::filesystem::temp_directory_path() / ("molesim-lammps-" + std::to_string(::getpid()) + "-" +
+                                                  std::to_string(count++) + ".log")).string();
+  {
+    std::lock_guard<std::mutex> lk(log_m);
+    open_logs().push_back(log);
+  }
+  char a0[] = "molesim", a1[] = "-screen", a2[] = "none", a3[] = "-log", a5[] = "-nocite";
+  std::vector<char> a4(log.begin(), log.end());
+  a4.push_back('\0');
+  char* argv[] = {a0, a1, a2, a3, a4.data(), a5, nullptr};
+  void* h = lammps_open(6, argv, MPI_COMM_SELF, nullptr);  // one rank per molesim process (its own domain)
+  if (!h) throw std::runtime_error("bed.engine = 'lammps': liblammps did not start");
+  return h;
+}
+
+void close_lammps(void* h, const std::string& log) {
+  lammps_close(h);
+  std::lock_guard<std::mutex> lk(log_m);
+  auto& logs = open_logs();
+  logs.erase(std::remove(logs.begin(), logs.end(), log), logs.end());
+  std::remove(log.c_str());
+}
+
+// Eq. 3/4 as LAMMPS's Hookean gran styles (bench/compare_lammps.py has the term-by-term conversion):
+// kn = k, kt = kt_factor k (spring law), gamma_n = eta_n, gamma_t = eta_t, xmu = mu, dampflag 1
+std::string gran_style(const granular::ContactLaw& c) { return c.spring() ? "hooke/history" : "hooke"; }
+std::string gran_law(const granular::ContactLaw& c, double k) {
+  return num(k) + " " + num(c.spring() ? c.kt_factor * k : 0.0) + " " + num(c.eta_n) + " " + num(c.eta_t) + " " +
+         num(c.mu) + " 1";
+}
+
+// The interaction of the grains: the pair style, the wall, gravity, the integrator (dimension 2 or 3).
+std::string grain_commands(const granular::BedModel& model, double dt, int dim) {
+  const granular::ContactLaw& c = model.grain;
+  const std::string style = gran_style(c);
+  const bool rot = model.effects.rotation.enabled;
+  std::ostringstream s;
+  s << "neighbor " << num(model.skin) << " bin\nneigh_modify delay 0 every 1 check yes\n"
+    << "pair_style gran/" << style << " " << gran_law(c, c.k) << "\npair_coeff * *\n"
+    << "timestep " << num(dt) << "\n"
+    << "fix molesim_floor all wall/gran " << style << " " << gran_law(c, c.k * model.bottom.k_factor) << " yplane "
+    << num(model.bottom.y) << " NULL\n";
+  // (the caller adds molesim's bodies here: post_force runs in definition order, so the callback sees
+  // the grain forces without gravity, the contact forces a frame reports)
+  s << "@BODIES@"
+    << "fix molesim_gravity all gravity " << num(model.gravity) << " vector 0 -1 0\n"
+    << (rot ? (dim == 2 ? "fix molesim_nve all nve/sphere disc\n" : "fix molesim_nve all nve/sphere\n") : "fix molesim_nve all nve\n")
+    << (dim == 2 ? "fix molesim_2d all enforce2d\n" : "")
+    << "thermo 0\n";
+  return s.str();
+}
+
+std::string with_bodies(std::string cmds, const std::string& bodies) {
+  const auto k = cmds.find("@BODIES@");
+  return cmds.replace(k, 8, bodies);
+}
+
 LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                      const granular::BedState& bed, double dt)
     : model_(model), bodies_(bodies), dt_(dt), t_(bed.t) {
-  ensure_mpi();
   const std::size_t n = bed.n;
   if (n == 0) throw std::runtime_error("bed.engine = 'lammps': the bed has no grains");
-  char a0[] = "molesim", a1[] = "-screen", a2[] = "none", a3[] = "-log", a4[] = "none", a5[] = "-nocite";
-  char* argv[] = {a0, a1, a2, a3, a4, a5, nullptr};
-  // LAMMPS as Debian builds it has no exceptions: an error in a command ends the process with LAMMPS's
-  // message.  The commands are ours and checked first (lammps_unsupported), so that would be a bug.
-  h_ = lammps_open(6, argv, MPI_COMM_SELF, nullptr);  // one rank per molesim process (its own domain)
-  if (!h_) throw std::runtime_error("bed.engine = 'lammps': liblammps did not start");
-
+  h_ = open_lammps(log_);
   double ymin = 1e300, ymax = -1e300;
   for (std::size_t i = 0; i < n; ++i) {
     ymin = std::min(ymin, bed.y()[i] - bed.r[i]);
     ymax = std::max(ymax, bed.y()[i] + bed.r[i]);
     r_max_ = std::max(r_max_, bed.r[i]);
   }
-  const granular::ContactLaw& c = model.grain;
-  const bool rot = model.effects.rotation.enabled, sp = c.spring();
-  const double kw = c.k * model.bottom.k_factor;
-  // Eq. 3/4 as LAMMPS's Hookean gran styles (bench/compare_lammps.py has the term-by-term conversion):
-  // kn = k, kt = kt_factor k (spring law), gamma_n = eta_n, gamma_t = eta_t, xmu = mu, dampflag 1
-  const std::string style = sp ? "hooke/history" : "hooke";
-  auto law = [&](double k) {
-    return num(k) + " " + num(sp ? c.kt_factor * k : 0.0) + " " + num(c.eta_n) + " " + num(c.eta_t) + " " + num(c.mu) + " 1";
-  };
   std::ostringstream in;
   in << "units si\ndimension 2\natom_style sphere\natom_modify map array\n"
      << "boundary p m p\n"  // periodic sides; the height follows the grains (nothing is lost upwards)
@@ -231,45 +334,63 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
   }
   const int made = lammps_create_atoms(h_, static_cast<int>(n), tag.data(), type.data(), x.data(), v.data(), nullptr, 0);
   if (made != static_cast<int>(n)) {
-    lammps_close(h_);
+    close_lammps(h_, log_);
     throw std::runtime_error("bed.engine = 'lammps': LAMMPS took " + std::to_string(made) + " of " + std::to_string(n) + " grains");
   }
   std::vector<double> r(bed.r.begin(), bed.r.end()), m(bed.m.begin(), bed.m.end());
   char radius[] = "radius", rmass[] = "rmass", omega[] = "omega";
   lammps_scatter_atoms(h_, radius, 1, 1, r.data());
   lammps_scatter_atoms(h_, rmass, 1, 1, m.data());
-  if (rot) {
+  if (model.effects.rotation.enabled) {
     std::vector<double> w(3 * n, 0.0);
     for (std::size_t i = 0; i < n; ++i) w[3 * i + 2] = bed.w()[i];
     lammps_scatter_atoms(h_, omega, 1, 3, w.data());
   }
-
-  std::ostringstream s2;
-  s2 << "neighbor " << num(model.skin) << " bin\nneigh_modify delay 0 every 1 check yes\n"
-     << "pair_style gran/" << style << " " << law(c.k) << "\npair_coeff * *\n"
-     << "timestep " << num(dt) << "\n"
-     // post_force order = definition order: the wall, then molesim's bodies (the callback sees the grain
-     // forces without gravity, the contact forces a frame reports), then gravity, then enforce2d
-     << "fix molesim_floor all wall/gran " << style << " " << law(kw) << " yplane " << num(model.bottom.y) << " NULL\n"
-     << "fix molesim_bodies all external pf/callback 1 1\n"
-     << "fix molesim_gravity all gravity " << num(model.gravity) << " vector 0 -1 0\n"
-     << (rot ? "fix molesim_nve all nve/sphere disc\n" : "fix molesim_nve all nve\n")
-     << "fix molesim_2d all enforce2d\n"
-     // the worker's run ends when molesim sets the fix's scalar to 1 (the destructor)
-     << "variable molesim_stop equal f_molesim_bodies\n"
-     << "fix molesim_halt all halt 1 v_molesim_stop > 0.5 error continue\n"
-     << "thermo 0\n";
-  lammps_commands_string(h_, s2.str().c_str());
-  lammps_set_fix_external_callback(h_, "molesim_bodies", &LammpsBed::callback, this);
-  lammps_fix_external_set_energy_global(h_, "molesim_bodies", 0.0);
-
-  // the bodies: their blocks from the bed, edges and outline boxes once
-  dyn_.resize(bodies_.size());
-  edges_.resize(bodies_.size());
-  xi_.assign(bodies_.size() * (n + 1), 0.0);
+  finish_setup();
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const double* bq = bed.body(b);
     std::copy(bq, bq + granular::kBodyBlock, dyn_[b].q);  // pose, velocity and the accumulators
+  }
+  start();
+}
+
+LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                     const std::string& data_file, double dt)
+    : model_(model), bodies_(bodies), dt_(dt), dim_(3) {
+  h_ = open_lammps(log_);
+  const std::string in = "units si\ndimension 3\natom_style sphere\natom_modify map array\nboundary p m p\n"
+                         "newton off\ncomm_modify vel yes\nread_data " + data_file + "\n";
+  lammps_commands_string(h_, in.c_str());
+  const std::size_t n = static_cast<std::size_t>(lammps_get_natoms(h_));
+  if (n == 0) {
+    close_lammps(h_, log_);
+    throw std::runtime_error("bed.engine = 'lammps': " + data_file + " holds no grains");
+  }
+  id_of_tag_.assign(n + 1, 0);
+  for (std::size_t t = 1; t <= n; ++t) id_of_tag_[t] = static_cast<std::uint32_t>(t - 1);
+  {
+    const int nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
+    const auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+    for (int i = 0; i < nlocal; ++i) r_max_ = std::max(r_max_, radius[i]);
+  }
+  finish_setup();
+  // the bodies start at rest at the origin: the runner places them (set_pose) before the first step,
+  // and LAMMPS's run (whose set-up evaluates the forces at t0) starts with that first step
+}
+
+void LammpsBed::finish_setup() {
+  const std::string bodies = "fix molesim_bodies all external pf/callback 1 1\n";
+  std::string cmds = with_bodies(grain_commands(model_, dt_, dim_), bodies);
+  // the worker's run ends when molesim sets the fix's scalar to 1 (the destructor)
+  cmds += "variable molesim_stop equal f_molesim_bodies\nfix molesim_halt all halt 1 v_molesim_stop > 0.5 error continue\n";
+  lammps_commands_string(h_, cmds.c_str());
+  lammps_set_fix_external_callback(h_, "molesim_bodies", &LammpsBed::callback, this);
+  lammps_fix_external_set_energy_global(h_, "molesim_bodies", 0.0);
+  // the bodies: edges and outline boxes once
+  dyn_.assign(bodies_.size(), BodyDyn{});
+  edges_.resize(bodies_.size());
+  xi_.assign(bodies_.size() * id_of_tag_.size() * (dim_ == 3 ? 3 : 1), 0.0);
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
     granular::body_edges(bodies_[b], edges_[b]);
     BodyDyn& d = dyn_[b];
     if (bodies_[b].vertices.empty()) {
@@ -286,6 +407,9 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
       }
     }
   }
+}
+
+void LammpsBed::start() {
   // start LAMMPS's one run; its set-up evaluates the forces at t0 (the first callback) and pauses
   worker_ = std::thread([this] { run_worker(); });
   bool ended;
@@ -296,9 +420,11 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
   }
   if (ended) {
     worker_.join();
-    lammps_close(h_);
+    close_lammps(h_, log_);
+    h_ = nullptr;
     throw std::runtime_error("bed.engine = 'lammps': LAMMPS ended its run at the start");
   }
+  started_ = true;
 }
 
 void LammpsBed::run_worker() {
@@ -323,7 +449,7 @@ LammpsBed::~LammpsBed() {
     cv_.notify_all();
     worker_.join();
   }
-  if (h_) lammps_close(h_);
+  if (h_) close_lammps(h_, log_);
 }
 
 void LammpsBed::hand_over_and_wait() {
@@ -352,7 +478,10 @@ void LammpsBed::callback(void* self, int64_t, int nlocal, int* tags, double** x,
   }
   // the first call is LAMMPS's set-up (the forces at t0): the springs do not advance, as LAMMPS's own
   // pair history does not in a set-up
-  me->body_forces(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
+  if (me->dim_ == 3)
+    me->body_forces_3d(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
+  else
+    me->body_forces(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
   ++me->calls_;
   me->hand_over_and_wait();
   if (me->stop_) lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
@@ -403,10 +532,64 @@ void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fe
   }
 }
 
+// 3D: a vertical body of revolution (its 2D outline is the meridian profile, symmetric about x = 0)
+// about the axis through (X, W/2), and spheres.  A sphere at horizontal distance rho from the axis
+// touches the body where the disc at (rho, y) touches the profile (granular::disc_vs_body), with the
+// normal (n_rho e_rho + n_y e_y); the law is the grains' Eq. 3 with k_factor k and Eq. 4 as a vector
+// (viscous: F_t = -min(mu F_n, m_r eta_t |v_t|) v_t / |v_t|, v_t the slip of the sphere in the tangent
+// plane; rotation off, the body does not turn).
+void LammpsBed::body_forces_3d(int nlocal, const int*, double** x, double** fext, double) {
+  auto** v = static_cast<double**>(lammps_extract_atom(h_, "v"));
+  auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+  auto* rmass = static_cast<double*>(lammps_extract_atom(h_, "rmass"));
+  const granular::ContactLaw& c = model_.grain;
+  const double W = model_.width, Z = 0.5 * W;
+  for (int i = 0; i < nlocal; ++i) fext[i][0] = fext[i][1] = fext[i][2] = 0.0;
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const granular::Body& body = bodies_[b];
+    BodyDyn& d = dyn_[b];
+    const double* q = d.q;
+    const double k = body.k_factor * c.k;
+    const double inv_mb = body.motion == granular::BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
+    double fy = 0.0;
+    for (int i = 0; i < nlocal; ++i) {
+      const double dx = granular::wrap_dx(x[i][0] - q[BX], W), dz = granular::wrap_dx(x[i][2] - Z, W), dy = x[i][1] - q[BY];
+      const double ri = radius[i];
+      const double rho = std::hypot(dx, dz);
+      if (rho > d.bx1 + ri || dy < d.by0 - ri || dy > d.by1 + ri) continue;  // cannot touch
+      const granular::SurfaceContact sc = granular::disc_vs_body(body, edges_[b], rho, dy, ri);
+      if (!sc.touching) continue;
+      const double ex = rho > 0.0 ? dx / rho : 1.0, ez = rho > 0.0 ? dz / rho : 0.0;  // e_rho
+      const double n[3] = {sc.nx * ex, sc.ny, sc.nx * ez};                             // body -> sphere
+      const double rv[3] = {-v[i][0], q[BVY] - v[i][1], -v[i][2]};                     // body minus sphere
+      const double vn = rv[0] * n[0] + rv[1] * n[1] + rv[2] * n[2];                    // approaching: loading
+      const double mr = 1.0 / (1.0 / rmass[i] + inv_mb);
+      const double mu = sc.edge >= 0 ? body.edge_mu[static_cast<std::size_t>(sc.edge)] : body.circle_mu;
+      const double fn = granular::normal_force(c, k, mr, sc.delta, vn);
+      // slip of the sphere relative to the body in the tangent plane
+      const double vt[3] = {-(rv[0] - vn * n[0]), -(rv[1] - vn * n[1]), -(rv[2] - vn * n[2])};
+      const double vtm = std::sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
+      const double cap = mu * (c.cap == granular::FrictionCap::Absolute ? std::abs(fn) : std::max(fn, 0.0));
+      const double ftm = std::min(cap, mr * c.eta_t * vtm);
+      double f[3];
+      for (int a = 0; a < 3; ++a) f[a] = fn * n[a] - (vtm > 0.0 ? ftm * vt[a] / vtm : 0.0);
+      fext[i][0] += f[0];
+      fext[i][1] += f[1];
+      fext[i][2] += f[2];
+      fy -= f[1];
+    }
+    d.fx = 0.0;  // the horizontal loads of a body on its axis cancel by symmetry; only the axial one acts
+    d.fy = fy;
+    d.tq = 0.0;
+    d.power = fy * q[BVY];
+  }
+}
+
 // One step, in the native engine's order (granular/simulation.cpp, step_verlet): bodies kick and drift,
 // the grains kick and drift and every force is evaluated at the new positions (LAMMPS, with the bodies'
 // contacts in the callback), then the bodies' second half kick and the trapezoidal impulse and work.
 void LammpsBed::step() {
+  if (!started_) start();  // the forces at t0, with the bodies where the runner put them
   const double h = dt_, hh = 0.5 * dt_, g = model_.gravity;
   struct Old {
     double fx, fy, power;
@@ -477,11 +660,19 @@ LammpsBed::Atoms LammpsBed::atoms() const {
   return a;
 }
 
-void LammpsBed::full_velocity(const Atoms& a, int i, double& vx, double& vy, double& om) const {
+void LammpsBed::full_velocity(const Atoms& a, int i, double* v, double& om) const {
+  if (!started_) {  // before the first step: LAMMPS holds the state at t as it was handed over
+    v[0] = a.v[i][0];
+    v[1] = a.v[i][1];
+    v[2] = a.v[i][2];
+    om = a.omega ? a.omega[i][2] : 0.0;
+    return;
+  }
   const double hh = 0.5 * dt_;
   // paused inside the callback: f holds the pair and wall forces; the bodies' (fe) and gravity come next
-  vx = a.v[i][0] + hh * (a.f[i][0] + a.fe[i][0]) / a.rmass[i];
-  vy = a.v[i][1] + hh * ((a.f[i][1] + a.fe[i][1]) / a.rmass[i] - model_.gravity);
+  v[0] = a.v[i][0] + hh * (a.f[i][0] + a.fe[i][0]) / a.rmass[i];
+  v[1] = a.v[i][1] + hh * ((a.f[i][1] + a.fe[i][1]) / a.rmass[i] - model_.gravity);
+  v[2] = dim_ == 3 ? a.v[i][2] + hh * (a.f[i][2] + a.fe[i][2]) / a.rmass[i] : 0.0;
   om = a.omega ? a.omega[i][2] + hh * a.torque[i][2] / (0.5 * a.rmass[i] * a.radius[i] * a.radius[i]) : 0.0;
 }
 
@@ -492,6 +683,7 @@ void LammpsBed::damp_grains(double fac) {
     const double ax = (a.f[i][0] + a.fe[i][0]) / a.rmass[i], ay = (a.f[i][1] + a.fe[i][1]) / a.rmass[i] - g;
     a.v[i][0] = fac * a.v[i][0] + (fac - 1.0) * hh * ax;
     a.v[i][1] = fac * a.v[i][1] + (fac - 1.0) * hh * ay;
+    if (dim_ == 3) a.v[i][2] = fac * a.v[i][2] + (fac - 1.0) * hh * (a.f[i][2] + a.fe[i][2]) / a.rmass[i];
     if (a.omega) {
       const double aw = a.torque[i][2] / (0.5 * a.rmass[i] * a.radius[i] * a.radius[i]);
       a.omega[i][2] = fac * a.omega[i][2] + (fac - 1.0) * hh * aw;
@@ -503,9 +695,9 @@ double LammpsBed::grain_kinetic_energy() const {
   const Atoms a = atoms();
   double e = 0.0;
   for (int i = 0; i < a.nlocal; ++i) {
-    double vx, vy, om;
-    full_velocity(a, i, vx, vy, om);
-    e += 0.5 * a.rmass[i] * (vx * vx + vy * vy) + 0.25 * a.rmass[i] * a.radius[i] * a.radius[i] * om * om;
+    double v[3], om;
+    full_velocity(a, i, v, om);
+    e += 0.5 * a.rmass[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + 0.25 * a.rmass[i] * a.radius[i] * a.radius[i] * om * om;
   }
   for (std::size_t b = 0; b < bodies_.size(); ++b) {  // as the native engine: the free bodies too
     const granular::Body& body = bodies_[b];
@@ -527,14 +719,15 @@ BedFrame LammpsBed::frame(std::size_t body) const {
   for (std::size_t tg = 1; tg < at.size(); ++tg) {
     const int i = at[tg];
     if (i < 0) continue;
-    double vx, vy, om;
-    full_velocity(a, i, vx, vy, om);
+    double v[3], om;
+    full_velocity(a, i, v, om);
     fr.x.push_back(a.x[i][0]);
     fr.y.push_back(a.x[i][1]);
+    if (dim_ == 3) fr.z.push_back(a.x[i][2]);
     fr.r.push_back(a.radius[i]);
-    fr.vx.push_back(vx);
-    fr.vy.push_back(vy);
-    fr.force.push_back(std::hypot(a.f[i][0] + a.fe[i][0], a.f[i][1] + a.fe[i][1]));
+    fr.vx.push_back(v[0]);
+    fr.vy.push_back(v[1]);
+    fr.force.push_back(started_ ? std::hypot(a.f[i][0] + a.fe[i][0], a.f[i][1] + a.fe[i][1], dim_ == 3 ? a.f[i][2] + a.fe[i][2] : 0.0) : 0.0);
     fr.id.push_back(static_cast<int>(id_of_tag_[tg]));
   }
   const double* bq = dyn_[body].q;
@@ -547,6 +740,88 @@ BedFrame LammpsBed::frame(std::size_t body) const {
 std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                      const granular::BedState& bed, double dt) {
   return std::make_unique<LammpsBed>(model, bodies, bed, dt);
+}
+
+std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                                        const std::string& data_file, double dt) {
+  return std::make_unique<LammpsBed>(model, bodies, data_file, dt);
+}
+
+Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec& sp, const std::string& data_file) {
+  const double W = model.width, rl = sp.r_large;
+  const long nx = static_cast<long>(std::floor(W / (2.1 * rl)));
+  if (nx < 2 || sp.particles < 1)
+    throw std::runtime_error("bed.dimension = 3: bed.width = " + num(W) + " m holds fewer than 2 lattice sites of 2.1 x bed.large_radius");
+  const double a = W / static_cast<double>(nx), jit = 0.2 * (a - 2.0 * rl);
+  const std::size_t n = static_cast<std::size_t>(sp.particles);
+  std::mt19937_64 rng(sp.seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<int> tag(n), type(n, 1);
+  std::vector<double> x(3 * n), v(3 * n, 0.0), r(n), m(n);
+  // exactly round(large_fraction n) large spheres, at random sites
+  std::vector<char> large(n, 0);
+  const std::size_t nl = static_cast<std::size_t>(std::llround(sp.large_fraction * static_cast<double>(n)));
+  std::fill(large.begin(), large.begin() + static_cast<std::ptrdiff_t>(nl), 1);
+  std::shuffle(large.begin(), large.end(), rng);
+  double ytop = 0.0;
+  const std::size_t per_layer = static_cast<std::size_t>(nx * nx);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t layer = i / per_layer, k = i % per_layer;
+    const double cx = (static_cast<double>(k % static_cast<std::size_t>(nx)) + 0.5) * a;
+    const double cz = (static_cast<double>(k / static_cast<std::size_t>(nx)) + 0.5) * a;
+    const double cy = model.bottom.y + 0.5 * a + static_cast<double>(layer) * a;
+    x[3 * i] = cx + jit * u(rng);
+    x[3 * i + 1] = cy + jit * u(rng);
+    x[3 * i + 2] = cz + jit * u(rng);
+    x[3 * i] -= W * std::floor(x[3 * i] / W);
+    x[3 * i + 2] -= W * std::floor(x[3 * i + 2] / W);
+    tag[i] = static_cast<int>(i + 1);
+    r[i] = large[i] ? rl : sp.r_small;
+    m[i] = sp.grain_density * 4.0 / 3.0 * M_PI * r[i] * r[i] * r[i];
+    ytop = std::max(ytop, x[3 * i + 1] + r[i]);
+  }
+  std::string log;
+  void* h = open_lammps(log);
+  std::ostringstream in;
+  in << "units si\ndimension 3\natom_style sphere\natom_modify map array\nboundary p m p\nnewton off\n"
+     << "comm_modify vel yes\nregion box block 0 " << num(W) << " " << num(model.bottom.y - 2.0 * rl) << " "
+     << num(ytop + 0.05) << " 0 " << num(W) << "\ncreate_box 1 box\n";
+  lammps_commands_string(h, in.str().c_str());
+  lammps_create_atoms(h, static_cast<int>(n), tag.data(), type.data(), x.data(), v.data(), nullptr, 0);
+  char radius[] = "radius", rmass[] = "rmass";
+  lammps_scatter_atoms(h, radius, 1, 1, r.data());
+  lammps_scatter_atoms(h, rmass, 1, 1, m.data());
+  lammps_commands_string(h, (with_bodies(grain_commands(model, sp.dt, 3), "") + "compute molesim_ke all ke\n").c_str());
+  double mm = 0.0, mr = 0.0;
+  for (std::size_t i = 0; i < n; ++i) { mm += m[i]; mr += r[i]; }
+  mm /= static_cast<double>(n);
+  mr /= static_cast<double>(n);
+  Bed3DReport rep;
+  rep.n = static_cast<long>(n);
+  rep.threshold = sp.relax_tolerance * mm * model.gravity * mr;
+  // the fall from the top layer, then chunks of 10 ms until the energy stays low over the window
+  const double fall = std::sqrt(2.0 * (ytop - model.bottom.y) / std::max(model.gravity, 1e-9)) + 0.1;
+  const long chunk = std::max(1L, std::lround(0.01 / sp.dt));
+  long steps = std::lround(fall / sp.dt);
+  lammps_command(h, ("run " + std::to_string(steps)).c_str());
+  double quiet = 0.0;
+  while (true) {
+    const double ke = *static_cast<double*>(lammps_extract_compute(h, "molesim_ke", 0, 0)) / static_cast<double>(n);
+    rep.kinetic_per_sphere = ke;
+    quiet = ke < rep.threshold ? quiet + static_cast<double>(chunk) * sp.dt : 0.0;
+    if (quiet >= sp.relax_window) { rep.converged = true; break; }
+    if (static_cast<double>(steps) * sp.dt >= sp.relax_max_time) break;
+    lammps_command(h, ("run " + std::to_string(chunk) + " pre no post no").c_str());
+    steps += chunk;
+  }
+  rep.steps = steps;
+  rep.time = static_cast<double>(steps) * sp.dt;
+  const std::string tmp = data_file + ".tmp" + std::to_string(::getpid());
+  lammps_command(h, ("write_data " + tmp + " nocoeff").c_str());
+  close_lammps(h, log);
+  if (std::rename(tmp.c_str(), data_file.c_str()) != 0)
+    throw std::runtime_error("bed.dimension = 3: could not write " + data_file);
+  return rep;
 }
 
 #endif

@@ -20,6 +20,7 @@
 //   * state between steps: positions at t, velocities at t - dt/2 (LAMMPS is paused before its second
 //     half kick); frame() and grain_kinetic_energy() complete the kick, v + dt/2 F/m, with the step's
 //     whole force, so they report the state at t as the native engine does.
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -37,7 +38,7 @@ bool lammps_available();
 // "" when the LAMMPS engine can run this model and these bodies at this integrator; otherwise a
 // one-line reason naming the key, its value and what the engine allows.
 std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                               granular::Integrator integrator);
+                               granular::Integrator integrator, int dimension = 2);
 
 // The bed `bed` (its discs and the bodies' blocks: pose, velocity) handed to LAMMPS.  Throws
 // std::runtime_error when LAMMPS is not built in or refuses the set-up (with LAMMPS's message).
@@ -45,5 +46,34 @@ std::string lammps_unsupported(const granular::BedModel& model, const std::vecto
 // the grain contacts start unstretched, as a LAMMPS data file does.
 std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                      const granular::BedState& bed, double dt);
+
+// 3D (bed.dimension = 3): a bed of spheres built by LAMMPS itself and kept as a LAMMPS data file.
+// Deposition: the spheres on a cubic lattice of spacing a = W / floor(W / 2.1 r_large) (so that it is
+// periodic in x and z), layer above layer from the floor, each site jittered by up to
+// +-0.2 (a - 2 r_large) per axis, a random large_fraction of them large; masses rho_s 4/3 pi r^3.  Then
+// LAMMPS lets them fall and settle under the model's law until the kinetic energy per sphere stays below
+// relax_tolerance x mean(m) g mean(r) over relax_window (molesim's own criterion), or relax_max_time.
+struct Bed3DSpec {
+  long particles = 0;
+  double r_small = 0.0, r_large = 0.0, large_fraction = 0.5;  // m, m, number fraction
+  double grain_density = 2650.0;                              // kg/m^3
+  std::uint64_t seed = 1;
+  double relax_tolerance = 1e-4, relax_window = 0.05, relax_max_time = 3.0;  // -, s, s
+  double dt = 2e-5;                                           // s, the settling step
+};
+struct Bed3DReport {
+  long n = 0;
+  double time = 0.0;        // s simulated
+  bool converged = false;
+  double kinetic_per_sphere = 0.0, threshold = 0.0;  // J
+  long steps = 0;
+};
+// Builds the bed and writes it (atomically) to data_file.  Throws std::runtime_error without LAMMPS.
+Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec& spec, const std::string& data_file);
+// The 3D engine on that bed: the bodies are vertical bodies of revolution (their outline is the meridian
+// profile) about the vertical axis through (pose.x, bed width / 2); the runner places them with
+// set_pose before the first step.
+std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                                        const std::string& data_file, double dt);
 
 }  // namespace molesim::coupling

@@ -6,6 +6,7 @@
 
 #include "granular/deposition.hpp"
 #include "granular/model.hpp"
+#include "coupling/bed.hpp"
 #include "granular/state.hpp"
 #include "io/results.hpp"
 #include "scenarios/scenario.hpp"
@@ -39,5 +40,18 @@ inline constexpr double kSurfaceHalfWidth = 0.025;
 std::size_t place_body(granular::BedState& s, const granular::BedModel& m, const granular::Body& b,
                        double x_frac, double gap, double speed, double* surface_y, bool from_surface = false,
                        double* touch_y = nullptr);
+
+// 3D (bed.dimension = 3, the LAMMPS engine): the LAMMPS data file of the scenario's bed of spheres.
+// bed.file when set; else the bed cache's file for the scenario's key (make_bed builds it there when it
+// is missing, or always with bed.cache = false).
+std::string bed3d_file(const scenarios::Scenario& sc);
+
+// 3D placement: a body of revolution about the vertical axis through (x_frac W, W/2), by its first touch
+// with the spheres of a frame (granular::first_touch_height of the meridian profile at each sphere's
+// horizontal distance from the axis) and the local mean free surface (the mean of the highest sphere
+// tops in square bins of max(5 mm, 2 r_max) within kSurfaceHalfWidth of the axis); as place_body.
+coupling::BodyPose place_body_3d(const coupling::BedFrame& fr, const granular::BedModel& m, const granular::Body& b,
+                                 double x_frac, double gap, double speed, double* surface_y, bool from_surface,
+                                 double* touch_y);
 
 }  // namespace molesim::runs

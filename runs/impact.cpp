@@ -54,40 +54,55 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
     res.tip_length = -ymin;
     if (!is.disc && body.name.rfind("cone", 0) == 0) res.angle_deg = std::stod(body.name.substr(4));
   }
-  bed.clear_bodies();
-  {  // effects that change the bed's equilibrium (runs/bed.hpp, settle_under_effects); no-op otherwise
-    granular::RelaxReport rep;
-    res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
-    res.settle_time = rep.time;
-  }
-  const std::size_t b = place_body(bed, model, body, is.x_frac, is.gap,
-                                   is.speed, &res.surface_y, is.gap_from_surface, &res.touch_y);
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
   const double low_off = lowest_point_offset(body);
-  res.release_gap = bed.body(b)[granular::BY] - low_off - res.touch_y;
   res.slice_thickness = is.slice_thickness;
   res.slice_fraction = is.slice_fraction;
   res.mass = body.mass;
   auto kinetic = [&](const coupling::BodyPose& p) {
     return 0.5 * body.mass * (p.vx * p.vx + p.vy * p.vy) + 0.5 * body.inertia * p.omega * p.omega;
   };
-  {
-    const double* q0 = bed.body(b);
-    res.initial_kinetic_energy = kinetic({0.0, 0.0, 0.0, q0[granular::BVX], q0[granular::BVY], q0[granular::BW]});
-  }
-  // The engine (bed.engine): the loop below sees it through the bed interface (coupling/bed.hpp) only;
-  // the Fig. 7 probes and the checkpoints read the native engine's state and exist on it only
-  // (scenarios::engine_preflight refuses the LAMMPS engine for the commands that need them).
+  // The engine (bed.engine, bed.dimension): the loop below sees it through the bed interface
+  // (coupling/bed.hpp) only; the Fig. 7 probes and the checkpoints read the native engine's state and
+  // exist on it only (scenarios::engine_preflight refuses the LAMMPS engine for the commands that need
+  // them).
   const bool native = bed_engine(sc) == BedEngine::Native;
+  const bool three_d = sc.i("bed.dimension") == 3;
   std::optional<granular::Simulation> sim_;
   std::optional<coupling::NativeBed> native_view;
   std::unique_ptr<coupling::Bed> other;
-  if (native) {
-    sim_.emplace(model, std::vector<granular::Body>{body}, bed, is.integrator, is.dt, threads(sc));
-    native_view.emplace(*sim_);
-    if (model.bottom.kind == granular::BottomKind::Absorbing) sim_->freeze_wall_preload();
+  std::size_t b = 0;
+  if (three_d) {
+    // spheres from the bed's LAMMPS data file (runs/bed.cpp, make_bed); the body placed by its first
+    // touch with them (place_body_3d)
+    other = coupling::make_lammps_bed_3d(model, {body}, bed3d_file(sc), is.dt);
+    const coupling::BedFrame fr = other->frame(0);
+    res.particles = fr.x.size();
+    const coupling::BodyPose p0 = place_body_3d(fr, model, body, is.x_frac, is.gap, is.speed, &res.surface_y,
+                                                is.gap_from_surface, &res.touch_y);
+    other->set_pose(0, p0);
+    res.release_gap = p0.y - low_off - res.touch_y;
+    res.initial_kinetic_energy = kinetic(p0);
   } else {
-    other = coupling::make_lammps_bed(model, {body}, bed, is.dt);
+    bed.clear_bodies();
+    {  // effects that change the bed's equilibrium (runs/bed.hpp, settle_under_effects); no-op otherwise
+      granular::RelaxReport rep;
+      res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
+      res.settle_time = rep.time;
+    }
+    b = place_body(bed, model, body, is.x_frac, is.gap, is.speed, &res.surface_y, is.gap_from_surface, &res.touch_y);
+    res.release_gap = bed.body(b)[granular::BY] - low_off - res.touch_y;
+    {
+      const double* q0 = bed.body(b);
+      res.initial_kinetic_energy = kinetic({0.0, 0.0, 0.0, q0[granular::BVX], q0[granular::BVY], q0[granular::BW]});
+    }
+    if (native) {
+      sim_.emplace(model, std::vector<granular::Body>{body}, bed, is.integrator, is.dt, threads(sc));
+      native_view.emplace(*sim_);
+      if (model.bottom.kind == granular::BottomKind::Absorbing) sim_->freeze_wall_preload();
+    } else {
+      other = coupling::make_lammps_bed(model, {body}, bed, is.dt);
+    }
   }
   coupling::Bed& view = native ? static_cast<coupling::Bed&>(*native_view) : *other;
   granular::BedState& s = native ? sim_->state() : bed;  // native only (probes, checkpoints)
@@ -154,7 +169,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   if (ck && native) ck->load("state", state_io);
   while (view.time() < t_end - 0.5 * dt) {
     if (view.time() >= next_snap - 0.5 * dt) {
-      res.snapshots.push_back(take_snapshot(view, b));
+      if (!three_d) res.snapshots.push_back(take_snapshot(view, b));  // (3D snapshots: not yet)
       next_snap += snap_dt;
     }
     try {
@@ -187,7 +202,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   }
   if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
     if (k % sample_every != 0) record();
-    res.snapshots.push_back(take_snapshot(view, b));
+    if (!three_d) res.snapshots.push_back(take_snapshot(view, b));
   }
   const double t_last = view.time();
   res.stop_time = res.stopped ? rest_since : t_last;

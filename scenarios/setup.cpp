@@ -30,6 +30,7 @@ SliceThickness slice_thickness(const Scenario& sc) {
 
 double penetrator_fraction(const Scenario& sc) {
   if (sc.s("penetrator.mass_mode") == "slice") return 1.0;
+  if (sc.i("bed.dimension") == 3) return 1.0;  // a 3D bed takes the whole body
   const double b = slice_thickness(sc).b;
   if (sc.s("penetrator.shape") == "disc") return coupling::sphere_fraction(b, 2.0 * sc.f("penetrator.radius"));
   return coupling::cylinder_fraction(b, sc.f("penetrator.base_width"));
@@ -140,17 +141,23 @@ void preflight(const Scenario& sc) {
 BedEngine bed_engine(const Scenario& sc) { return sc.s("bed.engine") == "lammps" ? BedEngine::Lammps : BedEngine::Native; }
 
 void engine_preflight(const Scenario& sc, const std::string& command) {
-  if (sc.i("bed.dimension") == 3)
-    throw InputError("bed.dimension = 3: 3D beds of spheres are not built yet on either engine; allowed: 2");
-  if (bed_engine(sc) != BedEngine::Lammps) return;
+  const long dim = sc.i("bed.dimension");
+  const bool lammps = bed_engine(sc) == BedEngine::Lammps;
+  if (dim == 3 && !lammps)
+    throw InputError("bed.dimension = 3: the native engine is 2D (3D spheres run on bed.engine = 'lammps'); allowed: 2");
+  if (!lammps) return;
   if (!coupling::lammps_available())
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
   if (!command.empty() && command != "impact" && command != "hammer")
     throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact` and `molesim hammer`); allowed: 'native'");
+  if (dim == 3 && sc.s("penetrator.mass_mode") == "density")
+    throw InputError("bed.dimension = 3: penetrator.mass_mode = 'density' sets a slice's mass; allowed: 'fixed' (the 3D mass penetrator.mass)");
+  if (dim == 3 && !command.empty() && command != "impact")
+    throw InputError("bed.dimension = 3: `molesim " + command + "` runs in 2D only so far (3D runs `molesim impact`); allowed: 2");
   // the impact's penetrator is a free body of the bed; the hammer's casing is prescribed by the mole
   std::vector<granular::Body> bodies;
   if (command != "hammer") bodies.push_back(penetrator_body(sc));
-  const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc));
+  const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc), static_cast<int>(dim));
   if (!why.empty()) throw InputError(why);
 }
 
