@@ -56,3 +56,12 @@ add_test(NAME lammps_engine_equals_native_engine
                  ${CMAKE_CURRENT_BINARY_DIR}/engine_compare)
 set_tests_properties(lammps_engine_equals_native_engine PROPERTIES LABELS "lammps;engine" TIMEOUT 900 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+# The 3D engine's body contact against LAMMPS's own (tests/app/engine3d_compare.py): a ball dropped on a
+# 1,200-sphere bed, molesim's body of revolution vs the same ball as a LAMMPS atom in plain lmp; the
+# ball's height agrees to 1e-9 m over 10 ms and 1e-6 m over 40 ms (measured 2e-16 m).  ~15 s; skipped
+# (exit 77) without the LAMMPS engine or lmp.
+add_test(NAME lammps_3d_body_contact_equals_lammps_pair
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine3d_compare.py $<TARGET_FILE:molesim>
+                 ${CMAKE_CURRENT_BINARY_DIR}/engine3d_compare)
+set_tests_properties(lammps_3d_body_contact_equals_lammps_pair PROPERTIES LABELS "lammps;engine" TIMEOUT 600 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
