@@ -59,7 +59,7 @@ std::vector<KeySpec> make_schema() {
       F("bed.relax_max_time", 3.0, 0.01, 100.0, "s", "relaxation gives up after this much simulated time (a warning)"),
       F("bed.skin", 0.5e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list (0.4-0.6 mm is the throughput optimum of the impact benchmark, docs/performance.md)"),
       S("bed.engine", "native", {"native", "lammps"}, "the engine that runs the grains: molesim's own DEM (granular/), or LAMMPS as a library (liblammps, coupling/lammps_bed.cpp; `molesim impact` only so far, with the laws LAMMPS has: docs/lammps.md, \"The LAMMPS engine\")"),
-      I("bed.dimension", 2, 2, 3, "", "2: discs in a slice (the paper's bed); 3: spheres (not built yet on either engine: refused)"),
+      I("bed.dimension", 2, 2, 3, "", "2: discs in a slice (the paper's bed); 3: spheres in a periodic square box bed.width x bed.width, on bed.engine = \"lammps\" only, `molesim impact` only so far (masses from material.grain_density; the bed is built and settled by LAMMPS; docs/lammps.md, \"3D\")"),
       S("bed.file", "", {}, "initial bed from a file instead of deposition: a LAMMPS data file (atom_style sphere, 2D) or a .csv (docs/interchange.md); \"\" = build by deposition. Its box width must equal bed.width; bed.particles, the species and the seed are then ignored"),
       B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed.*, material.* and rotation key and the bed builder's version)"),
       // ---- grain contact law
