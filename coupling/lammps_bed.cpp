@@ -40,8 +40,6 @@ std::string lammps_unsupported(const granular::BedModel& model, const std::vecto
                                granular::Integrator integrator, int dimension) {
   const std::string pre = "bed.engine = 'lammps': ";
   if (dimension == 3) {  // what the 3D body contacts (body_forces_3d) do not cover yet
-    if (model.grain.spring())
-      return "bed.dimension = 3: material.tangential = 'spring' has no 3D body contact yet (the grains' would); allowed: 'viscous'";
     if (model.effects.rotation.enabled) return "bed.dimension = 3: effects.rotation is not built in 3D yet; allowed: off";
     for (const auto& b : bodies)
       if (b.motion == granular::BodyMotion::Free)
@@ -88,7 +86,7 @@ std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel&, const std::vecto
 }
 Bed3DReport build_lammps_bed_3d(const granular::BedModel&, const Bed3DSpec&, const std::string&) { no_lammps(); }
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel&, const std::vector<granular::Body>&,
-                                        const std::string&, double) {
+                                        const std::string&, double, const Carve&) {
   no_lammps();
 }
 
@@ -142,7 +140,7 @@ class LammpsBed final : public Bed {
   // 3D: the spheres of a LAMMPS data file (build_lammps_bed_3d); bodies are vertical bodies of
   // revolution about the vertical axis through (pose.x, bed.width / 2)
   LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies, const std::string& data_file,
-            double dt);
+            double dt, const Carve& carve);
   ~LammpsBed() override;
   LammpsBed(const LammpsBed&) = delete;
   LammpsBed& operator=(const LammpsBed&) = delete;
@@ -189,6 +187,7 @@ class LammpsBed final : public Bed {
     int* tag;
   };
   Atoms atoms() const;
+  BedFrame frame_of_atoms() const;  // the grains only, as handed over (before finish_setup)
   void full_velocity(const Atoms& a, int i, double* v, double& om) const;  // v: 3 components
   // the native engine's v <- fac (v_half + dt/2 a) after the kick, done before LAMMPS's kick:
   // v_half <- fac v_half + (fac - 1) dt/2 a, so that LAMMPS's kick then lands on fac (v_half + dt/2 a)
@@ -355,12 +354,25 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
 }
 
 LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                     const std::string& data_file, double dt)
+                     const std::string& data_file, double dt, const Carve& carve)
     : model_(model), bodies_(bodies), dt_(dt), dim_(3) {
   h_ = open_lammps(log_);
   const std::string in = "units si\ndimension 3\natom_style sphere\natom_modify map array\nboundary p m p\n"
                          "newton off\ncomm_modify vel yes\nread_data " + data_file + "\n";
   lammps_commands_string(h_, in.c_str());
+  if (carve) {  // the spheres the runner's predicate drops, deleted (the rest renumbered 1..n)
+    const std::size_t n0 = static_cast<std::size_t>(lammps_get_natoms(h_));
+    id_of_tag_.assign(n0 + 1, 0);
+    for (std::size_t t = 1; t <= n0; ++t) id_of_tag_[t] = static_cast<std::uint32_t>(t - 1);
+    const BedFrame fr = frame_of_atoms();
+    const GrainDrop drop = carve(fr);
+    std::string ids;
+    for (std::size_t i = 0; i < fr.x.size(); ++i)
+      if (drop(fr.x[i], fr.y[i], fr.z[i], fr.r[i])) ids += " " + std::to_string(fr.id[i] + 1);
+    if (!ids.empty())
+      lammps_commands_string(h_, ("group molesim_cut id" + ids + "\ndelete_atoms group molesim_cut compress yes\n"
+                                  "group molesim_cut delete\n").c_str());
+  }
   const std::size_t n = static_cast<std::size_t>(lammps_get_natoms(h_));
   if (n == 0) {
     close_lammps(h_, log_);
@@ -535,30 +547,41 @@ void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fe
 // 3D: a vertical body of revolution (its 2D outline is the meridian profile, symmetric about x = 0)
 // about the axis through (X, W/2), and spheres.  A sphere at horizontal distance rho from the axis
 // touches the body where the disc at (rho, y) touches the profile (granular::disc_vs_body), with the
-// normal (n_rho e_rho + n_y e_y); the law is the grains' Eq. 3 with k_factor k and Eq. 4 as a vector
-// (viscous: F_t = -min(mu F_n, m_r eta_t |v_t|) v_t / |v_t|, v_t the slip of the sphere in the tangent
-// plane; rotation off, the body does not turn).
-void LammpsBed::body_forces_3d(int nlocal, const int*, double** x, double** fext, double) {
+// normal (n_rho e_rho + n_y e_y); the law is the grains' Eq. 3 with k_factor k and Eq. 4 as a vector,
+// v_t the slip of the sphere relative to the body in the tangent plane, rotation off, the body does not
+// turn:
+//   viscous: F_t = -min(mu |F_n|, m_r eta_t |v_t|) v_t / |v_t|;
+//   spring (gran/hooke/history's rule, LAMMPS's pair law for a sphere pair): xi += v_t dt, then
+//     projected onto the tangent plane, xi -= (xi . n) n; F_t = -(k_t xi + m_r eta_t v_t); above the
+//     cap mu |F_n|: xi = (cap/|F_t|)(xi + m_r eta_t v_t/k_t) - m_r eta_t v_t/k_t and F_t scaled to the
+//     cap (zero if xi was zero); xi = 0 when the contact opens.
+void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double** fext, double dts) {
   auto** v = static_cast<double**>(lammps_extract_atom(h_, "v"));
   auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
   auto* rmass = static_cast<double*>(lammps_extract_atom(h_, "rmass"));
   const granular::ContactLaw& c = model_.grain;
+  const bool sp = c.spring();
   const double W = model_.width, Z = 0.5 * W;
+  const std::size_t ntag = id_of_tag_.size();
   for (int i = 0; i < nlocal; ++i) fext[i][0] = fext[i][1] = fext[i][2] = 0.0;
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const granular::Body& body = bodies_[b];
     BodyDyn& d = dyn_[b];
     const double* q = d.q;
-    const double k = body.k_factor * c.k;
+    const double k = body.k_factor * c.k, kt = c.kt_factor * k;
     const double inv_mb = body.motion == granular::BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
     double fy = 0.0;
     for (int i = 0; i < nlocal; ++i) {
       const double dx = granular::wrap_dx(x[i][0] - q[BX], W), dz = granular::wrap_dx(x[i][2] - Z, W), dy = x[i][1] - q[BY];
       const double ri = radius[i];
+      double* xi = sp ? &xi_[3 * (b * ntag + static_cast<std::size_t>(tags[i]))] : nullptr;
       const double rho = std::hypot(dx, dz);
-      if (rho > d.bx1 + ri || dy < d.by0 - ri || dy > d.by1 + ri) continue;  // cannot touch
-      const granular::SurfaceContact sc = granular::disc_vs_body(body, edges_[b], rho, dy, ri);
-      if (!sc.touching) continue;
+      granular::SurfaceContact sc;
+      if (!(rho > d.bx1 + ri || dy < d.by0 - ri || dy > d.by1 + ri)) sc = granular::disc_vs_body(body, edges_[b], rho, dy, ri);
+      if (!sc.touching) {
+        if (sp) xi[0] = xi[1] = xi[2] = 0.0;
+        continue;
+      }
       const double ex = rho > 0.0 ? dx / rho : 1.0, ez = rho > 0.0 ? dz / rho : 0.0;  // e_rho
       const double n[3] = {sc.nx * ex, sc.ny, sc.nx * ez};                             // body -> sphere
       const double rv[3] = {-v[i][0], q[BVY] - v[i][1], -v[i][2]};                     // body minus sphere
@@ -568,11 +591,34 @@ void LammpsBed::body_forces_3d(int nlocal, const int*, double** x, double** fext
       const double fn = granular::normal_force(c, k, mr, sc.delta, vn);
       // slip of the sphere relative to the body in the tangent plane
       const double vt[3] = {-(rv[0] - vn * n[0]), -(rv[1] - vn * n[1]), -(rv[2] - vn * n[2])};
-      const double vtm = std::sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
       const double cap = mu * (c.cap == granular::FrictionCap::Absolute ? std::abs(fn) : std::max(fn, 0.0));
-      const double ftm = std::min(cap, mr * c.eta_t * vtm);
+      double ft[3];
+      if (sp) {
+        for (int a = 0; a < 3; ++a) xi[a] += vt[a] * dts;
+        const double shr = std::sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
+        const double xn = xi[0] * n[0] + xi[1] * n[1] + xi[2] * n[2];
+        for (int a = 0; a < 3; ++a) xi[a] -= xn * n[a];
+        const double damp = mr * c.eta_t;
+        for (int a = 0; a < 3; ++a) ft[a] = -(kt * xi[a] + damp * vt[a]);
+        const double fs = std::sqrt(ft[0] * ft[0] + ft[1] * ft[1] + ft[2] * ft[2]);
+        if (fs > cap) {
+          if (shr != 0.0) {
+            const double s_ = cap / fs;
+            for (int a = 0; a < 3; ++a) {
+              xi[a] = s_ * (xi[a] + damp * vt[a] / kt) - damp * vt[a] / kt;
+              ft[a] *= s_;
+            }
+          } else {
+            ft[0] = ft[1] = ft[2] = 0.0;
+          }
+        }
+      } else {
+        const double vtm = std::sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
+        const double ftm = std::min(cap, mr * c.eta_t * vtm);
+        for (int a = 0; a < 3; ++a) ft[a] = vtm > 0.0 ? -ftm * vt[a] / vtm : 0.0;
+      }
       double f[3];
-      for (int a = 0; a < 3; ++a) f[a] = fn * n[a] - (vtm > 0.0 ? ftm * vt[a] / vtm : 0.0);
+      for (int a = 0; a < 3; ++a) f[a] = fn * n[a] + ft[a];
       fext[i][0] += f[0];
       fext[i][1] += f[1];
       fext[i][2] += f[2];
@@ -709,6 +755,26 @@ double LammpsBed::grain_kinetic_energy() const {
   return e;
 }
 
+BedFrame LammpsBed::frame_of_atoms() const {
+  const int nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
+  auto** x = static_cast<double**>(lammps_extract_atom(h_, "x"));
+  auto** v = static_cast<double**>(lammps_extract_atom(h_, "v"));
+  auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+  auto* tag = static_cast<int*>(lammps_extract_atom(h_, "id"));
+  BedFrame fr;
+  for (int i = 0; i < nlocal; ++i) {
+    fr.x.push_back(x[i][0]);
+    fr.y.push_back(x[i][1]);
+    fr.z.push_back(x[i][2]);
+    fr.r.push_back(radius[i]);
+    fr.vx.push_back(v[i][0]);
+    fr.vy.push_back(v[i][1]);
+    fr.force.push_back(0.0);
+    fr.id.push_back(tag[i] - 1);
+  }
+  return fr;
+}
+
 BedFrame LammpsBed::frame(std::size_t body) const {
   const Atoms a = atoms();
   BedFrame fr;
@@ -743,8 +809,8 @@ std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std:
 }
 
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                                        const std::string& data_file, double dt) {
-  return std::make_unique<LammpsBed>(model, bodies, data_file, dt);
+                                        const std::string& data_file, double dt, const Carve& carve) {
+  return std::make_unique<LammpsBed>(model, bodies, data_file, dt, carve);
 }
 
 Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec& sp, const std::string& data_file) {

@@ -21,6 +21,7 @@
 //     half kick); frame() and grain_kinetic_energy() complete the kick, v + dt/2 F/m, with the step's
 //     whole force, so they report the state at t as the native engine does.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -73,7 +74,11 @@ Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec
 // The 3D engine on that bed: the bodies are vertical bodies of revolution (their outline is the meridian
 // profile) about the vertical axis through (pose.x, bed width / 2); the runner places them with
 // set_pose before the first step.
+// carve (optional): given a frame of the file's spheres, a predicate drop(x, y, z, r); the spheres it
+// drops are deleted before the run (the hammer's insertion hole; LAMMPS renumbers the rest 1..n).
+using GrainDrop = std::function<bool(double x, double y, double z, double r)>;
+using Carve = std::function<GrainDrop(const BedFrame&)>;
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                                        const std::string& data_file, double dt);
+                                        const std::string& data_file, double dt, const Carve& carve = {});
 
 }  // namespace molesim::coupling

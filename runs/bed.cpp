@@ -108,7 +108,11 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
   sp.relax_tolerance = sc.f("bed.relax_tolerance");
   sp.relax_window = sc.f("bed.relax_window");
   sp.relax_max_time = sc.f("bed.relax_max_time");
+  // prepared as every 2D bed is (granular::relax): Eq. 4 viscous with bed.relax_eta_t, whatever the
+  // run's tangential law (so the cache key's exclusions hold in 3D too)
   granular::BedModel m = bed_model(sc, false);
+  m.grain.tangential = granular::TangentialLaw::Viscous;
+  m.grain.eta_t = sc.f("bed.relax_eta_t");
   const double ms = sp.grain_density * 4.0 / 3.0 * M_PI * std::pow(sp.r_small, 3);
   const auto lim = granular::time_step_limits(m, {{sp.r_small, ms}}, {});
   sp.dt = std::min(0.5 * std::min(lim.dt_max_verlet, lim.t_contact_eq9), sc.f("run.dt"));

@@ -6,7 +6,8 @@ molesim builds a small 3D bed of spheres (LAMMPS settles it), then drops a ball 
 paper's) on it at 3.6 m/s: the ball is molesim's body of revolution, its contacts with the spheres are
 evaluated by molesim's 3D body contact (coupling/lammps_bed.cpp, body_forces_3d) in the fix external
 callback.  Plain `lmp` then runs the same bed file with the ball as one more LAMMPS atom (pair gran/hooke
-for every pair, its lateral force set to 0, as molesim's vertical body).  With penetrator.k_factor = 1 and
+for every pair, its lateral force set to 0, as molesim's vertical body), for the viscous law (gran/hooke)
+and the spring law (gran/hooke/history; molesim's 3D body spring follows its rule).  With penetrator.k_factor = 1 and
 penetrator.mu = material.mu the two are the same discrete model (Eq. 3 damping always, the viscous Eq. 4
 as a vector, cap mu |F_n|, m_r, half-step velocities), so the ball's height must agree to round-off:
   * over the first 10 ms (the ball enters the bed and decelerates) to 1e-9 m;
@@ -55,6 +56,13 @@ mu = 0.674
 """
 
 
+LAWS = {  # molesim --set ..., LAMMPS pair/wall style and its coefficients (bench/compare_lammps.py's conversion)
+    "viscous": ([], "hooke", "1000.0 0.0 10000.0 1060.0 0.674 1"),
+    "spring": (["--set", "material.tangential=spring", "--set", "material.spring_frame=projected"], "hooke/history",
+               f"1000.0 {1000.0 * 2.0 / 7.0!r} 10000.0 1060.0 0.674 1"),
+}
+
+
 def main():
     molesim, out = sys.argv[1], sys.argv[2]
     lmp = shutil.which("lmp")
@@ -65,14 +73,23 @@ def main():
     scen = os.path.join(out, "ball3d.toml")
     with open(scen, "w") as fh:
         fh.write(SCENARIO)
+    ok = True
+    for law, (sets, style, coeffs) in LAWS.items():
+        ok &= compare(molesim, lmp, scen, os.path.join(out, law), law, sets, style, coeffs)
+    print("PASS" if ok else "FAIL")
+    sys.exit(0 if ok else 1)
+
+
+def compare(molesim, lmp, scen, out, law, sets, style, coeffs):
+    os.makedirs(out, exist_ok=True)
     mo = os.path.join(out, "molesim")
-    p = subprocess.run([molesim, "impact", scen, "--out", mo, "-q"], capture_output=True, text=True)
+    p = subprocess.run([molesim, "impact", scen, "--out", mo, "-q"] + sets, capture_output=True, text=True)
     if p.returncode == 2 and "built without LAMMPS" in p.stderr:
         print("skip: " + p.stderr.strip())
         sys.exit(77)
     if p.returncode != 0:
-        print(f"FAIL: molesim exited {p.returncode}: {p.stderr.strip()}")
-        sys.exit(1)
+        print(f"FAIL {law}: molesim exited {p.returncode}: {p.stderr.strip()}")
+        return False
     with open(os.path.join(mo, "summary.json")) as fh:
         s = json.load(fh)
     with h5py.File(os.path.join(mo, "results.h5"), "r") as f:
@@ -98,10 +115,10 @@ set group ball mass {M!r}
 velocity ball set 0.0 -3.6 0.0 units box
 neighbor 0.0005 bin
 neigh_modify delay 0 every 1 check yes
-pair_style gran/hooke 1000.0 0.0 10000.0 1060.0 0.674 1
+pair_style gran/{style} {coeffs}
 pair_coeff * *
 timestep {DT!r}
-fix floor all wall/gran hooke 1000.0 0.0 10000.0 1060.0 0.674 1 yplane 0.0 NULL
+fix floor all wall/gran {style} {coeffs} yplane 0.0 NULL
 fix grav all gravity 9.81 vector 0 -1 0
 fix integ all nve
 fix lateral ball setforce 0.0 NULL 0.0
@@ -116,19 +133,18 @@ run {steps}
     q = subprocess.run([lmp, "-in", "in.ball3d", "-screen", "none", "-log", "log.lammps"], cwd=out,
                        capture_output=True, text=True)
     if q.returncode != 0:
-        print(f"FAIL: lmp exited {q.returncode}; see {out}/log.lammps")
-        sys.exit(1)
+        print(f"FAIL {law}: lmp exited {q.returncode}; see {out}/log.lammps")
+        return False
     lt, ly = np.loadtxt(os.path.join(out, "ball.txt"), comments="#", unpack=True)
     yl = np.interp(t, lt, ly)
     d = np.abs(y - yl)
     early = t <= 0.010
     e, whole = float(np.max(d[early])), float(np.max(d))
     p1, p2 = e <= 1e-9, whole <= 1e-6
-    print(f"3D ball on {natoms} spheres: deepest {s['max_depth_m'] * 1e3:.4f} mm (molesim); max |ball height "
+    print(f"{law}: 3D ball on {natoms} spheres: deepest {s['max_depth_m'] * 1e3:.4f} mm (molesim); max |ball height "
           f"molesim - LAMMPS atom| 0-10 ms {e:.2e} m (limit 1e-9) {'pass' if p1 else 'FAIL'}, 0-40 ms "
           f"{whole:.2e} m (limit 1e-6) {'pass' if p2 else 'FAIL'}; molesim {s['impact_wall_s']:.2f} s")
-    print("PASS" if p1 and p2 else "FAIL")
-    sys.exit(0 if p1 and p2 else 1)
+    return p1 and p2
 
 
 if __name__ == "__main__":
