@@ -137,6 +137,31 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
 }
 }  // namespace
 
+double free_surface_3d(const coupling::BedFrame& fr, double W, double x0, double z0) {
+  double rmax = 0.0;
+  for (double r : fr.r) rmax = std::max(rmax, r);
+  const int nb = std::max(1, static_cast<int>(std::floor(W / std::max(5e-3, 2.0 * rmax))));
+  const double bw = W / nb;
+  std::vector<double> top(static_cast<std::size_t>(nb * nb), -1e300);
+  for (std::size_t i = 0; i < fr.x.size(); ++i) {
+    const double xi = fr.x[i] - W * std::floor(fr.x[i] / W), zi = fr.z[i] - W * std::floor(fr.z[i] / W);
+    const int bx = std::min(nb - 1, static_cast<int>(xi / bw)), bz = std::min(nb - 1, static_cast<int>(zi / bw));
+    double& t = top[static_cast<std::size_t>(bz * nb + bx)];
+    t = std::max(t, fr.y[i] + fr.r[i]);
+  }
+  double sum = 0.0;
+  int cnt = 0;
+  for (int bz = 0; bz < nb; ++bz)
+    for (int bx = 0; bx < nb; ++bx) {
+      const double t = top[static_cast<std::size_t>(bz * nb + bx)];
+      const double dx = granular::wrap_dx((bx + 0.5) * bw - x0, W), dz = granular::wrap_dx((bz + 0.5) * bw - z0, W);
+      if (t < -1e299 || std::hypot(dx, dz) > kSurfaceHalfWidth) continue;
+      sum += t;
+      ++cnt;
+    }
+  return cnt > 0 ? sum / cnt : 0.0;
+}
+
 coupling::BodyPose place_body_3d(const coupling::BedFrame& fr, const granular::BedModel& m, const granular::Body& b,
                                  double x_frac, double gap, double speed, double* surface_y, bool from_surface,
                                  double* touch_y) {
@@ -149,31 +174,13 @@ coupling::BodyPose place_body_3d(const coupling::BedFrame& fr, const granular::B
     throw InputError("bed.width = " + std::to_string(W) + " m: the penetrator (" + std::to_string(2.0 * half) +
                      " m wide) must be narrower than the periodic box minus a grain; allowed: bed.width > " +
                      std::to_string(2.0 * (half + rmax)) + " m");
-  // the local mean free surface: highest tops in square bins around the axis
-  const int nb = std::max(1, static_cast<int>(std::floor(W / std::max(5e-3, 2.0 * rmax))));
-  const double bw = W / nb;
-  std::vector<double> top(static_cast<std::size_t>(nb * nb), -1e300);
+  const double surf = free_surface_3d(fr, W, x0, z0);
   double touch = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < fr.x.size(); ++i) {
-    double xi = fr.x[i] - W * std::floor(fr.x[i] / W), zi = fr.z[i] - W * std::floor(fr.z[i] / W);
-    const int bx = std::min(nb - 1, static_cast<int>(xi / bw)), bz = std::min(nb - 1, static_cast<int>(zi / bw));
-    double& t = top[static_cast<std::size_t>(bz * nb + bx)];
-    t = std::max(t, fr.y[i] + fr.r[i]);
     const double rho = std::hypot(granular::wrap_dx(fr.x[i] - x0, W), granular::wrap_dx(fr.z[i] - z0, W));
     if (rho >= half + fr.r[i]) continue;
     touch = std::max(touch, granular::first_touch_height(b, 0.0, rho, fr.y[i], fr.r[i]));
   }
-  double sum = 0.0;
-  int cnt = 0;
-  for (int bz = 0; bz < nb; ++bz)
-    for (int bx = 0; bx < nb; ++bx) {
-      const double t = top[static_cast<std::size_t>(bz * nb + bx)];
-      const double dx = granular::wrap_dx((bx + 0.5) * bw - x0, W), dz = granular::wrap_dx((bz + 0.5) * bw - z0, W);
-      if (t < -1e299 || std::hypot(dx, dz) > kSurfaceHalfWidth) continue;
-      sum += t;
-      ++cnt;
-    }
-  const double surf = cnt > 0 ? sum / cnt : 0.0;
   if (surface_y) *surface_y = surf;
   const double low_off = lowest_point_offset(b);
   if (!std::isfinite(touch)) touch = m.bottom.y + low_off;

@@ -50,6 +50,8 @@ std::string bed3d_file(const scenarios::Scenario& sc);
 // with the spheres of a frame (granular::first_touch_height of the meridian profile at each sphere's
 // horizontal distance from the axis) and the local mean free surface (the mean of the highest sphere
 // tops in square bins of max(5 mm, 2 r_max) within kSurfaceHalfWidth of the axis); as place_body.
+// the local mean free surface of a 3D frame about the vertical axis through (x0, z0)
+double free_surface_3d(const coupling::BedFrame& fr, double W, double x0, double z0);
 coupling::BodyPose place_body_3d(const coupling::BedFrame& fr, const granular::BedModel& m, const granular::Body& b,
                                  double x_frac, double gap, double speed, double* surface_y, bool from_surface,
                                  double* touch_y);

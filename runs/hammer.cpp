@@ -60,8 +60,11 @@ double max_overlap_near(const coupling::BedFrame& fr, const granular::Body& body
   const double c = std::cos(p.theta), sn = std::sin(p.theta);
   double worst = 0.0;
   const std::size_t n = fr.x.size();
+  const bool three_d = !fr.z.empty();  // 3D: a body of revolution about the axis through (p.x, W/2)
   for (std::size_t i = 0; i < n; ++i) {
-    const double dxw = granular::wrap_dx(fr.x[i] - p.x, W), dyw = fr.y[i] - p.y;
+    double dxw = granular::wrap_dx(fr.x[i] - p.x, W);
+    if (three_d) dxw = std::hypot(dxw, granular::wrap_dx(fr.z[i] - 0.5 * W, W));
+    const double dyw = fr.y[i] - p.y;
     const double dx = c * dxw + sn * dyw, dy = -sn * dxw + c * dyw;  // the body's frame
     if (!granular::disc_vs_body(body, dx, dy, fr.r[i] + reach).touching) continue;
     const auto c0 = granular::disc_vs_body(body, dx, dy, fr.r[i]);
@@ -69,7 +72,8 @@ double max_overlap_near(const coupling::BedFrame& fr, const granular::Body& body
     for (std::size_t j = 0; j < n; ++j) {
       if (j == i) continue;
       const double ex = granular::wrap_dx(fr.x[j] - fr.x[i], W), ey = fr.y[j] - fr.y[i];
-      const double delta = fr.r[i] + fr.r[j] - std::sqrt(ex * ex + ey * ey);
+      const double ez = three_d ? granular::wrap_dx(fr.z[j] - fr.z[i], W) : 0.0;
+      const double delta = fr.r[i] + fr.r[j] - std::sqrt(ex * ex + ey * ey + ez * ez);
       if (delta > 0.0) worst = std::max(worst, delta / std::min(fr.r[i], fr.r[j]));
     }
   }
@@ -106,40 +110,33 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   }
   const granular::BedModel model = bed_model(sc);
   coupling::SliceMapping map{hs.slice_thickness, hs.diameter};
+  // a 3D bed (bed.dimension = 3, the LAMMPS engine) takes the whole mole: no slice, f = 1
+  const bool three_d = sc.i("bed.dimension") == 3;
+  const double frac = three_d ? 1.0 : map.fraction();
   res.slice_thickness = map.slice_thickness;
-  res.slice_fraction = map.fraction();
+  res.slice_fraction = frac;
   const mole::MoleParams p3 = mole_params(sc);
-  const mole::MoleParams ps = coupling::scale_to_slice(p3, map);
+  const mole::MoleParams ps = three_d ? p3 : coupling::scale_to_slice(p3, map);
   coupling::CasingGeometry geo{tip, hs.length, hs.hull_mu, hs.tip_mu,
                               hs.k_factor};
   if (geo.length <= mole::tip_length(tip)) throw InputError("mole.length = " + std::to_string(geo.length) + ": must exceed the tip length");
   granular::Body casing = casing_body(sc, geo, ps.m_casing);  // with hull_friction and tether_drag
 
-  // Effects that change the bed's equilibrium: settle the bed under them first (runs/bed.hpp).
-  {
-    granular::RelaxReport rep;
-    res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
-    res.settle_time = rep.time;
-  }
   // Insertion: carve the casing's shape (plus the clearance beside the hull) out of the relaxed bed at
   // the initial depth, then let the grains settle against the fixed casing.
-  bed.clear_bodies();
   const double x0 = 0.5 * model.width;
-  const double surface = granular::free_surface_near(bed, model.width, x0, kSurfaceHalfWidth);
   const double L = mole::tip_length(tip);
-  const double y_base = surface - hs.initial_depth + L;
   if (2.0 * (0.5 * tip.base_width + 2e-3) >= model.width)
     throw InputError("mole.diameter = " + std::to_string(tip.base_width) + " m: the casing must be narrower than bed.width = " +
                      std::to_string(model.width) + " m minus two grains");
-  if (surface - hs.initial_depth <= model.bottom.y + 0.01)
-    throw InputError("mole.initial_depth = " + std::to_string(hs.initial_depth) + " m: the tip would be within 1 cm of the bottom of a " +
-                     std::to_string(surface) + " m deep bed; allowed: initial_depth < " + std::to_string(surface - 0.01) + " m");
-  granular::remove_discs(bed, casing_cut(bed, casing, model.width, x0, y_base, hs.clearance));
-  const std::size_t b = bed.add_body();
-  bed.body(b)[granular::BX] = x0;
-  bed.body(b)[granular::BY] = y_base;
-  res.particles = bed.n;
-  if (bed.n < 10) throw InputError("bed.particles = " + std::to_string(hs.particles) + ": fewer than 10 discs remain around the mole");
+  double surface = 0.0, y_base = 0.0;
+  const auto place = [&](double surf) {
+    surface = surf;
+    y_base = surface - hs.initial_depth + L;
+    if (surface - hs.initial_depth <= model.bottom.y + 0.01)
+      throw InputError("mole.initial_depth = " + std::to_string(hs.initial_depth) + " m: the tip would be within 1 cm of the bottom of a " +
+                       std::to_string(surface) + " m deep bed; allowed: initial_depth < " + std::to_string(surface - 0.01) + " m");
+  };
   // The engine (bed.engine): the coupling, the snapshots and the loop below see it through the bed
   // interface (coupling/bed.hpp); the checkpoints, the bed's stage timers and the neighbour list of the
   // overlap report are the native engine's (none on the LAMMPS engine: docs/lammps.md).
@@ -147,19 +144,59 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   std::optional<granular::Simulation> sim_;
   std::optional<coupling::NativeBed> native_view;
   std::unique_ptr<coupling::Bed> other;
-  if (native) {
-    sim_.emplace(model, std::vector<granular::Body>{casing}, bed, hs.integrator, hs.dt, threads(sc));
-    native_view.emplace(*sim_);
+  std::size_t b = 0;
+  double mm = 0.0, mr = 0.0;  // mean grain mass and radius
+  std::size_t ngrains = 0;
+  if (three_d) {
+    // the spheres of the bed's data file; the hole carved about the vertical axis through (x0, W/2):
+    // a sphere goes when the disc at its horizontal distance rho from the axis touches the casing's
+    // profile (plus the clearance beside the hull), as casing_cut does in the slice
+    const double W = model.width, z0 = 0.5 * W, clear = hs.clearance;
+    other = coupling::make_lammps_bed_3d(model, {casing}, bed3d_file(sc), hs.dt, [&](const coupling::BedFrame& fr) {
+      place(free_surface_3d(fr, W, x0, z0));
+      const double yb = y_base;
+      return coupling::GrainDrop([&casing, x0, z0, W, yb, clear](double x, double y, double z, double r) {
+        const double rho = std::hypot(granular::wrap_dx(x - x0, W), granular::wrap_dx(z - z0, W)), dy = y - yb;
+        return granular::disc_vs_body(casing, rho, dy, dy < 0.0 ? r : r + clear).touching;
+      });
+    });
+    other->set_pose(0, {x0, y_base, 0.0, 0.0, 0.0, 0.0});
+    const coupling::BedFrame fr = other->frame(0);
+    ngrains = fr.x.size();
+    for (const double r : fr.r) {
+      mm += sc.f("material.grain_density") * 4.0 / 3.0 * M_PI * r * r * r;
+      mr += r;
+    }
   } else {
-    other = coupling::make_lammps_bed(model, {casing}, bed, hs.dt);
+    // Effects that change the bed's equilibrium: settle the bed under them first (runs/bed.hpp).
+    {
+      granular::RelaxReport rep;
+      res.settled = bed_settled || settle_under_effects(sc, bed, &rep);
+      res.settle_time = rep.time;
+    }
+    bed.clear_bodies();
+    place(granular::free_surface_near(bed, model.width, x0, kSurfaceHalfWidth));
+    granular::remove_discs(bed, casing_cut(bed, casing, model.width, x0, y_base, hs.clearance));
+    b = bed.add_body();
+    bed.body(b)[granular::BX] = x0;
+    bed.body(b)[granular::BY] = y_base;
+    if (native) {
+      sim_.emplace(model, std::vector<granular::Body>{casing}, bed, hs.integrator, hs.dt, threads(sc));
+      native_view.emplace(*sim_);
+    } else {
+      other = coupling::make_lammps_bed(model, {casing}, bed, hs.dt);
+    }
+    const granular::BedState& s0 = native ? sim_->state() : bed;
+    ngrains = s0.n;
+    for (std::size_t i = 0; i < s0.n; ++i) { mm += s0.m[i]; mr += s0.r[i]; }
   }
+  res.particles = ngrains;
+  if (ngrains < 10) throw InputError("bed.particles = " + std::to_string(hs.particles) + ": fewer than 10 grains remain around the mole");
   coupling::Bed& bed_view = native ? static_cast<coupling::Bed&>(*native_view) : *other;
-  granular::BedState& s = native ? sim_->state() : bed;
-  double mm = 0.0, mr = 0.0;
-  for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
-  mm /= static_cast<double>(s.n);
-  mr /= static_cast<double>(s.n);
-  const double ke_rest = hs.rest_tolerance * mm * model.gravity * mr * static_cast<double>(s.n);
+  granular::BedState& s = native ? sim_->state() : bed;  // native only (checkpoints, messages)
+  mm /= static_cast<double>(ngrains);
+  mr /= static_cast<double>(ngrains);
+  const double ke_rest = hs.rest_tolerance * mm * model.gravity * mr * static_cast<double>(ngrains);
   // Checkpoint at a stroke boundary: bed, simulation memory, mole state and the results so far.
   mole::MoleState ms;
   double depth_prev = hs.initial_depth;
@@ -218,7 +255,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // the run stops (incomplete, the strokes so far kept) once the tip is within 1 cm of the bottom (the
   // insertion's own limit): below that the absorbing wall, not the bed, would be resisting
   const double z_bottom_guard = (y_ref - L) - (model.bottom.y + 0.01);
-  const double drag_f = casing.drag_force * map.fraction();
+  const double drag_f = casing.drag_force * frac;
   const double drag_v = casing.drag_vreg;
   if (drag_on && granular::tether_drag_rate(dt, drag_f, ps.m_casing, drag_v) >= 2.0)
     throw InputError("effects.tether_drag.v_reg = " + std::to_string(drag_v) + " m/s: the drag's near-rest damping rate makes the coupled step unstable; allowed: v_reg > " +
@@ -228,7 +265,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // masses); the scoop's friction -mu_s F_L tanh(v_c / v_reg) acts along the axis, held over each coupled
   // step with the bed force like the tether drag and booked as work_scoop.
   coupling::LateralLoad pin;
-  pin.force = hs.lateral_load * map.fraction();
+  pin.force = hs.lateral_load * frac;
   pin.mass = m_mole;
   pin.mu = hs.lateral_load_mu;
   pin.v_reg = hs.lateral_load_vreg;

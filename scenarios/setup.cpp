@@ -152,8 +152,11 @@ void engine_preflight(const Scenario& sc, const std::string& command) {
     throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact` and `molesim hammer`); allowed: 'native'");
   if (dim == 3 && sc.s("penetrator.mass_mode") == "density")
     throw InputError("bed.dimension = 3: penetrator.mass_mode = 'density' sets a slice's mass; allowed: 'fixed' (the 3D mass penetrator.mass)");
-  if (dim == 3 && !command.empty() && command != "impact")
-    throw InputError("bed.dimension = 3: `molesim " + command + "` runs in 2D only so far (3D runs `molesim impact`); allowed: 2");
+  if (dim == 3 && !command.empty() && command != "impact" && command != "hammer")
+    throw InputError("bed.dimension = 3: `molesim " + command + "` runs in 2D only so far (3D runs `molesim impact` and `molesim hammer`); allowed: 2");
+  if (dim == 3 && command == "hammer" && sc.f("mole.lateral_load") > 0.0)
+    throw InputError("bed.dimension = 3: mole.lateral_load = " + std::to_string(sc.f("mole.lateral_load")) +
+                     " N moves the casing sideways, which the 3D body of revolution does not (its lateral loads cancel); allowed: 0");
   // the impact's penetrator is a free body of the bed; the hammer's casing is prescribed by the mole
   std::vector<granular::Body> bodies;
   if (command != "hammer") bodies.push_back(penetrator_body(sc));
