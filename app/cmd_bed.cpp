@@ -58,6 +58,16 @@ int cmd_export_bed(const ExportOpts& e) {
   const bedio::Format fmt = bedio::parse_format(e.format);
   const Scenario sc = e.bench ? bench_scenario(e.particles, "verlet", 0, e.sets) : Scenario::load_file(e.scenario, e.sets);
   BedInfo bi;
+  if (sc.i("bed.dimension") == 3) {  // a 3D bed is LAMMPS's own data file already: build it, copy it
+    if (fmt != bedio::Format::Lammps || e.with_penetrator)
+      throw InputError("bed.dimension = 3: export-bed writes a 3D bed as the LAMMPS data file it is; allowed: --format lammps without --with-penetrator");
+    engine_preflight(sc, "impact");
+    make_bed(sc, &bi, !e.quiet);
+    std::error_code ec;
+    std::filesystem::copy_file(bed3d_file(sc), e.out, std::filesystem::copy_options::overwrite_existing, ec);
+    if (ec) throw InputError("export-bed --out " + e.out + ": " + ec.message());
+    return 0;
+  }
   molesim::granular::BedState bed = make_bed(sc, &bi, !e.quiet);
   std::vector<bedio::ExtraSphere> extra;
   if (e.with_penetrator) {

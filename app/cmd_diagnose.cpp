@@ -22,6 +22,7 @@
 #include "parallel/spread.hpp"
 #include "scenarios/effects_catalog.hpp"
 #include "scenarios/scenario.hpp"
+#include "scenarios/setup.hpp"
 
 namespace molesim::app {
 
@@ -45,8 +46,10 @@ std::vector<std::string> split_list(const std::string& s, char sep) {
 }
 
 Scenario load_model(const std::string& path, const std::vector<std::string>& sets) {
-  if (path.empty()) return Scenario::from_string(molesim::diagnosis::selfcheck_model_toml(), sets, "<built-in self-check model>");
-  return Scenario::load_file(path, sets);
+  Scenario sc = path.empty() ? Scenario::from_string(molesim::diagnosis::selfcheck_model_toml(), sets, "<built-in self-check model>")
+                             : Scenario::load_file(path, sets);
+  molesim::scenarios::engine_preflight(sc, "diagnose");  // the diagnosis runs the native engine only so far
+  return sc;
 }
 }  // namespace
 

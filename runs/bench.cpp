@@ -39,6 +39,7 @@ Scenario bench_scenario(long particles, const std::string& integ, int nthreads, 
 
 BenchResult run_bench(const BenchOptions& o, const Progress& progress) {
   Scenario sc = bench_scenario(o.particles, o.integrator, o.threads, o.sets);
+  engine_preflight(sc, "bench");  // the benchmark is the native engine's (bench/compare_lammps runs LAMMPS)
   BedInfo bi;
   granular::BedState bed = make_bed(sc, &bi, o.verbose);
   if (o.tile > 1) {

@@ -148,12 +148,14 @@ void engine_preflight(const Scenario& sc, const std::string& command) {
   if (!lammps) return;
   if (!coupling::lammps_available())
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
-  if (!command.empty() && command != "impact" && command != "hammer")
-    throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact` and `molesim hammer`); allowed: 'native'");
+  if (!command.empty() && command != "impact" && command != "hammer" && command != "tips")
+    throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`, `tips` and `hammer`); allowed: 'native'");
+  if (command == "tips" && sc.b("tips.wall_contrast"))
+    throw InputError("bed.engine = 'lammps': tips.wall_contrast = true needs the Fig. 7 probes, which read the native engine's discs; allowed: false");
   if (dim == 3 && sc.s("penetrator.mass_mode") == "density")
     throw InputError("bed.dimension = 3: penetrator.mass_mode = 'density' sets a slice's mass; allowed: 'fixed' (the 3D mass penetrator.mass)");
-  if (dim == 3 && !command.empty() && command != "impact" && command != "hammer")
-    throw InputError("bed.dimension = 3: `molesim " + command + "` runs in 2D only so far (3D runs `molesim impact` and `molesim hammer`); allowed: 2");
+  if (dim == 3 && !command.empty() && command != "impact" && command != "hammer" && command != "tips")
+    throw InputError("bed.dimension = 3: `molesim " + command + "` runs in 2D only so far (3D runs `molesim impact`, `tips` and `hammer`); allowed: 2");
   if (dim == 3 && command == "hammer" && sc.f("mole.lateral_load") > 0.0)
     throw InputError("bed.dimension = 3: mole.lateral_load = " + std::to_string(sc.f("mole.lateral_load")) +
                      " N moves the casing sideways, which the 3D body of revolution does not (its lateral loads cancel); allowed: 0");

@@ -15,8 +15,9 @@ chaos amplifies.  Two tests per law:
 The hammer: 3 strokes of the HP3 preset on a 6,000-disc bed under the spring law, every stroke to rest
 on both engines, the first 10 ms of stroke 1 identical to 1e-8 m and every stroke's depth within 2x
 LAMMPS's own dt/3 sensitivity (+ 0.05 mm).
-And the engine's refusals: a law LAMMPS has not got (the paper's loading-only damping) and a command
-the engine does not run yet (tips) each give one line naming the key, exit 2, and no --out directory.
+And the engine's refusals: a law LAMMPS has not got (the paper's loading-only damping) and a study it
+cannot run (the tip study's wall contrast, whose probes read the native discs) each give one line naming
+the key, exit 2, and no --out directory.
 Exit 0 pass, 1 fail, 77 skip (this molesim was built without LAMMPS).
 Usage: engine_compare.py MOLESIM OUTDIR
 """
@@ -155,8 +156,9 @@ def main():
     run(molesim, scen, os.path.join(out, "probe"), ["--set", "bed.engine=lammps", "--set", "run.duration=1e-4"])  # skips without LAMMPS
     ok &= refused(molesim, out, ["impact", scen, "--set", "bed.engine=lammps", "--set", "material.damping=loading"],
                   ["material.damping", "loading", "allowed: 'always'"])
-    ok &= refused(molesim, out, ["tips", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scenarios", "tip_study.toml"), "--set", "bed.engine=lammps"],
-                  ["bed.engine", "lammps", "allowed: 'native'"])
+    ok &= refused(molesim, out, ["tips", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scenarios", "tip_study.toml"), "--set", "bed.engine=lammps",
+                   "--set", "tips.wall_contrast=true"],
+                  ["tips.wall_contrast", "true", "allowed: false"])
     for law, extra in LAWS.items():
         tag = law.replace("+", "_")
         tn, zn, sn = run(molesim, scen, os.path.join(out, tag + "_native"), extra)
