@@ -31,10 +31,11 @@ struct BodyLoad {  // grains on the body (N, N s, J); +y up
 struct BedFrame {  // a picture of the bed at time t, world frame
   double t = 0.0;
   std::vector<double> x, y, r, vx, vy;   // per grain (m, m/s)
-  std::vector<double> z;                 // per grain (m): 3D engines only (empty in 2D)
+  std::vector<double> z, vz;             // per grain (m, m/s): 3D engines only (empty in 2D)
   std::vector<double> force;             // per grain, |contact force| of the last evaluation (N)
   std::vector<int> id;                   // the grain's original index (engines may reorder grains)
   std::vector<double> outline_x, outline_y;  // the body's outline, closed (first point repeated)
+  std::vector<double> outline_z;             // 3D: the outline is the meridian section, in the plane z = W/2
 };
 
 // The closed outline of body b at pose (x, y, theta) appended to fr (a disc: 48 chords), for every engine.

@@ -366,11 +366,15 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
     for (std::size_t t = 1; t <= n0; ++t) id_of_tag_[t] = static_cast<std::uint32_t>(t - 1);
     const BedFrame fr = frame_of_atoms();
     const GrainDrop drop = carve(fr);
-    std::string ids;
+    std::ostringstream ids;
+    bool any = false;
     for (std::size_t i = 0; i < fr.x.size(); ++i)
-      if (drop(fr.x[i], fr.y[i], fr.z[i], fr.r[i])) ids += " " + std::to_string(fr.id[i] + 1);
-    if (!ids.empty())
-      lammps_commands_string(h_, ("group molesim_cut id" + ids + "\ndelete_atoms group molesim_cut compress yes\n"
+      if (drop(fr.x[i], fr.y[i], fr.z[i], fr.r[i])) {
+        ids << ' ' << fr.id[i] + 1;
+        any = true;
+      }
+    if (any)
+      lammps_commands_string(h_, ("group molesim_cut id" + ids.str() + "\ndelete_atoms group molesim_cut compress yes\n"
                                   "group molesim_cut delete\n").c_str());
   }
   const std::size_t n = static_cast<std::size_t>(lammps_get_natoms(h_));
@@ -789,7 +793,10 @@ BedFrame LammpsBed::frame(std::size_t body) const {
     full_velocity(a, i, v, om);
     fr.x.push_back(a.x[i][0]);
     fr.y.push_back(a.x[i][1]);
-    if (dim_ == 3) fr.z.push_back(a.x[i][2]);
+    if (dim_ == 3) {
+      fr.z.push_back(a.x[i][2]);
+      fr.vz.push_back(v[2]);
+    }
     fr.r.push_back(a.radius[i]);
     fr.vx.push_back(v[0]);
     fr.vy.push_back(v[1]);
@@ -798,6 +805,7 @@ BedFrame LammpsBed::frame(std::size_t body) const {
   }
   const double* bq = dyn_[body].q;
   append_outline(bodies_[body], bq[BX], bq[BY], bq[BTH], fr);
+  if (dim_ == 3) fr.outline_z.assign(fr.outline_x.size(), 0.5 * model_.width);
   return fr;
 }
 

@@ -14,7 +14,7 @@
 #include "mole/three_mass.hpp"
 
 // The one remaining guard against a member added to a struct but not to its list below.
-static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 224,
+static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 296,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 224,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
@@ -80,6 +80,9 @@ void fields(A& a, Snapshot& s) {
   a("id", s.id);
   a("outline_x", s.outline_x);
   a("outline_y", s.outline_y);
+  a("z", s.z);
+  a("vz", s.vz);
+  a("outline_z", s.outline_z);
 }
 
 template <class A>

@@ -49,6 +49,19 @@ void write_xy0(H5::Group& g, const std::string& name, const std::vector<double>&
   write2d(g, name, v, a.size(), 3);
 }
 
+void write_xyz(H5::Group& g, const std::string& name, const std::vector<double>& a, const std::vector<double>& b,
+               const std::vector<double>& c) {
+  if (c.empty()) return write_xy0(g, name, a, b);
+  if (a.size() != b.size() || a.size() != c.size()) throw std::logic_error("write_xyz: size mismatch for " + name);
+  std::vector<double> v(3 * a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    v[3 * i] = a[i];
+    v[3 * i + 1] = b[i];
+    v[3 * i + 2] = c[i];
+  }
+  write2d(g, name, v, a.size(), 3);
+}
+
 void attr(H5::H5Object& o, const std::string& name, const std::string& v) {
   H5::StrType st(H5::PredType::C_S1, H5T_VARIABLE);
   H5::Attribute a = o.createAttribute(name, st, H5::DataSpace(H5S_SCALAR));

@@ -16,6 +16,9 @@ void write2d(H5::Group& g, const std::string& name, const std::vector<double>& v
 // (n, 3) rows (a[i], b[i], 0): planar points or vectors as the 3-vectors readers such as ParaView's Xdmf3
 // readers take straight from the file (io/xdmf.hpp).  a and b must have the same length.
 void write_xy0(H5::Group& g, const std::string& name, const std::vector<double>& a, const std::vector<double>& b);
+// (n, 3) rows (a, b, c); c empty: (a, b, 0) as write_xy0
+void write_xyz(H5::Group& g, const std::string& name, const std::vector<double>& a, const std::vector<double>& b,
+               const std::vector<double>& c);
 void attr(H5::H5Object& o, const std::string& name, const std::string& v);
 void attr(H5::H5Object& o, const std::string& name, double v);
 std::vector<double> read(const H5::Group& g, const std::string& name);

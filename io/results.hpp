@@ -15,6 +15,7 @@ struct Snapshot {
   std::vector<double> x, y, r, vx, vy, force;  // per disc; force = |contact force| (N)
   std::vector<int> id;
   std::vector<double> outline_x, outline_y;    // penetrator outline, world frame (closed polygon)
+  std::vector<double> z, vz, outline_z;        // 3D beds only (empty in 2D): per sphere, and the outline's plane
 };
 
 struct ImpactResult {

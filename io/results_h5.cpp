@@ -58,9 +58,14 @@ void write_snapshots(H5::Group& g, const std::vector<Snapshot>& snaps) {
     // (io/xdmf.hpp): the Xdmf3 readers (ParaView's default for .xmf) read neither the JOIN
     // function nor X_Y_Z geometry that would build (x, y, 0) from the columns above, and make no cells
     // for a Polyvertex topology without connectivity.  Added after the columns, which stay as they were.
-    h5::write_xy0(one, "xyz", s.x, s.y);
-    h5::write_xy0(one, "vxyz", s.vx, s.vy);
-    h5::write_xy0(one, "outline_xyz", s.outline_x, s.outline_y);
+    // 3D beds: z and vz too, and xyz is (x, y, z)
+    if (!s.z.empty()) {
+      h5::write(one, "z", s.z);
+      h5::write(one, "vz", s.vz);
+    }
+    h5::write_xyz(one, "xyz", s.x, s.y, s.z);
+    h5::write_xyz(one, "vxyz", s.vx, s.vy, s.vz);
+    h5::write_xyz(one, "outline_xyz", s.outline_x, s.outline_y, s.outline_z);
     std::vector<int> cells(s.x.size());
     std::iota(cells.begin(), cells.end(), 0);
     h5::write(one, "vertex_cells", cells);

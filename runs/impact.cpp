@@ -33,6 +33,9 @@ Snapshot take_snapshot(const coupling::Bed& bed, std::size_t body) {
   sn.id = std::move(f.id);
   sn.outline_x = std::move(f.outline_x);
   sn.outline_y = std::move(f.outline_y);
+  sn.z = std::move(f.z);
+  sn.vz = std::move(f.vz);
+  sn.outline_z = std::move(f.outline_z);
   return sn;
 }
 
@@ -169,7 +172,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   if (ck && native) ck->load("state", state_io);
   while (view.time() < t_end - 0.5 * dt) {
     if (view.time() >= next_snap - 0.5 * dt) {
-      if (!three_d) res.snapshots.push_back(take_snapshot(view, b));  // (3D snapshots: not yet)
+      res.snapshots.push_back(take_snapshot(view, b));
       next_snap += snap_dt;
     }
     try {
@@ -202,7 +205,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   }
   if (res.incomplete.empty()) {  // a blown-up state is not worth a sample (it may hold NaN)
     if (k % sample_every != 0) record();
-    if (!three_d) res.snapshots.push_back(take_snapshot(view, b));
+    res.snapshots.push_back(take_snapshot(view, b));
   }
   const double t_last = view.time();
   res.stop_time = res.stopped ? rest_since : t_last;

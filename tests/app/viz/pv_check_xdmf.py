@@ -76,14 +76,15 @@ def check_discs(label, s, b):
     n = s["x"].shape[0]
     x, y = s["x"][:], s["y"][:]
     pts = vtk_to_numpy(b.GetPoints().GetData())
-    ok = check(np.array_equal(pts, np.column_stack([x, y, np.zeros(n)])), f"{label}: points differ from the stored (x, y, 0)")
+    z = s["z"][:] if "z" in s else np.zeros(n)  # 3D beds store z (and vz); 2D points lie in z = 0
+    ok = check(np.array_equal(pts, np.column_stack([x, y, z])), f"{label}: points differ from the stored (x, y, z)")
     ok &= check(b.GetNumberOfCells() == n, f"{label}: {b.GetNumberOfCells()} cells for {n} discs")
     types = vtk_to_numpy(b.GetCellTypesArray()) if b.GetNumberOfCells() else np.array([])
     ok &= check(np.all(types == VTK_POLY_VERTEX), f"{label}: cell types {sorted(set(types.tolist()))}, expected VTK_POLY_VERTEX (2)")
     conn = vtk_to_numpy(b.GetCells().GetConnectivityArray())
     ok &= check(np.array_equal(conn, np.arange(n)), f"{label}: the vertex cells are not the discs 0..{n - 1}, one each")
     for name, want in [("radius", s["r"][:]), ("contact_force", s["force"][:]), ("id", s["id"][:]),
-                       ("velocity", np.column_stack([s["vx"][:], s["vy"][:], np.zeros(n)]))]:
+                       ("velocity", np.column_stack([s["vx"][:], s["vy"][:], s["vz"][:] if "vz" in s else np.zeros(n)]))]:
         got = point_array(b, name)
         if not check(got is not None, f"{label}: no point array {name}"):
             ok = False
@@ -92,7 +93,7 @@ def check_discs(label, s, b):
         ok &= check(got.shape == want.shape and np.array_equal(got, want), f"{label}: {name} differs from the stored values")
         if name != "id":  # what the colour map shows
             rng = b.GetPointData().GetArray(name).GetRange(-1 if name == "velocity" else 0)
-            w = np.hypot(s["vx"][:], s["vy"][:]) if name == "velocity" else want
+            w = np.linalg.norm(want, axis=1) if name == "velocity" else want
             ok &= check(np.allclose(rng, (w.min(), w.max()), rtol=1e-12, atol=0),
                         f"{label}: {name} range {rng} vs stored {w.min(), w.max()}")
     return ok
@@ -132,7 +133,7 @@ def check_reader(label, reader):
         # the outline: one polygon through the stored points (the last stored one repeats the first)
         for s in want_pens:
             m = s["outline_x"].shape[0]
-            ring = np.column_stack([s["outline_x"][: m - 1], s["outline_y"][: m - 1], np.zeros(m - 1)])
+            ring = np.column_stack([s["outline_x"][: m - 1], s["outline_y"][: m - 1], s["outline_xyz"][: m - 1, 2]])
             found = False
             for p in pens:
                 c = p.GetCell(0)
