@@ -159,9 +159,10 @@ void engine_preflight(const Scenario& sc, const std::string& command) {
   if (dim == 3 && command == "hammer" && sc.f("mole.lateral_load") > 0.0)
     throw InputError("bed.dimension = 3: mole.lateral_load = " + std::to_string(sc.f("mole.lateral_load")) +
                      " N moves the casing sideways, which the 3D body of revolution does not (its lateral loads cancel); allowed: 0");
-  // the impact's penetrator is a free body of the bed; the hammer's casing is prescribed by the mole
+  // the impact's (and the tips') penetrator is a free body of the bed; the hammer's casing is prescribed
+  // by the mole; `molesim check` (command "") does not know which it will be
   std::vector<granular::Body> bodies;
-  if (command != "hammer") bodies.push_back(penetrator_body(sc));
+  if (command == "impact" || command == "tips") bodies.push_back(penetrator_body(sc));
   const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc), static_cast<int>(dim));
   if (!why.empty()) throw InputError(why);
 }
