@@ -658,15 +658,19 @@ void LammpsBed::step() {
       aw = d.tq / body.inertia;
     }
   };
-  for (std::size_t b = 0; b < bodies_.size(); ++b) {
-    BodyDyn& d = dyn_[b];
-    old[b] = {d.fx, d.fy, d.power};
+  auto half_kick = [&](std::size_t b) {
     double ax, ay, aw;
     accel(b, ax, ay, aw);
-    double* q = d.q;
+    double* q = dyn_[b].q;
     q[BVX] += hh * ax;
     q[BVY] += hh * ay;
     q[BW] += hh * aw;
+  };
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    BodyDyn& d = dyn_[b];
+    old[b] = {d.fx, d.fy, d.power};
+    half_kick(b);
+    double* q = d.q;
     if (bodies_[b].motion != granular::BodyMotion::Vertical) {
       q[BX] += h * q[BVX];
       q[BTH] += h * q[BW];
@@ -677,12 +681,8 @@ void LammpsBed::step() {
   if (damping_ > 0.0) damp_grains(std::exp(-damping_ * dt_));
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     BodyDyn& d = dyn_[b];
-    double ax, ay, aw;
-    accel(b, ax, ay, aw);
+    half_kick(b);
     double* q = d.q;
-    q[BVX] += hh * ax;
-    q[BVY] += hh * ay;
-    q[BW] += hh * aw;
     const double ix = hh * (old[b].fx + d.fx), iy = hh * (old[b].fy + d.fy);
     q[granular::BIX] += ix;
     q[granular::BIY] += iy;

@@ -93,7 +93,11 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
   bi.cache_file = file;
   if (sc.b("bed.cache") && std::filesystem::exists(file)) {
     bi.from_cache = true;
-    bi.relax.converged = true;  // (the report of its build is not kept with the data file)
+    // the report of its build, kept beside the data file (a missing one reads as not converged)
+    std::ifstream rep(file + ".relax");
+    int conv = 0;
+    if (rep >> conv >> bi.relax.time >> bi.relax.kinetic_per_disc >> bi.relax.threshold >> bi.relax.steps)
+      bi.relax.converged = conv != 0;
     if (verbose) std::cerr << "molesim: 3D bed from cache " << file << "\n";
     return {};
   }
@@ -130,6 +134,12 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
   bi.relax.threshold = rep.threshold;
   bi.relax.steps = rep.steps;
   bi.build_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  {
+    std::ofstream out(file + ".relax");
+    out.precision(17);
+    out << (rep.converged ? 1 : 0) << ' ' << rep.time << ' ' << rep.kinetic_per_sphere << ' ' << rep.threshold << ' '
+        << rep.steps << '\n';
+  }
   if (verbose)
     std::cerr << "molesim: 3D bed settled in " << rep.time << " s simulated (" << bi.build_wall_s << " s wall)"
               << (rep.converged ? "" : " -- WARNING: energy criterion not reached") << "\n";
