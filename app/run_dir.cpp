@@ -18,6 +18,7 @@
 #include "io/codec.hpp"
 #include "io/h5.hpp"
 #include "io/results_h5.hpp"
+#include "coupling/lammps_bed.hpp"
 #include "io/xdmf.hpp"
 #include "parallel/spread.hpp"
 #include "runs/bed.hpp"
@@ -67,13 +68,20 @@ json base_summary(const Scenario& sc, const std::string& command, const BedInfo&
 // Under MPI: every rank loads and validates the scenario (a bad one fails on all ranks alike, before
 // any run); rank 0 alone creates DIR and builds or loads the bed, which it then sends to the others,
 // so that all ranks run on the identical bed whatever their view of the bed cache.
+// With bed.engine = 'lammps' the ranks do not share out runs: they share ONE bed (LAMMPS's domains,
+// coupling::set_lammps_domains), every rank runs every run (parallel::spread_set_replicated) and
+// rank 0 writes; a 3D bed is then built by LAMMPS on all ranks together.
 Prepared prepare(const Common& o, const std::string& command) {
   Prepared p{{}, {}, {}, std::chrono::steady_clock::now(), nullptr};
+  const int ranks = spread_size();
   spread_on_every_rank([&] {
     p.sc = Scenario::load_file(o.scenario, o.sets);
     preflight(p.sc);
-    engine_preflight(p.sc, command);
+    engine_preflight(p.sc, command, ranks);
   });
+  const bool domains = ranks > 1 && bed_engine(p.sc) == BedEngine::Lammps;
+  coupling::set_lammps_domains(domains);
+  const bool bed_on_all = domains && p.sc.i("bed.dimension") == 3;
   const auto bed_bytes = spread(1, [&](std::size_t) {
     prepare_out(o.out);
     h5::remove_stale_temporaries(o.out);
@@ -81,10 +89,15 @@ Prepared prepare(const Common& o, const std::string& command) {
     std::error_code ec;
     fs::remove(o.out + "/summary.json", ec);
     h5::write_text_atomic(o.out + "/scenario.toml", p.sc.to_toml());
+    if (bed_on_all) return std::string();
     p.bed = make_bed(p.sc, &p.bed_info, !o.quiet);
     return spread_size() > 1 ? codec::encode(p.bed, p.bed_info) : std::string();
   });
-  if (!spread_is_root()) codec::decode(bed_bytes[0], p.bed, p.bed_info);
+  if (bed_on_all)
+    spread_on_every_rank([&] { p.bed = make_bed(p.sc, &p.bed_info, !o.quiet && spread_is_root()); });
+  else if (!spread_is_root())
+    codec::decode(bed_bytes[0], p.bed, p.bed_info);
+  spread_set_replicated(domains);
   // checkpoints are written by rank 0 only (under MPI the other ranks' sub-runs are not checkpointed)
   // (the LAMMPS engine keeps no checkpoints yet: docs/lammps.md)
   if (spread_is_root() && p.sc.f("run.checkpoint_every") > 0.0 && bed_engine(p.sc) == BedEngine::Native)

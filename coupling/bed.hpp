@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "granular/forces.hpp"
 #include "granular/model.hpp"
 
 namespace molesim::coupling {
@@ -56,6 +57,12 @@ class Bed {
   // after the step's second half kick (the hammer's rest phase, docs/coupling.md); 0 = off.
   virtual void set_velocity_damping(double gamma) = 0;
   virtual BedFrame frame(std::size_t body) const = 0;
+  // Wall time spent so far, cumulative (s), by stage.  Native engine: its force stages (neighbour list,
+  // grain pairs, walls + bodies) and whole steps.  LAMMPS engine: neighbour = 0, pairs = LAMMPS's own
+  // work (its whole step outside molesim's callback: pairs, neighbour lists, communication, the grains'
+  // integration), walls_bodies = molesim's body contacts in the callback, total = whole steps (the rest
+  // is the hand-over between the threads and the bodies' kicks).
+  virtual granular::StageTimes stage_times() const = 0;
 };
 
 }  // namespace molesim::coupling

@@ -1,6 +1,8 @@
 #include "coupling/lammps_bed.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -17,7 +19,6 @@
 
 #include <unistd.h>
 
-#include <atomic>
 #include <condition_variable>
 #include <cstring>
 #include <filesystem>
@@ -68,6 +69,43 @@ std::string lammps_unsupported(const granular::BedModel& model, const std::vecto
     if (b.drag_force > 0.0 && b.motion != granular::BodyMotion::Prescribed)
       return pre + "effects.tether_drag on a free penetrator is not in the LAMMPS engine yet; allowed: off";
   return "";
+}
+
+namespace {
+std::atomic<bool> g_domains{false};
+}  // namespace
+void set_lammps_domains(bool on) { g_domains = on; }
+bool lammps_domains() { return g_domains; }
+
+void lammps_grid(int ranks, int dimension, int& px, int& pz) {
+  px = std::max(ranks, 1);
+  pz = 1;
+  if (dimension != 3) return;
+  for (int a = 1; a * a <= ranks; ++a)  // the most nearly square px x pz = ranks, px <= pz
+    if (ranks % a == 0) px = a;
+  pz = ranks / px;
+}
+
+std::string lammps_domain_check(double width, double cutoff, int dimension, int ranks) {
+  if (ranks <= 1) return "";
+  int px = 1, pz = 1;
+  lammps_grid(ranks, dimension, px, pz);
+  const int most = std::max(px, pz);
+  const double side = width / most;
+  if (side >= cutoff) return "";
+  int allowed = 1;  // the most ranks whose domains are still at least the cutoff wide
+  for (int k = 2; k <= ranks; ++k) {
+    int a = 1, b = 1;
+    lammps_grid(k, dimension, a, b);
+    if (width / std::max(a, b) >= cutoff) allowed = k;
+  }
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "bed.width = %.4g m over %d MPI ranks: the LAMMPS engine cuts it into %d domain%s %.3g mm wide, "
+                "narrower than the grains' neighbour cutoff 2 bed.large_radius + bed.skin = %.3g mm; allowed: at most %d rank%s for this bed",
+                width, ranks, most, dimension == 3 ? "s per side" : "s", 1e3 * side, 1e3 * cutoff, allowed,
+                allowed == 1 ? "" : "s");
+  return buf;
 }
 
 #ifndef MOLESIM_HAVE_LAMMPS
@@ -168,6 +206,7 @@ class LammpsBed final : public Bed {
   double grain_kinetic_energy() const override;
   void set_velocity_damping(double gamma) override { damping_ = gamma; }
   BedFrame frame(std::size_t body) const override;
+  granular::StageTimes stage_times() const override { return times_; }
 
  private:
   void finish_setup();  // fixes, the callback, the bodies' geometry
@@ -187,7 +226,6 @@ class LammpsBed final : public Bed {
     int* tag;
   };
   Atoms atoms() const;
-  BedFrame frame_of_atoms() const;  // the grains only, as handed over (before finish_setup)
   void full_velocity(const Atoms& a, int i, double* v, double& om) const;  // v: 3 components
   // the native engine's v <- fac (v_half + dt/2 a) after the kick, done before LAMMPS's kick:
   // v_half <- fac v_half + (fac - 1) dt/2 a, so that LAMMPS's kick then lands on fac (v_half + dt/2 a)
@@ -198,13 +236,28 @@ class LammpsBed final : public Bed {
   std::vector<std::vector<granular::EdgeGeom>> edges_;
   std::vector<BodyDyn> dyn_;
   std::vector<std::uint32_t> id_of_tag_;  // LAMMPS tag -> the disc's original id (tags 1..n)
-  std::vector<double> xi_;                // body springs by (body, tag)
+  // The spring law's body springs: per-atom properties of LAMMPS (fix property/atom), one per body and
+  // component, so that a grain carries its spring when it moves to another rank's domain (and through
+  // LAMMPS's spatial sorts); xi_name(b, a) is its name.
+  std::string xi_name(std::size_t b, int a) const { return "d_molesim_xi_" + std::to_string(b) + "_" + std::to_string(a); }
+  double* xi_array(std::size_t b, int a) const { return static_cast<double*>(lammps_extract_atom(h_, xi_name(b, a).c_str())); }
+  // the bodies' loads summed over the ranks (domain decomposition): partial sums gathered and added
+  // in rank order, so that every rank holds the same bits
+  void sum_over_ranks(double* v, int n) const;
+  BedFrame gathered_frame(bool full_state) const;  // every rank's grains, on every rank, by tag
   double dt_ = 0.0, t_ = 0.0, r_max_ = 0.0;
   double damping_ = 0.0;  // 1/s, set_velocity_damping
   int dim_ = 2;
   bool started_ = false;
   void* h_ = nullptr;
   std::string log_;  // LAMMPS's log file (open_lammps)
+  MPI_Comm comm_ = MPI_COMM_SELF;  // LAMMPS's ranks: MPI_COMM_WORLD with lammps_domains()
+  int nranks_ = 1;
+  mutable std::vector<double> gather_;  // sum_over_ranks's scratch
+  // stage_times(): written by the worker in the callback and by step(), read by the main thread while
+  // LAMMPS is paused (the hand-over's mutex orders them)
+  granular::StageTimes times_{};
+  std::chrono::steady_clock::time_point lammps_from_{};  // when LAMMPS last got the turn back
 
   // strict alternation between this (main) thread and LAMMPS's worker thread
   std::thread worker_;
@@ -237,8 +290,18 @@ void print_lammps_errors() {
   }
 }
 
-void* open_lammps(std::string& log) {
+// The processors command of the domain grid (lammps_grid): before the box is created.
+std::string processors_command(MPI_Comm comm, int dim) {
+  int size = 1;
+  MPI_Comm_size(comm, &size);
+  int px = 1, pz = 1;
+  lammps_grid(size, dim, px, pz);
+  return "processors " + std::to_string(px) + " 1 " + std::to_string(pz) + "\n";
+}
+
+void* open_lammps(std::string& log, MPI_Comm& comm) {
   ensure_mpi();
+  comm = lammps_domains() ? MPI_COMM_WORLD : MPI_COMM_SELF;
   static std::atomic<long> count{0};
   static const bool registered = std::atexit(print_lammps_errors) == 0;
   (void)registered;
@@ -252,7 +315,8 @@ void* open_lammps(std::string& log) {
   std::vector<char> a4(log.begin(), log.end());
   a4.push_back('\0');
   char* argv[] = {a0, a1, a2, a3, a4.data(), a5, nullptr};
-  void* h = lammps_open(6, argv, MPI_COMM_SELF, nullptr);  // one rank per molesim process (its own domain)
+  // one rank per molesim process (its own bed), or all the ranks of the job on one bed (lammps_domains)
+  void* h = lammps_open(6, argv, comm, nullptr);
   if (!h) throw std::runtime_error("bed.engine = 'lammps': liblammps did not start");
   return h;
 }
@@ -304,7 +368,8 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
     : model_(model), bodies_(bodies), dt_(dt), t_(bed.t) {
   const std::size_t n = bed.n;
   if (n == 0) throw std::runtime_error("bed.engine = 'lammps': the bed has no grains");
-  h_ = open_lammps(log_);
+  h_ = open_lammps(log_, comm_);
+  MPI_Comm_size(comm_, &nranks_);
   double ymin = 1e300, ymax = -1e300;
   for (std::size_t i = 0; i < n; ++i) {
     ymin = std::min(ymin, bed.y()[i] - bed.r[i]);
@@ -314,7 +379,7 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
   std::ostringstream in;
   in << "units si\ndimension 2\natom_style sphere\natom_modify map array\n"
      << "boundary p m p\n"  // periodic sides; the height follows the grains (nothing is lost upwards)
-     << "newton off\ncomm_modify vel yes\n"
+     << "newton off\ncomm_modify vel yes\n" << processors_command(comm_, 2)
      << "region box block 0 " << num(model.width) << " " << num(std::min(model.bottom.y, ymin) - 2.0 * r_max_) << " "
      << num(ymax + 0.05) << " -0.5 0.5\n"
      << "create_box 1 box\n";
@@ -356,15 +421,16 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
 LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                      const std::string& data_file, double dt, const Carve& carve)
     : model_(model), bodies_(bodies), dt_(dt), dim_(3) {
-  h_ = open_lammps(log_);
+  h_ = open_lammps(log_, comm_);
+  MPI_Comm_size(comm_, &nranks_);
   const std::string in = "units si\ndimension 3\natom_style sphere\natom_modify map array\nboundary p m p\n"
-                         "newton off\ncomm_modify vel yes\nread_data " + data_file + "\n";
+                         "newton off\ncomm_modify vel yes\n" + processors_command(comm_, 3) + "read_data " + data_file + "\n";
   lammps_commands_string(h_, in.c_str());
   if (carve) {  // the spheres the runner's predicate drops, deleted (the rest renumbered 1..n)
     const std::size_t n0 = static_cast<std::size_t>(lammps_get_natoms(h_));
     id_of_tag_.assign(n0 + 1, 0);
     for (std::size_t t = 1; t <= n0; ++t) id_of_tag_[t] = static_cast<std::uint32_t>(t - 1);
-    const BedFrame fr = frame_of_atoms();
+    const BedFrame fr = gathered_frame(false);
     const GrainDrop drop = carve(fr);
     std::ostringstream ids;
     bool any = false;
@@ -388,6 +454,7 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
     const int nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
     const auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
     for (int i = 0; i < nlocal; ++i) r_max_ = std::max(r_max_, radius[i]);
+    MPI_Allreduce(MPI_IN_PLACE, &r_max_, 1, MPI_DOUBLE, MPI_MAX, comm_);  // exact: a max
   }
   finish_setup();
   // the bodies start at rest at the origin: the runner places them (set_pose) before the first step,
@@ -399,13 +466,21 @@ void LammpsBed::finish_setup() {
   std::string cmds = with_bodies(grain_commands(model_, dt_, dim_), bodies);
   // the worker's run ends when molesim sets the fix's scalar to 1 (the destructor)
   cmds += "variable molesim_stop equal f_molesim_bodies\nfix molesim_halt all halt 1 v_molesim_stop > 0.5 error continue\n";
+  if (model_.grain.spring() && !bodies_.empty()) {  // the body springs travel with their grains
+    std::string names;
+    for (std::size_t b = 0; b < bodies_.size(); ++b)
+      for (int a = 0; a < (dim_ == 3 ? 3 : 1); ++a) {
+        names += ' ';
+        names += xi_name(b, a);
+      }
+    cmds += "fix molesim_xi all property/atom" + names + " ghost no\n";
+  }
   lammps_commands_string(h_, cmds.c_str());
   lammps_set_fix_external_callback(h_, "molesim_bodies", &LammpsBed::callback, this);
   lammps_fix_external_set_energy_global(h_, "molesim_bodies", 0.0);
   // the bodies: edges and outline boxes once
   dyn_.assign(bodies_.size(), BodyDyn{});
   edges_.resize(bodies_.size());
-  xi_.assign(bodies_.size() * id_of_tag_.size() * (dim_ == 3 ? 3 : 1), 0.0);
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     granular::body_edges(bodies_[b], edges_[b]);
     BodyDyn& d = dyn_[b];
@@ -492,6 +567,9 @@ void LammpsBed::callback(void* self, int64_t, int nlocal, int* tags, double** x,
     lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
     return;
   }
+  using clk = std::chrono::steady_clock;
+  const auto t_in = clk::now();
+  if (me->calls_ > 0) me->times_.pairs += std::chrono::duration<double>(t_in - me->lammps_from_).count();
   // the first call is LAMMPS's set-up (the forces at t0): the springs do not advance, as LAMMPS's own
   // pair history does not in a set-up
   if (me->dim_ == 3)
@@ -499,7 +577,9 @@ void LammpsBed::callback(void* self, int64_t, int nlocal, int* tags, double** x,
   else
     me->body_forces(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
   ++me->calls_;
+  me->times_.walls_bodies += std::chrono::duration<double>(clk::now() - t_in).count();
   me->hand_over_and_wait();
+  me->lammps_from_ = clk::now();
   if (me->stop_) lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
 }
 
@@ -512,11 +592,12 @@ void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fe
   double** omega = rot ? static_cast<double**>(lammps_extract_atom(h_, "omega")) : nullptr;
   double** torque = rot ? static_cast<double**>(lammps_extract_atom(h_, "torque")) : nullptr;
   for (int i = 0; i < nlocal; ++i) fext[i][0] = fext[i][1] = fext[i][2] = 0.0;
-  const std::size_t ntag = id_of_tag_.size();
+  (void)tags;
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const granular::Body& body = bodies_[b];
     BodyDyn& d = dyn_[b];
     const double* q = d.q;
+    double* xis = sp ? xi_array(b, 0) : nullptr;
     const double cs = std::cos(q[BTH]), sn = std::sin(q[BTH]);
     const double k = body.k_factor * c.k;
     const granular::BodyKinematics bk{q[BX], q[BY], q[BW], q[BVX], q[BVY], cs, sn, k, c.kt_factor * k,
@@ -526,7 +607,7 @@ void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fe
     for (int i = 0; i < nlocal; ++i) {
       const double dxw = granular::wrap_dx(x[i][0] - q[BX], model_.width), dyw = x[i][1] - q[BY];
       const double px = cs * dxw + sn * dyw, py = -sn * dxw + cs * dyw, ri = radius[i];
-      double& xi = sp ? xi_[b * ntag + static_cast<std::size_t>(tags[i])] : no_spring;
+      double& xi = sp ? xis[i] : no_spring;
       if (px < d.bx0 - ri || px > d.bx1 + ri || py < d.by0 - ri || py > d.by1 + ri) {  // cannot touch
         if (sp) xi = 0.0;
         continue;
@@ -544,7 +625,15 @@ void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fe
     d.fx = fx;
     d.fy = fy;
     d.tq = tq;
-    d.power = fx * q[BVX] + fy * q[BVY] + tq * q[BW];
+  }
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {  // the whole bed's load (every rank's grains)
+    BodyDyn& d = dyn_[b];
+    double l[3] = {d.fx, d.fy, d.tq};
+    sum_over_ranks(l, 3);
+    d.fx = l[0];
+    d.fy = l[1];
+    d.tq = l[2];
+    d.power = d.fx * d.q[BVX] + d.fy * d.q[BVY] + d.tq * d.q[BW];
   }
 }
 
@@ -566,24 +655,27 @@ void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double**
   const granular::ContactLaw& c = model_.grain;
   const bool sp = c.spring();
   const double W = model_.width, Z = 0.5 * W;
-  const std::size_t ntag = id_of_tag_.size();
+  (void)tags;
   for (int i = 0; i < nlocal; ++i) fext[i][0] = fext[i][1] = fext[i][2] = 0.0;
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     const granular::Body& body = bodies_[b];
     BodyDyn& d = dyn_[b];
     const double* q = d.q;
+    double* xis[3] = {nullptr, nullptr, nullptr};
+    if (sp)
+      for (int a = 0; a < 3; ++a) xis[a] = xi_array(b, a);
     const double k = body.k_factor * c.k, kt = c.kt_factor * k;
     const double inv_mb = body.motion == granular::BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
     double fy = 0.0;
     for (int i = 0; i < nlocal; ++i) {
       const double dx = granular::wrap_dx(x[i][0] - q[BX], W), dz = granular::wrap_dx(x[i][2] - Z, W), dy = x[i][1] - q[BY];
       const double ri = radius[i];
-      double* xi = sp ? &xi_[3 * (b * ntag + static_cast<std::size_t>(tags[i]))] : nullptr;
+      double xi[3] = {0.0, 0.0, 0.0};  // this grain's spring with the body (spring law)
       const double rho = std::hypot(dx, dz);
       granular::SurfaceContact sc;
       if (!(rho > d.bx1 + ri || dy < d.by0 - ri || dy > d.by1 + ri)) sc = granular::disc_vs_body(body, edges_[b], rho, dy, ri);
       if (!sc.touching) {
-        if (sp) xi[0] = xi[1] = xi[2] = 0.0;
+        if (sp) xis[0][i] = xis[1][i] = xis[2][i] = 0.0;
         continue;
       }
       const double ex = rho > 0.0 ? dx / rho : 1.0, ez = rho > 0.0 ? dz / rho : 0.0;  // e_rho
@@ -598,7 +690,7 @@ void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double**
       const double cap = mu * (c.cap == granular::FrictionCap::Absolute ? std::abs(fn) : std::max(fn, 0.0));
       double ft[3];
       if (sp) {
-        for (int a = 0; a < 3; ++a) xi[a] += vt[a] * dts;
+        for (int a = 0; a < 3; ++a) xi[a] = xis[a][i] + vt[a] * dts;
         const double shr = std::sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
         const double xn = xi[0] * n[0] + xi[1] * n[1] + xi[2] * n[2];
         for (int a = 0; a < 3; ++a) xi[a] -= xn * n[a];
@@ -616,6 +708,7 @@ void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double**
             ft[0] = ft[1] = ft[2] = 0.0;
           }
         }
+        for (int a = 0; a < 3; ++a) xis[a][i] = xi[a];
       } else {
         const double vtm = std::sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
         const double ftm = std::min(cap, mr * c.eta_t * vtm);
@@ -628,10 +721,22 @@ void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double**
       fext[i][2] += f[2];
       fy -= f[1];
     }
+    sum_over_ranks(&fy, 1);  // the whole bed's load (every rank's grains)
     d.fx = 0.0;  // the horizontal loads of a body on its axis cancel by symmetry; only the axial one acts
     d.fy = fy;
     d.tq = 0.0;
     d.power = fy * q[BVY];
+  }
+}
+
+void LammpsBed::sum_over_ranks(double* v, int n) const {
+  if (nranks_ == 1) return;
+  gather_.resize(static_cast<std::size_t>(n) * static_cast<std::size_t>(nranks_));
+  MPI_Allgather(v, n, MPI_DOUBLE, gather_.data(), n, MPI_DOUBLE, comm_);
+  for (int k = 0; k < n; ++k) {
+    double sum = gather_[static_cast<std::size_t>(k)];
+    for (int r = 1; r < nranks_; ++r) sum += gather_[static_cast<std::size_t>(r * n + k)];
+    v[k] = sum;
   }
 }
 
@@ -640,6 +745,7 @@ void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double**
 // contacts in the callback), then the bodies' second half kick and the trapezoidal impulse and work.
 void LammpsBed::step() {
   if (!started_) start();  // the forces at t0, with the bodies where the runner put them
+  const auto t_step = std::chrono::steady_clock::now();
   const double h = dt_, hh = 0.5 * dt_, g = model_.gravity;
   struct Old {
     double fx, fy, power;
@@ -691,6 +797,7 @@ void LammpsBed::step() {
     d.mean_fy = iy / dt_;
   }
   t_ += dt_;
+  times_.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_step).count();
 }
 
 LammpsBed::Atoms LammpsBed::atoms() const {
@@ -759,50 +866,71 @@ double LammpsBed::grain_kinetic_energy() const {
   return e;
 }
 
-BedFrame LammpsBed::frame_of_atoms() const {
+// Every rank's grains on every rank, ordered by tag (the order the bed was handed over in).  full:
+// the state at t (full_velocity: LAMMPS is paused before its second half kick) and |F| of the last
+// evaluation; otherwise (before the fixes exist) LAMMPS's positions and velocities as they are.
+BedFrame LammpsBed::gathered_frame(bool full) const {
+  constexpr int kRec = 9;  // tag, x, y, z, r, vx, vy, vz, |F|
   const int nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
   auto** x = static_cast<double**>(lammps_extract_atom(h_, "x"));
-  auto** v = static_cast<double**>(lammps_extract_atom(h_, "v"));
+  auto** vel = static_cast<double**>(lammps_extract_atom(h_, "v"));
   auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
   auto* tag = static_cast<int*>(lammps_extract_atom(h_, "id"));
-  BedFrame fr;
+  Atoms a{};
+  if (full) a = atoms();
+  std::vector<double> rec(static_cast<std::size_t>(nlocal) * kRec);
   for (int i = 0; i < nlocal; ++i) {
-    fr.x.push_back(x[i][0]);
-    fr.y.push_back(x[i][1]);
-    fr.z.push_back(x[i][2]);
-    fr.r.push_back(radius[i]);
-    fr.vx.push_back(v[i][0]);
-    fr.vy.push_back(v[i][1]);
-    fr.force.push_back(0.0);
-    fr.id.push_back(tag[i] - 1);
+    double v[3] = {vel[i][0], vel[i][1], vel[i][2]}, om = 0.0, f = 0.0;
+    if (full) {
+      full_velocity(a, i, v, om);
+      if (started_) f = std::hypot(a.f[i][0] + a.fe[i][0], a.f[i][1] + a.fe[i][1], dim_ == 3 ? a.f[i][2] + a.fe[i][2] : 0.0);
+    }
+    double* r = &rec[static_cast<std::size_t>(i) * kRec];
+    r[0] = tag[i];
+    r[1] = x[i][0];
+    r[2] = x[i][1];
+    r[3] = x[i][2];
+    r[4] = radius[i];
+    r[5] = v[0];
+    r[6] = v[1];
+    r[7] = dim_ == 3 ? v[2] : 0.0;
+    r[8] = f;
+  }
+  if (nranks_ > 1) {  // everyone's records to everyone (frames are rare: snapshots, placement, carving)
+    const int mine = nlocal * kRec;
+    const auto nr = static_cast<std::size_t>(nranks_);
+    std::vector<int> counts(nr), displs(nr, 0);
+    MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_);
+    for (std::size_t k = 1; k < nr; ++k) displs[k] = displs[k - 1] + counts[k - 1];
+    std::vector<double> all(static_cast<std::size_t>(displs[nr - 1] + counts[nr - 1]));
+    MPI_Allgatherv(rec.data(), mine, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, comm_);
+    rec.swap(all);
+  }
+  const std::size_t nrec = rec.size() / kRec;
+  std::vector<long> at(id_of_tag_.size(), -1);
+  for (std::size_t k = 0; k < nrec; ++k) at[static_cast<std::size_t>(rec[k * kRec])] = static_cast<long>(k);
+  BedFrame fr;
+  fr.t = t_;
+  for (std::size_t tg = 1; tg < at.size(); ++tg) {
+    if (at[tg] < 0) continue;
+    const double* r = &rec[static_cast<std::size_t>(at[tg]) * kRec];
+    fr.x.push_back(r[1]);
+    fr.y.push_back(r[2]);
+    if (dim_ == 3) {
+      fr.z.push_back(r[3]);
+      fr.vz.push_back(r[7]);
+    }
+    fr.r.push_back(r[4]);
+    fr.vx.push_back(r[5]);
+    fr.vy.push_back(r[6]);
+    fr.force.push_back(r[8]);
+    fr.id.push_back(static_cast<int>(id_of_tag_[tg]));
   }
   return fr;
 }
 
 BedFrame LammpsBed::frame(std::size_t body) const {
-  const Atoms a = atoms();
-  BedFrame fr;
-  fr.t = t_;
-  // by tag, i.e. in the order the bed was handed over
-  std::vector<int> at(id_of_tag_.size(), -1);
-  for (int i = 0; i < a.nlocal; ++i) at[static_cast<std::size_t>(a.tag[i])] = i;
-  for (std::size_t tg = 1; tg < at.size(); ++tg) {
-    const int i = at[tg];
-    if (i < 0) continue;
-    double v[3], om;
-    full_velocity(a, i, v, om);
-    fr.x.push_back(a.x[i][0]);
-    fr.y.push_back(a.x[i][1]);
-    if (dim_ == 3) {
-      fr.z.push_back(a.x[i][2]);
-      fr.vz.push_back(v[2]);
-    }
-    fr.r.push_back(a.radius[i]);
-    fr.vx.push_back(v[0]);
-    fr.vy.push_back(v[1]);
-    fr.force.push_back(started_ ? std::hypot(a.f[i][0] + a.fe[i][0], a.f[i][1] + a.fe[i][1], dim_ == 3 ? a.f[i][2] + a.fe[i][2] : 0.0) : 0.0);
-    fr.id.push_back(static_cast<int>(id_of_tag_[tg]));
-  }
+  BedFrame fr = gathered_frame(true);
   const double* bq = dyn_[body].q;
   append_outline(bodies_[body], bq[BX], bq[BY], bq[BTH], fr);
   if (dim_ == 3) fr.outline_z.assign(fr.outline_x.size(), 0.5 * model_.width);
@@ -855,10 +983,13 @@ Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec
     ytop = std::max(ytop, x[3 * i + 1] + r[i]);
   }
   std::string log;
-  void* h = open_lammps(log);
+  MPI_Comm comm = MPI_COMM_SELF;
+  void* h = open_lammps(log, comm);
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
   std::ostringstream in;
   in << "units si\ndimension 3\natom_style sphere\natom_modify map array\nboundary p m p\nnewton off\n"
-     << "comm_modify vel yes\nregion box block 0 " << num(W) << " " << num(model.bottom.y - 2.0 * rl) << " "
+     << "comm_modify vel yes\n" << processors_command(comm, 3) << "region box block 0 " << num(W) << " " << num(model.bottom.y - 2.0 * rl) << " "
      << num(ytop + 0.05) << " 0 " << num(W) << "\ncreate_box 1 box\n";
   lammps_commands_string(h, in.str().c_str());
   lammps_create_atoms(h, static_cast<int>(n), tag.data(), type.data(), x.data(), v.data(), nullptr, 0);
@@ -891,10 +1022,11 @@ Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec
   rep.steps = steps;
   rep.time = static_cast<double>(steps) * sp.dt;
   const std::string tmp = data_file + ".tmp" + std::to_string(::getpid());
-  lammps_command(h, ("write_data " + tmp + " nocoeff").c_str());
+  lammps_command(h, ("write_data " + tmp + " nocoeff").c_str());  // rank 0 writes the whole file
   close_lammps(h, log);
-  if (std::rename(tmp.c_str(), data_file.c_str()) != 0)
-    throw std::runtime_error("bed.dimension = 3: could not write " + data_file);
+  int ok = rank != 0 || std::rename(tmp.c_str(), data_file.c_str()) == 0;
+  MPI_Bcast(&ok, 1, MPI_INT, 0, comm);  // also: no rank reads the file before it is there
+  if (!ok) throw std::runtime_error("bed.dimension = 3: could not write " + data_file);
   return rep;
 }
 

@@ -36,6 +36,25 @@ namespace molesim::coupling {
 // Was this molesim built with liblammps (CMake found LAMMPS)?
 bool lammps_available();
 
+// Domain decomposition (docs/parallel.md, "One bed over many ranks").  Off (the default): every engine
+// opens LAMMPS on MPI_COMM_SELF, one process per bed.  On: every engine opens LAMMPS on MPI_COMM_WORLD,
+// so the processes of `mpirun -np K` share ONE bed, each rank owning the grains of its domain; the
+// width is cut into K domains (2D; processors K 1 1) or px x pz columns (3D; processors px 1 pz, the most
+// nearly square px <= pz), never the height, so every domain holds the whole depth and the mole's axis
+// (at mid-width) sits on a domain boundary.  The bodies stay replicated: each rank sums its grains'
+// contacts with a body, the partial loads are gathered and added in rank order, so every rank holds
+// the same bits and integrates the same mole.  Every rank must then make the same engine calls in the
+// same order (the runners do: they run the same run on every rank, rank 0 writes).
+void set_lammps_domains(bool on);
+bool lammps_domains();
+// The grid of K ranks as above: px domains along x, pz along z (pz = 1 in 2D).
+void lammps_grid(int ranks, int dimension, int& px, int& pz);
+// "" when the width, cut for `ranks` ranks, leaves every domain at least `cutoff` (the grains'
+// neighbour cutoff, 2 r_large + skin) wide; otherwise a one-line reason with the ranks allowed.
+// (Narrower domains would make LAMMPS exchange ghosts over several neighbours per step: legal, but a
+// bed that small gains nothing from more ranks.)
+std::string lammps_domain_check(double width, double cutoff, int dimension, int ranks);
+
 // "" when the LAMMPS engine can run this model and these bodies at this integrator; otherwise a
 // one-line reason naming the key, its value and what the engine allows.
 std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,

@@ -17,6 +17,7 @@ class NativeBed final : public Bed {
   double grain_kinetic_energy() const override { return sim_.kinetic_energy(); }
   void set_velocity_damping(double gamma) override { sim_.set_velocity_damping(gamma); }
   BedFrame frame(std::size_t body) const override;
+  granular::StageTimes stage_times() const override { return sim_.forces().times; }
 
  private:
   granular::Simulation& sim_;

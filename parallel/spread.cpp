@@ -107,10 +107,30 @@ int spread_size() {
 
 bool spread_is_root() { return spread_rank() == 0; }
 
+namespace {
+std::atomic<bool> g_replicated{false};
+}  // namespace
+void spread_set_replicated(bool on) { g_replicated = on; }
+bool spread_replicated() { return g_replicated; }
+
+bool spread_root_decides(const std::function<bool()>& f) {
+  int yes = 0;
+  if (spread_is_root()) yes = f() ? 1 : 0;
+  if (mpi_on() && spread_size() > 1) MPI_Bcast(&yes, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  return yes != 0;
+}
+
 std::vector<std::string> spread(std::size_t n, const std::function<std::string(std::size_t)>& task,
                                 int local_workers) {
   const bool mpi = mpi_on();
   const int size = spread_size(), rank = spread_rank();
+  if (g_replicated && mpi && size > 1) {  // every task on every rank, serially (the serial loop's semantics)
+    std::vector<std::string> out(n);
+    spread_on_every_rank([&] {
+      for (std::size_t i = 0; i < n; ++i) out[i] = task(i);
+    });
+    return out;
+  }
   std::vector<std::string> data(n);  // result bytes, or the error message of a failed task
   std::vector<unsigned long long> status(n, kOk);
   std::vector<std::exception_ptr> errors(n);

@@ -23,6 +23,17 @@ namespace molesim::parallel {
 // first); after its first failure a rank skips its remaining tasks.
 std::vector<std::string> spread(std::size_t n, const std::function<std::string(std::size_t)>& task,
                                 int local_workers = 1);
+// Replicated mode (one run spans all ranks: the LAMMPS engine's domain decomposition, docs/parallel.md):
+// from the call on, spread() runs EVERY task on EVERY rank, in order, one at a time (local_workers is
+// ignored), and each rank keeps its own results, which are the same on all ranks; a task's error is
+// agreed as in spread_on_every_rank.  Off by default.
+void spread_set_replicated(bool on);
+bool spread_replicated();
+
+// Collective: rank 0 evaluates f, every rank returns its answer (e.g. "is the bed in the cache?", so
+// that all ranks take the same branch whatever their view of the file system).
+bool spread_root_decides(const std::function<bool()>& f);
+
 int spread_rank();      // 0 without MPI
 int spread_size();      // 1 without MPI
 bool spread_is_root();  // rank 0: the only rank that prints and writes files
@@ -40,7 +51,7 @@ void spread_on_every_rank(const std::function<void()>& f);
 template <class R, class Run, class Enc, class Dec>
 std::vector<R> spread_map(std::size_t n, Run run, Enc enc, Dec dec, int local_workers = 1) {
   std::vector<R> out(n);
-  const bool ship = spread_size() > 1;
+  const bool ship = spread_size() > 1 && !spread_replicated();  // replicated: every rank ran every run
   auto bytes = spread(
       n,
       [&](std::size_t i) {

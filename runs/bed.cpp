@@ -18,6 +18,7 @@
 #include "granular/timestep.hpp"
 #include "io/bed_cache.hpp"
 #include "io/bed_io.hpp"
+#include "parallel/spread.hpp"
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
 
@@ -64,7 +65,10 @@ std::string bed_cache_key(const Scenario& sc) {
 std::string bed3d_file(const Scenario& sc) {
   if (const std::string& file = sc.s("bed.file"); !file.empty()) return file;
   std::string f = cache_file_for(bed_cache_key(sc));
-  return f.substr(0, f.size() - 3) + ".data";  // bed-<hash>.h5 -> bed-<hash>.data
+  // bed-<hash>.h5 -> bed-<hash>.data; a bed LAMMPS built over K ranks (one bed over all ranks) differs
+  // from the serial build in its last bits (LAMMPS's sums), so it is kept apart: bed-<hash>-npK.data
+  const int ranks = coupling::lammps_domains() ? parallel::spread_size() : 1;
+  return f.substr(0, f.size() - 3) + (ranks > 1 ? "-np" + std::to_string(ranks) : std::string()) + ".data";
 }
 
 namespace {
@@ -91,7 +95,14 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
     return {};
   }
   bi.cache_file = file;
-  if (sc.b("bed.cache") && std::filesystem::exists(file)) {
+  // one LAMMPS bed over all ranks (every rank is here, to build it together): rank 0's view of the
+  // cache decides for all; otherwise only this process is here
+  const auto in_cache = [&] {
+    std::error_code ec;
+    return std::filesystem::exists(file, ec);
+  };
+  const bool cached = sc.b("bed.cache") && (coupling::lammps_domains() ? parallel::spread_root_decides(in_cache) : in_cache());
+  if (cached) {
     bi.from_cache = true;
     // the report of its build, kept beside the data file (a missing one reads as not converged)
     std::ifstream rep(file + ".relax");
@@ -134,7 +145,7 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
   bi.relax.threshold = rep.threshold;
   bi.relax.steps = rep.steps;
   bi.build_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  {
+  if (parallel::spread_is_root()) {
     std::ofstream out(file + ".relax");
     out.precision(17);
     out << (rep.converged ? 1 : 0) << ' ' << rep.time << ' ' << rep.kinetic_per_sphere << ' ' << rep.threshold << ' '

@@ -282,18 +282,17 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   io::PhaseTiming* ph = nullptr;  // the phase the open step is charged to
   clk::time_point t_it{}, t_cs{};
   granular::StageTimes st0{};
-  const granular::StageTimes no_stages{};  // the LAMMPS engine: its time is all "integration"
   std::size_t nb0 = 0;
   const auto open_step = [&](io::PhaseTiming& phase) {
     ph = &phase;
     t_it = t_cs = clk::now();
-    st0 = native ? sim_->forces().times : no_stages;
+    st0 = bed_view.stage_times();
     nb0 = native ? sim_->neighbors().builds : 0;
   };
   const auto close_step = [&] {
     if (!ph) return;
     const auto now = clk::now();
-    const granular::StageTimes& st1 = native ? sim_->forces().times : no_stages;
+    const granular::StageTimes st1 = bed_view.stage_times();
     const double t_bed = st1.total - st0.total, nb = st1.neighbour - st0.neighbour, pr = st1.pairs - st0.pairs,
                  wb = st1.walls_bodies - st0.walls_bodies;
     ++ph->steps;

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "coupling/lammps_bed.hpp"
+
 namespace molesim::runs {
 using namespace molesim::scenarios;
 
@@ -17,7 +19,8 @@ int threads(const Scenario& sc) {
 }
 
 int concurrent_workers(const Scenario& sc, std::size_t runs) {
-  if (!sc.b("run.concurrent_runs") || runs < 2) return 1;
+  // one bed over all ranks (the LAMMPS engine's domains): its runs go one after another, each on all ranks
+  if (!sc.b("run.concurrent_runs") || runs < 2 || coupling::lammps_domains()) return 1;
   return static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads(sc)), runs));
 }
 

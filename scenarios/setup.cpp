@@ -140,7 +140,7 @@ void preflight(const Scenario& sc) {
 
 BedEngine bed_engine(const Scenario& sc) { return sc.s("bed.engine") == "lammps" ? BedEngine::Lammps : BedEngine::Native; }
 
-void engine_preflight(const Scenario& sc, const std::string& command) {
+void engine_preflight(const Scenario& sc, const std::string& command, int ranks) {
   const long dim = sc.i("bed.dimension");
   const bool lammps = bed_engine(sc) == BedEngine::Lammps;
   if (dim == 3 && !lammps)
@@ -165,6 +165,9 @@ void engine_preflight(const Scenario& sc, const std::string& command) {
   if (command == "impact" || command == "tips") bodies.push_back(penetrator_body(sc));
   const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc), static_cast<int>(dim));
   if (!why.empty()) throw InputError(why);
+  const std::string narrow = coupling::lammps_domain_check(
+      sc.f("bed.width"), 2.0 * sc.f("bed.large_radius") + sc.f("bed.skin"), static_cast<int>(dim), ranks);
+  if (!narrow.empty()) throw InputError(narrow);
 }
 
 granular::Body penetrator_body(const Scenario& sc) {

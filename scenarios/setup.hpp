@@ -100,11 +100,12 @@ void preflight(const Scenario& sc);
 
 // Which engine runs the grains (bed.engine), and its checks for `command` ("impact", "tips", "hammer",
 // ...; "" for the checks that do not depend on it): bed.dimension, a LAMMPS engine built in, a command
-// and a model it can run.  Throws InputError
+// and a model it can run; with ranks > 1 (the processes of `mpirun -np K` sharing one LAMMPS bed,
+// coupling::set_lammps_domains), a bed wide enough for that many domains.  Throws InputError
 // (one line naming the key, its value and what is allowed).
 enum class BedEngine { Native, Lammps };
 BedEngine bed_engine(const Scenario& sc);
-void engine_preflight(const Scenario& sc, const std::string& command);
+void engine_preflight(const Scenario& sc, const std::string& command, int ranks = 1);
 
 
 }  // namespace molesim::scenarios

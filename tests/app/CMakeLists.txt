@@ -65,3 +65,13 @@ add_test(NAME lammps_3d_body_contact_equals_lammps_pair
                  ${CMAKE_CURRENT_BINARY_DIR}/engine3d_compare)
 set_tests_properties(lammps_3d_body_contact_equals_lammps_pair PROPERTIES LABELS "lammps;engine" TIMEOUT 600 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+# One LAMMPS bed over two MPI ranks (tests/app/engine_mpi_compare.py, docs/parallel.md "One bed over many
+# ranks"): `mpirun -np 2` against one rank on the same bed, a 2D and a 3D impact and a 1-stroke hammer;
+# identical to 1e-8 m early, the whole runs within 2x LAMMPS's dt/3 sensitivity; a 3D bed built on both
+# ranks together; a bed too narrow for 3 ranks refused (exit 2).  ~45 s; skipped (exit 77) without the
+# LAMMPS engine or mpirun.
+add_test(NAME lammps_engine_two_ranks_equal_one
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_mpi_compare.py $<TARGET_FILE:molesim>
+                 ${CMAKE_CURRENT_BINARY_DIR}/engine_mpi_compare)
+set_tests_properties(lammps_engine_two_ranks_equal_one PROPERTIES LABELS "lammps;engine;mpi" TIMEOUT 600 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")

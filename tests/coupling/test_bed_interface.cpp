@@ -37,6 +37,7 @@ class SpringBed final : public coupling::Bed {
   double grain_kinetic_energy() const override { return 0.0; }
   void set_velocity_damping(double) override {}
   coupling::BedFrame frame(std::size_t) const override { return {}; }
+  granular::StageTimes stage_times() const override { return {}; }
 };
 }  // namespace
 
