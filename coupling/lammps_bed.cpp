@@ -668,12 +668,25 @@ void LammpsBed::body_forces_3d(int nlocal, const int* tags, double** x, double**
     const double inv_mb = body.motion == granular::BodyMotion::Prescribed ? 0.0 : 1.0 / body.mass;
     double fy = 0.0;
     for (int i = 0; i < nlocal; ++i) {
-      const double dx = granular::wrap_dx(x[i][0] - q[BX], W), dz = granular::wrap_dx(x[i][2] - Z, W), dy = x[i][1] - q[BY];
-      const double ri = radius[i];
+      const double dy = x[i][1] - q[BY], ri = radius[i];
+      // the quick rejection first (most spheres are far from the body): its height band, then the
+      // squared radial reach (with a margin, so that no sphere the exact test keeps is dropped); the
+      // exact rho = hypot only for the few candidates left
+      double dx = 0.0, dz = 0.0, rho = 0.0;
+      bool near = !(dy < d.by0 - ri || dy > d.by1 + ri);
+      if (near) {
+        dx = granular::wrap_dx(x[i][0] - q[BX], W);
+        dz = granular::wrap_dx(x[i][2] - Z, W);
+        const double reach = d.bx1 + ri;
+        near = dx * dx + dz * dz <= reach * reach * (1.0 + 1e-9);
+        if (near) {
+          rho = std::hypot(dx, dz);
+          near = !(rho > reach);
+        }
+      }
       double xi[3] = {0.0, 0.0, 0.0};  // this grain's spring with the body (spring law)
-      const double rho = std::hypot(dx, dz);
       granular::SurfaceContact sc;
-      if (!(rho > d.bx1 + ri || dy < d.by0 - ri || dy > d.by1 + ri)) sc = granular::disc_vs_body(body, edges_[b], rho, dy, ri);
+      if (near) sc = granular::disc_vs_body(body, edges_[b], rho, dy, ri);
       if (!sc.touching) {
         if (sp) xis[0][i] = xis[1][i] = xis[2][i] = 0.0;
         continue;
