@@ -48,13 +48,16 @@ json bed_json(const io::BedInfo& b) {
 // energies in the slice and in 3D (slice / f, the one mapping of docs/physics.md "One slice").
 json impact_mapping_json(const io::ImpactResult& r) {
   const double f = r.slice_fraction > 0.0 ? r.slice_fraction : 1.0;
-  return {{"surface_y_m", r.surface_y}, {"first_touch_depth_m", r.surface_y - r.touch_y}, {"release_gap_m", r.release_gap},
-          {"slice_thickness_m", r.slice_thickness}, {"slice_fraction", r.slice_fraction}, {"slice_mass_kg", r.mass},
-          {"mass_3d_kg", r.mass / f},
-          {"slice", {{"peak_force_N", r.peak_force}, {"impulse_Ns", r.impulse},
-                     {"initial_kinetic_energy_J", r.initial_kinetic_energy}, {"final_kinetic_energy_J", r.final_kinetic_energy}}},
-          {"3d", {{"peak_force_N", r.peak_force / f}, {"impulse_Ns", r.impulse / f},
-                  {"initial_kinetic_energy_J", r.initial_kinetic_energy / f}, {"final_kinetic_energy_J", r.final_kinetic_energy / f}}}};
+  json j = {{"surface_y_m", r.surface_y}, {"first_touch_depth_m", r.surface_y - r.touch_y}, {"release_gap_m", r.release_gap},
+            {"slice_thickness_m", r.slice_thickness}, {"slice_fraction", r.slice_fraction}, {"slice_mass_kg", r.mass},
+            {"mass_3d_kg", r.mass / f},
+            {"slice", {{"peak_force_N", r.peak_force}, {"impulse_Ns", r.impulse},
+                       {"initial_kinetic_energy_J", r.initial_kinetic_energy}, {"final_kinetic_energy_J", r.final_kinetic_energy}}},
+            {"3d", {{"peak_force_N", r.peak_force / f}, {"impulse_Ns", r.impulse / f},
+                    {"initial_kinetic_energy_J", r.initial_kinetic_energy / f}, {"final_kinetic_energy_J", r.final_kinetic_energy / f}}}};
+  if (r.slice_thickness <= 0.0)  // a 3D bed: no slice, the values are the 3D ones
+    for (const char* k : {"slice_thickness_m", "slice_fraction", "slice_mass_kg", "slice"}) j[k] = nullptr;
+  return j;
 }
 
 json impact_json(const io::ImpactResult& r) {
@@ -154,6 +157,8 @@ json hammer_json(const io::HammerResult& r) {
                 {"energy_per_stroke_J", released / n}, {"work_into_soil_per_stroke_J", work_bed / n}};
   j["3d"] = {{"peak_tip_force_N", peak_tip / f}, {"peak_recoil_force_N", peak_recoil / f},
              {"energy_per_stroke_J", released / n / f}, {"work_into_soil_per_stroke_J", work_bed / n / f}};
+  if (r.slice_thickness <= 0.0)  // a 3D bed: no slice, the values are the 3D ones
+    for (const char* k : {"slice_thickness_m", "slice_fraction", "slice"}) j[k] = nullptr;
   j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
   // where the wall time went, per phase of a stroke (io/results.hpp PhaseTiming; this process only)
   const auto phase = [&r](const io::PhaseTiming& p) {

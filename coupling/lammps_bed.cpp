@@ -975,9 +975,11 @@ Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec
   std::vector<double> x(3 * n), v(3 * n, 0.0), r(n), m(n);
   // exactly round(large_fraction n) large spheres, at random sites
   std::vector<char> large(n, 0);
-  const std::size_t nl = static_cast<std::size_t>(std::llround(sp.large_fraction * static_cast<double>(n)));
-  std::fill(large.begin(), large.begin() + static_cast<std::ptrdiff_t>(nl), 1);
-  std::shuffle(large.begin(), large.end(), rng);
+  if (sp.distribution == SizeDistribution::Bidisperse) {
+    const std::size_t nl = static_cast<std::size_t>(std::llround(sp.large_fraction * static_cast<double>(n)));
+    std::fill(large.begin(), large.begin() + static_cast<std::ptrdiff_t>(nl), 1);
+    std::shuffle(large.begin(), large.end(), rng);
+  }
   double ytop = 0.0;
   const std::size_t per_layer = static_cast<std::size_t>(nx * nx);
   for (std::size_t i = 0; i < n; ++i) {
@@ -992,6 +994,18 @@ Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec
     x[3 * i + 2] -= W * std::floor(x[3 * i + 2] / W);
     tag[i] = static_cast<int>(i + 1);
     r[i] = large[i] ? rl : sp.r_small;
+  }
+  if (sp.distribution == SizeDistribution::Uniform) {
+    std::uniform_real_distribution<double> ur(sp.r_small, rl);
+    for (auto& ri : r) ri = std::min(ur(rng), rl);
+  } else if (sp.distribution == SizeDistribution::LogNormal) {
+    std::normal_distribution<double> ln(0.5 * (std::log(sp.r_small) + std::log(rl)), sp.log_sigma);
+    for (auto& ri : r) {
+      do ri = std::exp(ln(rng));
+      while (ri < sp.r_small || ri > rl);  // truncated; the range holds the median, so this ends
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
     m[i] = sp.grain_density * 4.0 / 3.0 * M_PI * r[i] * r[i] * r[i];
     ytop = std::max(ytop, x[3 * i + 1] + r[i]);
   }

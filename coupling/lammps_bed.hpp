@@ -73,9 +73,16 @@ std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std:
 // +-0.2 (a - 2 r_large) per axis, a random large_fraction of them large; masses rho_s 4/3 pi r^3.  Then
 // LAMMPS lets them fall and settle under the model's law until the kinetic energy per sphere stays below
 // relax_tolerance x mean(m) g mean(r) over relax_window (molesim's own criterion), or relax_max_time.
+// Radii: Bidisperse, exactly round(large_fraction n) spheres of r_large at random sites, the rest r_small;
+// Uniform in [r_small, r_large]; LogNormal, ln r normal about ln sqrt(r_small r_large) with log_sigma,
+// redrawn outside [r_small, r_large] (truncated).  One stream (std::mt19937_64 from seed): Bidisperse
+// shuffles the large ones over the sites, then jitters the sites; the others jitter, then draw the radii.
+enum class SizeDistribution { Bidisperse, Uniform, LogNormal };
 struct Bed3DSpec {
   long particles = 0;
   double r_small = 0.0, r_large = 0.0, large_fraction = 0.5;  // m, m, number fraction
+  SizeDistribution distribution = SizeDistribution::Bidisperse;
+  double log_sigma = 0.25;                                    // LogNormal: sd of ln r
   double grain_density = 2650.0;                              // kg/m^3
   std::uint64_t seed = 1;
   double relax_tolerance = 1e-4, relax_window = 0.05, relax_max_time = 3.0;  // -, s, s

@@ -43,7 +43,8 @@ std::string bed_cache_key(const Scenario& sc) {
   for (const KeySpec& k : schema()) {
     if (!(in(k.key, "bed.") || in(k.key, "material.") || in(k.key, "effects.rotation."))) continue;
     if (k.key == "bed.cache" || k.key == "bed.file" || k.key == "bed.engine") continue;
-    if (k.key == "material.grain_density") continue;  // sets the slice thickness only, not the bed
+    // in 2D the grain density sets the slice thickness only, not the bed; in 3D it sets the spheres' masses
+    if (k.key == "material.grain_density" && sc.i("bed.dimension") != 3) continue;
     // the run's tangential law and eta_t do not build the bed (granular::relax: Eq. 4 with bed.relax_eta_t)
     if (k.key == "material.tangential" || k.key == "material.kt_factor" || k.key == "material.spring_frame" ||
         k.key == "material.eta_t")
@@ -118,6 +119,11 @@ granular::BedState make_bed_3d(const Scenario& sc, BedInfo& bi, bool verbose) {
   sp.r_small = sc.f("bed.small_radius");
   sp.r_large = sc.f("bed.large_radius");
   sp.large_fraction = sc.f("bed.large_fraction");
+  const std::string& dist = sc.s("bed.size_distribution");
+  sp.distribution = dist == "uniform"     ? coupling::SizeDistribution::Uniform
+                    : dist == "lognormal" ? coupling::SizeDistribution::LogNormal
+                                          : coupling::SizeDistribution::Bidisperse;
+  sp.log_sigma = sc.f("bed.size_log_sigma");
   sp.grain_density = sc.f("material.grain_density");
   sp.seed = static_cast<std::uint64_t>(sc.i("bed.seed"));
   sp.relax_tolerance = sc.f("bed.relax_tolerance");

@@ -113,7 +113,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // a 3D bed (bed.dimension = 3, the LAMMPS engine) takes the whole mole: no slice, f = 1
   const bool three_d = sc.i("bed.dimension") == 3;
   const double frac = three_d ? 1.0 : map.fraction();
-  res.slice_thickness = map.slice_thickness;
+  res.slice_thickness = three_d ? 0.0 : map.slice_thickness;  // 0: no slice (summary.json says null)
   res.slice_fraction = frac;
   const mole::MoleParams p3 = mole_params(sc);
   const mole::MoleParams ps = three_d ? p3 : coupling::scale_to_slice(p3, map);

@@ -59,8 +59,9 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   }
   const double ref_off = is_tip ? 0.0 : body.circle_radius;  // depth reference: base (tip) or lowest point (disc)
   const double low_off = lowest_point_offset(body);
-  res.slice_thickness = is.slice_thickness;
-  res.slice_fraction = is.slice_fraction;
+  // a 3D bed takes the whole penetrator: no slice (thickness 0, f = 1; summary.json says null)
+  res.slice_thickness = sc.i("bed.dimension") == 3 ? 0.0 : is.slice_thickness;
+  res.slice_fraction = sc.i("bed.dimension") == 3 ? 1.0 : is.slice_fraction;
   res.mass = body.mass;
   auto kinetic = [&](const coupling::BodyPose& p) {
     return 0.5 * body.mass * (p.vx * p.vx + p.vy * p.vy) + 0.5 * body.inertia * p.omega * p.omega;

@@ -48,6 +48,8 @@ std::vector<KeySpec> make_schema() {
       F("bed.large_radius", 0.9e-3, 1e-6, 1.0, "m", "radius R2 of the large discs (paper 0.9 mm)"),
       F("bed.large_mass", 0.05e-3, 1e-12, 10.0, "kg", "3D-equivalent mass M2 of the large discs (paper 0.05 g)"),
       F("bed.large_fraction", 0.5, 0.0, 1.0, "", "number fraction of large discs"),
+      S("bed.size_distribution", "bidisperse", {"bidisperse", "uniform", "lognormal"}, "grain radii: the paper's two species (bed.small_radius, bed.large_radius, bed.large_fraction), or, in 3D (bed.dimension = 3), a polydisperse bed: radii uniform in [bed.small_radius, bed.large_radius], or log-normal with median sqrt(small_radius large_radius) and bed.size_log_sigma, truncated to that range (docs/lammps.md, \"3D\")"),
+      F("bed.size_log_sigma", 0.25, 0.01, 2.0, "", "bed.size_distribution = \"lognormal\": standard deviation of ln r"),
       S("bed.bottom", "absorbing", {"absorbing", "standard"}, "bottom boundary: the wave-absorbing wall of Eq. 10, or a standard Eq. 3/4 wall"),
       F("bed.absorbing_k", 1.0, 0.0, 1e6, "N/m", "k of Eq. 10 (paper: k = 1)"),
       F("bed.backstop_fraction", 0.1, 0.0, 1.0, "", "absorbing wall: overlap (fraction of the radius) beyond which the elastic backstop acts"),

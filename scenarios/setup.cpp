@@ -145,6 +145,14 @@ void engine_preflight(const Scenario& sc, const std::string& command, int ranks)
   const bool lammps = bed_engine(sc) == BedEngine::Lammps;
   if (dim == 3 && !lammps)
     throw InputError("bed.dimension = 3: the native engine is 2D (3D spheres run on bed.engine = 'lammps'); allowed: 2");
+  if (const std::string& dist = sc.s("bed.size_distribution"); dist != "bidisperse") {
+    if (dim != 3)
+      throw InputError("bed.size_distribution = '" + dist + "': polydisperse beds are built in 3D only (bed.dimension = 3, bed.engine = 'lammps'); allowed: 'bidisperse'");
+    if (!(sc.f("bed.small_radius") < sc.f("bed.large_radius")))
+      throw InputError("bed.size_distribution = '" + dist + "': bed.small_radius = " + std::to_string(sc.f("bed.small_radius")) +
+                       " m is the bottom of the range and must be below bed.large_radius = " + std::to_string(sc.f("bed.large_radius")) +
+                       " m; allowed: small_radius < large_radius");
+  }
   if (!lammps) return;
   if (!coupling::lammps_available())
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");

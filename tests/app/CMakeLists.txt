@@ -75,3 +75,12 @@ add_test(NAME lammps_engine_two_ranks_equal_one
                  ${CMAKE_CURRENT_BINARY_DIR}/engine_mpi_compare)
 set_tests_properties(lammps_engine_two_ranks_equal_one PROPERTIES LABELS "lammps;engine;mpi" TIMEOUT 600 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+# Polydisperse 3D beds (tests/app/engine3d_sizes.py, bed.size_distribution): a 1,200-sphere bed built by
+# LAMMPS per distribution, its radii read back from the data file: in range, the bidisperse count exact,
+# the uniform and the truncated log-normal within the 1 % Kolmogorov-Smirnov distance.  ~5 s; skipped
+# (exit 77) without the LAMMPS engine.
+add_test(NAME lammps_3d_size_distributions
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine3d_sizes.py $<TARGET_FILE:molesim>
+                 ${CMAKE_CURRENT_BINARY_DIR}/engine3d_sizes)
+set_tests_properties(lammps_3d_size_distributions PROPERTIES LABELS "lammps;engine" TIMEOUT 300 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
