@@ -40,6 +40,11 @@ std::string num(double v) {
 std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                granular::Integrator integrator, int dimension) {
   const std::string pre = "bed.engine = 'lammps': ";
+#ifdef MOLESIM_HAVE_LAMMPS
+  // the styles the engine uses (pair gran/*, fix wall/gran) come with LAMMPS's GRANULAR package
+  if (!lammps_config_has_package("GRANULAR"))
+    return pre + "this liblammps was built without its GRANULAR package (pair gran/hooke, fix wall/gran); allowed: 'native'";
+#endif
   if (dimension == 3) {  // what the 3D body contacts (body_forces_3d) do not cover yet
     if (model.effects.rotation.enabled) return "bed.dimension = 3: effects.rotation is not built in 3D yet; allowed: off";
     for (const auto& b : bodies)
