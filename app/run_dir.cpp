@@ -98,9 +98,9 @@ Prepared prepare(const Common& o, const std::string& command) {
   else if (!spread_is_root())
     codec::decode(bed_bytes[0], p.bed, p.bed_info);
   spread_set_replicated(domains);
-  // checkpoints are written by rank 0 only (under MPI the other ranks' sub-runs are not checkpointed)
-  // (the LAMMPS engine keeps no checkpoints yet: docs/lammps.md)
-  if (spread_is_root() && p.sc.f("run.checkpoint_every") > 0.0 && bed_engine(p.sc) == BedEngine::Native)
+  // checkpoints are written by rank 0 only (under MPI the other ranks' sub-runs are not checkpointed);
+  // on the LAMMPS engine for the hammer only (at its restart points; docs/checkpoints.md)
+  if (spread_is_root() && p.sc.f("run.checkpoint_every") > 0.0 && (bed_engine(p.sc) == BedEngine::Native || command == "hammer"))
     p.ck = Checkpoints::start(o.out, p.sc.f("run.checkpoint_every"),
                               Manifest{command, p.sc.to_toml(), p.sc.origin, threads(p.sc), p.bed_info, p.bed});
   return p;
@@ -115,6 +115,11 @@ Prepared prepare_resume(const std::string& dir, std::string& command) {
   p.bed = m.bed;
   p.bed_info = m.bed_info;
   command = m.command;
+  // one LAMMPS bed over all ranks, as in prepare(): every rank resumes the run, rank 0 alone writes
+  const bool domains = spread_size() > 1 && bed_engine(p.sc) == BedEngine::Lammps;
+  coupling::set_lammps_domains(domains);
+  spread_set_replicated(domains);
+  if (domains && !spread_is_root()) p.ck->set_read_only();
   // bit-for-bit continuation needs the original thread count (the force sums are per-thread partial sums)
   set_default_threads(m.threads);
   if (threads(p.sc) != m.threads)

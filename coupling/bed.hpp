@@ -63,6 +63,14 @@ class Bed {
   // integration), walls_bodies = molesim's body contacts in the callback, total = whole steps (the rest
   // is the hand-over between the threads and the bodies' kicks).
   virtual granular::StageTimes stage_times() const = 0;
+  // Restart points and checkpoints (docs/checkpoints.md).  The native engine's checkpoints archive its
+  // whole state directly, so for it these do nothing.  The LAMMPS engine ends its run at a restart point
+  // (the hammer calls one before every stroke, checkpoint or not) and starts a new one, writing its grains
+  // with their contact histories to `restart_file` when that is not empty; engine_state() is the rest of
+  // its state, to archive beside the file (coupling/lammps_bed.hpp, make_lammps_bed_from_restart).
+  virtual void restart_point(const std::string& restart_file) { (void)restart_file; }
+  virtual std::vector<double> engine_state() const { return {}; }
+  virtual void set_engine_state(const std::vector<double>& state) { (void)state; }
 };
 
 }  // namespace molesim::coupling

@@ -132,6 +132,11 @@ std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel&, const std::ve
                                         const std::string&, double, const Carve&) {
   no_lammps();
 }
+std::unique_ptr<Bed> make_lammps_bed_from_restart(const granular::BedModel&, const std::vector<granular::Body>&,
+                                                  const std::string&, const std::vector<double>&, double, int,
+                                                  const std::vector<std::uint32_t>&) {
+  no_lammps();
+}
 
 #else
 
@@ -212,6 +217,16 @@ class LammpsBed final : public Bed {
   void set_velocity_damping(double gamma) override { damping_ = gamma; }
   BedFrame frame(std::size_t body) const override;
   granular::StageTimes stage_times() const override { return times_; }
+  void restart_point(const std::string& restart_file) override;
+  void set_ids(const std::vector<std::uint32_t>& ids) {  // the grains' original ids, by tag (2D)
+    if (ids.size() + 1 == id_of_tag_.size()) std::copy(ids.begin(), ids.end(), id_of_tag_.begin() + 1);
+  }
+  std::vector<double> engine_state() const override;
+  void set_engine_state(const std::vector<double>& s) override;
+  // A bed resumed from a restart file written at a restart point (make_lammps_bed_from_restart).
+  struct FromRestart {};
+  LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies, const std::string& restart_file,
+            double dt, int dim, FromRestart);
 
  private:
   void finish_setup();  // fixes, the callback, the bodies' geometry
@@ -270,6 +285,11 @@ class LammpsBed final : public Bed {
   std::condition_variable cv_;
   bool lammps_turn_ = false, paused_ = false, finished_ = false, stop_ = false;
   long calls_ = 0;
+  // restart points: the worker ends its run at this step's end, writes restart_file_ (if any) and
+  // starts a new run; in_setup_: the next callback is a run's set-up (no spring advance, and LAMMPS's
+  // velocities are then full-step ones)
+  bool restart_ = false, in_setup_ = true, at_setup_ = false;
+  std::string restart_file_;
 };
 
 
@@ -466,6 +486,66 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
   // and LAMMPS's run (whose set-up evaluates the forces at t0) starts with that first step
 }
 
+// LAMMPS names the contact-history fix of a gran/*/history pair style after a process-wide count of
+// those pair styles (NEIGH_HISTORY_HH<k>), and a restart file's histories go back only to a fix of the
+// same name.  history_instance: the k of this instance's fix (-1: none yet).  align_history_instance:
+// makes throwaway pair styles until the next one this process creates gets number `want`.
+int history_instance(void* h) {
+  const int n = lammps_id_count(h, "fix");
+  for (int i = 0; i < n; ++i) {
+    char name[256];
+    if (!lammps_id_name(h, "fix", i, name, sizeof name)) continue;
+    if (std::strncmp(name, "NEIGH_HISTORY_HH", 16) == 0) return std::atoi(name + 16);
+  }
+  return -1;
+}
+void align_history_instance(int want) {
+  for (int guard = 0; want > 0 && guard <= want; ++guard) {
+    std::string log;
+    MPI_Comm self = MPI_COMM_SELF;
+    const bool domains = lammps_domains();
+    set_lammps_domains(false);  // a throwaway of this process only (every rank makes the same ones)
+    void* h = open_lammps(log, self);
+    set_lammps_domains(domains);
+    lammps_commands_string(h, "units si\natom_style sphere\nnewton off\ncomm_modify vel yes\nregion b block 0 1 0 1 0 1\ncreate_box 1 b\n"
+                              "pair_style gran/hooke/history 1 1 1 1 1 1\npair_coeff * *\nthermo 0\nrun 0 post no\n");
+    const int k = history_instance(h);
+    close_lammps(h, log);
+    if (k + 1 == want) return;
+    if (k + 1 > want || k < 0)
+      throw std::runtime_error("bed.engine = 'lammps': cannot resume this checkpoint in this process (its contact histories belong to LAMMPS's pair instance " +
+                               std::to_string(want) + ", this process is past it)");
+  }
+}
+
+LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                     const std::string& restart_file, double dt, int dim, FromRestart)
+    : model_(model), bodies_(bodies), dt_(dt), dim_(dim) {
+  h_ = open_lammps(log_, comm_);
+  MPI_Comm_size(comm_, &nranks_);
+  // read_restart restores the box, the atoms with their per-atom data, the pair style with its
+  // coefficients and the time step; the fixes (with the same IDs: the wall's and the body springs'
+  // per-atom histories go back to them), neighbour and communication settings are given again
+  const std::string in = "atom_modify map array\n" + processors_command(comm_, dim) + "read_restart " + restart_file +
+                         // newton is not taken from the restart: without it the pair sums run in another order
+                         "\nnewton off\ncomm_modify vel yes\n";
+  lammps_commands_string(h_, in.c_str());
+  const std::size_t n = static_cast<std::size_t>(lammps_get_natoms(h_));
+  if (n == 0) {
+    close_lammps(h_, log_);
+    throw std::runtime_error("bed.engine = 'lammps': the restart file " + restart_file + " holds no grains");
+  }
+  id_of_tag_.assign(n + 1, 0);
+  for (std::size_t t = 1; t <= n; ++t) id_of_tag_[t] = static_cast<std::uint32_t>(t - 1);
+  {
+    const int nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
+    const auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+    for (int i = 0; i < nlocal; ++i) r_max_ = std::max(r_max_, radius[i]);
+    MPI_Allreduce(MPI_IN_PLACE, &r_max_, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  }
+  finish_setup();
+}
+
 void LammpsBed::finish_setup() {
   const std::string bodies = "fix molesim_bodies all external pf/callback 1 1\n";
   std::string cmds = with_bodies(grain_commands(model_, dt_, dim_), bodies);
@@ -528,10 +608,76 @@ void LammpsBed::run_worker() {
     std::unique_lock<std::mutex> lk(m_);
     lammps_turn_ = true;
   }
-  lammps_command(h_, "run 2000000000 post no");
+  for (;;) {
+    in_setup_ = true;
+    lammps_command(h_, "run 2000000000 post no");
+    std::string file;
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      if (stop_ || !restart_) break;
+      file = restart_file_;
+    }
+    // a restart point: the run ended at the end of a whole step (fix halt); the next run starts here.
+    // The file is written at every restart point, to /dev/null when no checkpoint is due, because
+    // write_restart itself re-sorts and re-wraps the atoms (an exchange): every restart point must
+    // leave the same state whether a checkpoint is written or not
+    lammps_fix_external_set_energy_global(h_, "molesim_bodies", 0.0);
+    lammps_command(h_, ("write_restart " + (file.empty() ? std::string("/dev/null") : file)).c_str());
+    std::lock_guard<std::mutex> lk(m_);
+    restart_ = false;
+  }
   std::lock_guard<std::mutex> lk(m_);
   finished_ = true;
   cv_.notify_all();
+}
+
+// Between two steps (LAMMPS paused in a step's callback): that step ends (its second half kick), the
+// run ends, the restart file is written, and a new run's set-up evaluates every force again (with the
+// full-step velocities, fresh neighbour lists, the springs not advanced) and pauses in its callback.
+// A run resumed from the file starts with the same set-up.  Collective under lammps_domains().
+void LammpsBed::restart_point(const std::string& file) {
+  if (!started_) {  // nothing runs yet: the first step's set-up is this restart point
+    lammps_command(h_, ("write_restart " + (file.empty() ? std::string("/dev/null") : file)).c_str());
+    return;
+  }
+  {
+    std::unique_lock<std::mutex> lk(m_);
+    restart_ = true;
+    restart_file_ = file;
+  }
+  resume_lammps();
+  at_setup_ = true;
+}
+
+// t, damping, LAMMPS's history instance (align_history_instance), the rank count, and per body its block (pose, velocity, impulse and work accumulators) and its last loads
+std::vector<double> LammpsBed::engine_state() const {
+  std::vector<double> s = {t_, damping_, static_cast<double>(history_instance(h_)), static_cast<double>(nranks_)};
+  for (const BodyDyn& d : dyn_) {
+    s.insert(s.end(), d.q, d.q + granular::kBodyBlock);
+    s.insert(s.end(), {d.fx, d.fy, d.tq, d.power, d.mean_fx, d.mean_fy});
+  }
+  return s;
+}
+
+void LammpsBed::set_engine_state(const std::vector<double>& s) {
+  const std::size_t per = granular::kBodyBlock + 6;
+  if (s.size() != 4 + per * dyn_.size())
+    throw std::runtime_error("bed.engine = 'lammps': a checkpoint's engine state has " + std::to_string(s.size()) +
+                             " values, this run needs " + std::to_string(4 + per * dyn_.size()));
+  t_ = s[0];
+  damping_ = s[1];
+  for (std::size_t b = 0; b < dyn_.size(); ++b) {
+    const double* e = &s[4 + b * per];
+    BodyDyn& d = dyn_[b];
+    std::copy(e, e + granular::kBodyBlock, d.q);
+    e += granular::kBodyBlock;
+    d.fx = e[0];
+    d.fy = e[1];
+    d.tq = e[2];
+    d.power = e[3];
+    d.mean_fx = e[4];
+    d.mean_fy = e[5];
+  }
 }
 
 LammpsBed::~LammpsBed() {
@@ -575,17 +721,19 @@ void LammpsBed::callback(void* self, int64_t, int nlocal, int* tags, double** x,
   using clk = std::chrono::steady_clock;
   const auto t_in = clk::now();
   if (me->calls_ > 0) me->times_.pairs += std::chrono::duration<double>(t_in - me->lammps_from_).count();
-  // the first call is LAMMPS's set-up (the forces at t0): the springs do not advance, as LAMMPS's own
+  // a run's first call is its set-up (the forces at t0): the springs do not advance, as LAMMPS's own
   // pair history does not in a set-up
+  const double dts = me->in_setup_ ? 0.0 : me->dt_;
+  me->in_setup_ = false;
   if (me->dim_ == 3)
-    me->body_forces_3d(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
+    me->body_forces_3d(nlocal, tags, x, fext, dts);
   else
-    me->body_forces(nlocal, tags, x, fext, me->calls_ == 0 ? 0.0 : me->dt_);
+    me->body_forces(nlocal, tags, x, fext, dts);
   ++me->calls_;
   me->times_.walls_bodies += std::chrono::duration<double>(clk::now() - t_in).count();
   me->hand_over_and_wait();
   me->lammps_from_ = clk::now();
-  if (me->stop_) lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
+  if (me->stop_ || me->restart_) lammps_fix_external_set_energy_global(me->h_, "molesim_bodies", 1.0);
 }
 
 void LammpsBed::body_forces(int nlocal, const int* tags, double** x, double** fext, double dts) {
@@ -763,6 +911,7 @@ void LammpsBed::sum_over_ranks(double* v, int n) const {
 // contacts in the callback), then the bodies' second half kick and the trapezoidal impulse and work.
 void LammpsBed::step() {
   if (!started_) start();  // the forces at t0, with the bodies where the runner put them
+  at_setup_ = false;       // (after the first resume below LAMMPS is paused inside a step again)
   const auto t_step = std::chrono::steady_clock::now();
   const double h = dt_, hh = 0.5 * dt_, g = model_.gravity;
   struct Old {
@@ -836,7 +985,7 @@ LammpsBed::Atoms LammpsBed::atoms() const {
 }
 
 void LammpsBed::full_velocity(const Atoms& a, int i, double* v, double& om) const {
-  if (!started_) {  // before the first step: LAMMPS holds the state at t as it was handed over
+  if (!started_ || at_setup_) {  // before the first step, or paused in a run's set-up: v is the state at t
     v[0] = a.v[i][0];
     v[1] = a.v[i][1];
     v[2] = a.v[i][2];
@@ -965,6 +1114,17 @@ std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std:
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                         const std::string& data_file, double dt, const Carve& carve) {
   return std::make_unique<LammpsBed>(model, bodies, data_file, dt, carve);
+}
+
+std::unique_ptr<Bed> make_lammps_bed_from_restart(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                                                  const std::string& restart_file, const std::vector<double>& engine_state,
+                                                  double dt, int dimension, const std::vector<std::uint32_t>& ids) {
+  if (engine_state.size() < 4) throw std::runtime_error("bed.engine = 'lammps': a checkpoint without the engine's state");
+  if (engine_state[2] >= 0.0) align_history_instance(static_cast<int>(engine_state[2]));
+  auto bed = std::make_unique<LammpsBed>(model, bodies, restart_file, dt, dimension, LammpsBed::FromRestart{});
+  bed->set_ids(ids);
+  bed->set_engine_state(engine_state);
+  return bed;
 }
 
 Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec& sp, const std::string& data_file) {

@@ -107,4 +107,14 @@ using Carve = std::function<GrainDrop(const BedFrame&)>;
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                         const std::string& data_file, double dt, const Carve& carve = {});
 
+// Checkpoints (docs/checkpoints.md, "The LAMMPS engine").  The engine's restart points (Bed::restart_point,
+// at the hammer's stroke boundaries) end LAMMPS's run and start a new one, writing a LAMMPS restart file
+// (grains, their contact histories, the wall's and the body springs); engine_state() holds the rest (time,
+// the bodies' blocks and loads, the rest damping, LAMMPS's history instance).  This makes the bed again at
+// that restart point, from the file and the state: a run resumed from it goes on as the original did.
+// ids: the grains' original ids by tag (2D, the BedState the original run handed over); empty: tag - 1.
+std::unique_ptr<Bed> make_lammps_bed_from_restart(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
+                                                  const std::string& restart_file, const std::vector<double>& engine_state,
+                                                  double dt, int dimension, const std::vector<std::uint32_t>& ids = {});
+
 }  // namespace molesim::coupling

@@ -210,10 +210,11 @@ Slot::Slot(std::string path, double every_s, bool keep_result)
     : path_(std::move(path)), every_(every_s), keep_(keep_result), last_(std::chrono::steady_clock::now()) {}
 
 bool Slot::due() const {
-  return every_ > 0.0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count() >= every_;
+  return !read_only_ && every_ > 0.0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count() >= every_;
 }
 
 void Slot::write(const std::string& kind, const std::function<void(Archive&)>& fill) {
+  if (read_only_) return;
   {
     std::lock_guard<std::mutex> lock(h5_mutex());
     h5::AtomicH5 f(path_);
@@ -313,11 +314,15 @@ std::unique_ptr<Checkpoints> Checkpoints::open(const std::string& dir) {
 Slot* Checkpoints::slot(std::size_t k, bool keep_result) {
   std::lock_guard<std::mutex> lock(mu_);
   auto& s = slots_[k];
-  if (!s) s = std::make_unique<Slot>(dir_ + "/" + std::to_string(k) + ".h5", every_, keep_result);
+  if (!s) {
+    s = std::make_unique<Slot>(dir_ + "/" + std::to_string(k) + ".h5", every_, keep_result);
+    if (read_only_) s->set_read_only();
+  }
   return s.get();
 }
 
 void Checkpoints::finish() {
+  if (read_only_) return;
   std::error_code ec;
   fs::remove_all(dir_, ec);
 }

@@ -102,12 +102,17 @@ class Slot {
   // A finished sub-run of a study: keep its result so that a resume does not recompute it.
   void save_result(const std::function<void(Archive&)>& fill);
   bool keeps_result() const { return keep_; }
+  // A file beside this slot's (an engine's restart file): <dir>/<k><suffix>.
+  std::string sibling(const std::string& suffix) const { return path_.substr(0, path_.size() - 3) + suffix; }
+  // A rank that only reads (one LAMMPS bed over all ranks: rank 0 writes): save() and due() do nothing.
+  void set_read_only() { read_only_ = true; }
 
  private:
   void write(const std::string& kind, const std::function<void(Archive&)>& fill);
   std::string path_;
   double every_;
   bool keep_;
+  bool read_only_ = false;
   std::chrono::steady_clock::time_point last_;
 };
 
@@ -122,6 +127,8 @@ class Checkpoints {
   Slot* slot(std::size_t k, bool keep_result = false);
   // The results are written: remove the checkpoints.
   void finish();
+  // Every slot of this process only reads (see Slot::set_read_only).
+  void set_read_only() { read_only_ = true; }
   static std::string dir_of(const std::string& run_dir) { return run_dir + "/checkpoint"; }
 
  private:
@@ -129,6 +136,7 @@ class Checkpoints {
   double every_ = 0.0;
   Manifest manifest_;
   std::mutex mu_;
+  bool read_only_ = false;
   std::map<std::size_t, std::unique_ptr<Slot>> slots_;
 };
 

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -13,6 +14,7 @@
 #include "granular/deposition.hpp"
 #include "granular/effect_tether_drag.hpp"
 #include "io/checkpoint.hpp"
+#include "parallel/spread.hpp"
 #include "runs/bed.hpp"
 #include "runs/threads.hpp"
 #include "scenarios/setup.hpp"
@@ -147,7 +149,27 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   std::size_t b = 0;
   double mm = 0.0, mr = 0.0;  // mean grain mass and radius
   std::size_t ngrains = 0;
-  if (three_d) {
+  // A resumed run on the LAMMPS engine: the bed comes back from the restart file its checkpoint names
+  // (written at the restart point of that stroke boundary), not from the initial bed
+  std::string restart_in;
+  std::vector<double> engine_in;
+  if (!native && ck) ck->load("state", [&](Archive& a) {
+    a("engine_restart", restart_in);
+    a("engine_state", engine_in);
+  });
+  if (!restart_in.empty() && engine_in.size() > 3 && static_cast<int>(engine_in[3]) != parallel::spread_size())
+    throw InputError("resume: the checkpoint was written by " + std::to_string(static_cast<int>(engine_in[3])) +
+                     " MPI rank(s) sharing one LAMMPS bed, this is " + std::to_string(parallel::spread_size()) +
+                     "; allowed: the same rank count (mpirun -np " + std::to_string(static_cast<int>(engine_in[3])) + ")");
+  if (three_d && !restart_in.empty()) {
+    other = coupling::make_lammps_bed_from_restart(model, {casing}, restart_in, engine_in, hs.dt, 3);
+    const coupling::BedFrame fr = other->frame(0);
+    ngrains = fr.x.size();
+    for (const double r : fr.r) {
+      mm += sc.f("material.grain_density") * 4.0 / 3.0 * M_PI * r * r * r;
+      mr += r;
+    }
+  } else if (three_d) {
     // the spheres of the bed's data file; the hole carved about the vertical axis through (x0, W/2):
     // a sphere goes when the disc at its horizontal distance rho from the axis touches the casing's
     // profile (plus the clearance beside the hull), as casing_cut does in the slice
@@ -183,6 +205,8 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     if (native) {
       sim_.emplace(model, std::vector<granular::Body>{casing}, bed, hs.integrator, hs.dt, threads(sc));
       native_view.emplace(*sim_);
+    } else if (!restart_in.empty()) {
+      other = coupling::make_lammps_bed_from_restart(model, {casing}, restart_in, engine_in, hs.dt, 2, bed.id);
     } else {
       other = coupling::make_lammps_bed(model, {casing}, bed, hs.dt);
     }
@@ -202,8 +226,16 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   double depth_prev = hs.initial_depth;
   long step_count = 0, st_next = 1;
   double y_ref = bed_view.pose(b).y;  // z_c = 0 (the casing is held fixed while the grains settle)
+  std::string restart_file;  // the LAMMPS engine: the restart file of the last checkpoint
   auto state_io = [&](Archive& a) {
-    archive_running_bed(a, s, *sim_);
+    if (native) {
+      archive_running_bed(a, s, *sim_);
+    } else {  // the grains are in the restart file; the rest of the engine's state here
+      std::vector<double> es = a.saving() ? bed_view.engine_state() : std::vector<double>{};
+      a("engine_state", es);
+      a("engine_restart", restart_file);
+      if (!a.saving()) bed_view.set_engine_state(es);
+    }
     Archive ra = a.sub("result");
     archive(ra, res);
     Archive mo = a.sub("mole");
@@ -216,7 +248,8 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     a("wall_s", wall);
     if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
   };
-  const bool resumed = ck && native && ck->load("state", state_io);
+  const bool resumed = (native || !restart_in.empty()) && ck && ck->load("state", state_io);
+  const long st_resumed = resumed ? st_next : 0;
   if (!resumed) {
     // settle with the standard wall's static reaction frozen into the absorbing wall
     if (model.bottom.kind == granular::BottomKind::Absorbing) sim_->freeze_wall_preload();  // native only (lammps_unsupported)
@@ -309,9 +342,27 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const long snap_every = hs.snapshot_every;
   if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(bed_view, b));
   for (long st = st_next; st <= nstrokes; ++st) {
-    if (ck && ck->due()) {
-      st_next = st;
-      ck->save(state_io);
+    if (native) {
+      if (ck && ck->due()) {
+        st_next = st;
+        ck->save(state_io);
+      }
+    } else if (st != st_resumed) {
+      // the LAMMPS engine's restart point before every stroke (docs/checkpoints.md): with a checkpoint
+      // due, its restart file is written there too.  One bed over all ranks: rank 0 (the one that
+      // keeps the checkpoints) decides for all, the file name matters on rank 0 only (it writes it).
+      const auto due_here = [&] { return ck != nullptr && ck->due(); };
+      const bool due = coupling::lammps_domains() ? parallel::spread_root_decides(due_here) : due_here();
+      const std::string prev = restart_file;
+      const std::string file = !due ? std::string() : ck ? ck->sibling("-stroke" + std::to_string(st) + ".restart") : std::string("molesim.restart");
+      bed_view.restart_point(file);
+      if (due && ck) {
+        st_next = st;
+        restart_file = file;
+        ck->save(state_io);
+        std::error_code ec;
+        if (!prev.empty() && prev != file) std::filesystem::remove(prev, ec);  // the checkpoint no longer names it
+      }
     }
     ms.t = 0.0;
     mole.start_stroke(ms);

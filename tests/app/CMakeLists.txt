@@ -84,3 +84,12 @@ add_test(NAME lammps_3d_size_distributions
                  ${CMAKE_CURRENT_BINARY_DIR}/engine3d_sizes)
 set_tests_properties(lammps_3d_size_distributions PROPERTIES LABELS "lammps;engine" TIMEOUT 300 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+# Checkpoints and `molesim resume` on the LAMMPS engine (tests/app/engine_resume.py, docs/checkpoints.md
+# "The LAMMPS engine"): a 3-stroke hammer SIGKILLed after its checkpoint at stroke 2 and resumed gives
+# byte-identical results.h5, in 2D, in 3D with the bed built in the killed process, and under mpirun -np 2
+# (a resume on another rank count refused).  ~30 s; skipped (exit 77) without the LAMMPS engine.
+add_test(NAME lammps_engine_resume_byte_identical
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_resume.py $<TARGET_FILE:molesim>
+                 ${CMAKE_CURRENT_BINARY_DIR}/engine_resume)
+set_tests_properties(lammps_engine_resume_byte_identical PROPERTIES LABELS "lammps;engine;resume;mpi" TIMEOUT 600 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
