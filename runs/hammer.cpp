@@ -347,10 +347,12 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         st_next = st;
         ck->save(state_io);
       }
-    } else if (st != st_resumed) {
-      // the LAMMPS engine's restart point before every stroke (docs/checkpoints.md): with a checkpoint
-      // due, its restart file is written there too.  One bed over all ranks: rank 0 (the one that
-      // keeps the checkpoints) decides for all, the file name matters on rank 0 only (it writes it).
+    } else if (st > 1 && st != st_resumed) {
+      // the LAMMPS engine's restart point before every stroke after the first (docs/checkpoints.md):
+      // with a checkpoint due, its restart file is written there too.  (None before stroke 1: the
+      // settling and the first stroke stay one LAMMPS run, as on the native engine.)  One bed over all
+      // ranks: rank 0 (the one that keeps the checkpoints) decides for all, the file name matters on
+      // rank 0 only (it writes it).
       const auto due_here = [&] { return ck != nullptr && ck->due(); };
       const bool due = coupling::lammps_domains() ? parallel::spread_root_decides(due_here) : due_here();
       const std::string prev = restart_file;
