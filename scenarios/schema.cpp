@@ -37,7 +37,7 @@ std::vector<KeySpec> make_schema() {
       I("run.snapshots", 6, 0, 1000, "", "bed snapshots stored in the HDF5 file (for plots and ParaView)"),
       I("run.threads", 0, 0, 256, "", "OpenMP threads (0 = all cores)"),
       B("run.concurrent_runs", true, "studies of independent runs (tips, hammer.compare_tips) run them side by side, one thread each, run.threads at a time (results then do not depend on the core count); false: one after another, each on run.threads threads"),
-      F("run.checkpoint_every", 120.0, 0.0, 1e6, "s", "wall-clock time between checkpoints (0 = off) in DIR/checkpoint/, from which `molesim resume DIR` continues a killed run with bit-identical results (docs/checkpoints.md); impacts checkpoint at any step, the hammer at stroke boundaries"),
+      F("run.checkpoint_every", 120.0, 0.0, 1e6, "s", "wall-clock time between checkpoints (0 = off) in DIR/checkpoint/, from which `molesim resume DIR` continues a killed run with bit-identical results (docs/checkpoints.md); impacts checkpoint at any step, the hammer at stroke boundaries; on bed.engine = \"lammps\" the hammer only, from LAMMPS restart files"),
       B("run.plot", true, "write PNG plots next to the results (needs /usr/bin/python3 with matplotlib and h5py)"),
       // ---- bed
       F("bed.width", 0.25, 0.005, 10.0, "m", "box width, periodic left/right (paper: 25 cm in Sec. 3.2, 20 cm in Sec. 4; we keep both as given and default to 25 cm)"),
