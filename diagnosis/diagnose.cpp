@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <set>
@@ -1014,6 +1015,102 @@ Verdict judge(const Parameters& par, const GapMap& g, const Screening& s, const 
   return out;
 }
 
+// What could hide behind a "none" (the Sensitivity stage, diagnose.hpp).  The fingerprints come from
+// the screening when it ran, otherwise from one evaluation of every candidate at its default strength
+// on the calibrated point (the screening's own runs).
+Sensitivity sensitivity(const Scenario& model, const Problem& P, const Parameters& par, const Noise& nz,
+                        const Calibration& cal, const GapMap& gaps, const Screening& s, Predictor& predict,
+                        const DiagnoseOptions& opt) {
+  Sensitivity out;
+  out.ran = true;
+  std::vector<Candidate> cands = s.candidates;
+  std::vector<VectorXd> fps;
+  std::vector<std::string> refused;
+  if (s.ran) {
+    for (const Screen& sc : s.screens) {
+      fps.push_back(sc.fp);
+      refused.push_back(sc.refused);
+    }
+  } else {
+    if (cands.empty())
+      for (const auto& e : scenarios::effects_catalog()) {
+        if (!opt.effects.empty() && std::find(opt.effects.begin(), opt.effects.end(), e.name) == opt.effects.end()) continue;
+        if (P.command == "impact" ? !e.acts_on_impact : !e.acts_on_hammer) continue;
+        cands.push_back(make_candidate(e, model));
+      }
+    const std::vector<std::string> calib_sets = theta_sets(par, cal.theta);
+    std::vector<Point> pts;
+    for (const auto& e : cands) pts.push_back({concat(calib_sets, effect_sets(e, e.def)), {}});
+    const std::vector<Eval> ev = predict.evaluate("detectability", pts, true);
+    for (std::size_t k = 0; k < cands.size(); ++k) {
+      refused.push_back(ev[k].refused);
+      fps.push_back(ev[k].refused.empty() ? VectorXd(nz.w.asDiagonal() * (ev[k].y - cal.y))
+                                          : VectorXd::Zero(static_cast<long>(P.rows.size())));
+    }
+  }
+  Prior pr;
+  pr.sigma = par.prior_sigma;
+  pr.offset = VectorXd::Zero(par.theta0.size());
+  // the gap map's deflation of each row by the calibration's own uncertainty (map_gaps)
+  const long N = static_cast<long>(P.rows.size()), np = par.theta0.size();
+  VectorXd deflate = VectorXd::Ones(N);
+  if (np > 0) {
+    const double dof = std::max(1.0, static_cast<double>(N - np));
+    const double s2 = std::max(1.0, cal.r.squaredNorm() / dof);
+    const MatrixXd cov = s2 * (cal.Jw.transpose() * cal.Jw + 1e-12 * MatrixXd::Identity(np, np)).inverse();
+    for (long i = 0; i < N; ++i) deflate(i) = 1.0 / std::sqrt(1.0 + cal.Jw.row(i) * cov * cal.Jw.row(i).transpose());
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t k = 0; k < cands.size(); ++k) {
+    const Candidate& e = cands[k];
+    HiddenEffect h;
+    h.effect = e.name;
+    h.param = e.key.substr(e.key.rfind('.') + 1);
+    h.null_strength = e.null_value;
+    h.default_strength = e.def;
+    h.refused = refused[k];
+    const VectorXd& d = fps[k];
+    const VectorXd b = recal(cal.Jw, d, pr);
+    const VectorXd left = b.size() > 0 ? VectorXd(d - cal.Jw * b) : d;
+    const double dd = d.squaredNorm();
+    h.absorbed = dd > 0 ? 1.0 - left.squaredNorm() / dd : 0.0;
+    double most = 0.0;
+    for (long j = 0; j < b.size(); ++j)
+      if (const double c = (cal.Jw.col(j) * b(j)).norm(); c > most) {
+        most = c;
+        h.partner = par.names[static_cast<std::size_t>(j)];
+      }
+    // per cell: the mean squared trace at the default, and the factor on the strength that makes it significant
+    double factor = std::numeric_limits<double>::infinity();
+    for (const GapCell& c : gaps.cells) {
+      double m = 0.0;
+      for (const long i : c.idx) m += std::pow(left(i) * deflate(i), 2);
+      m /= static_cast<double>(std::max<std::size_t>(1, c.idx.size()));
+      // this cell's chi^2/n in these data is c.chi2n (below both bars: a "none"); the effect adds m
+      const double need = std::max({4.0 - c.chi2n, 1.0 + opt.significance * std::sqrt(2.0 / c.neff) - c.chi2n, 1e-6});
+      const double z = m / std::sqrt(2.0 / c.neff);
+      if (z > h.cell_z_default) {
+        h.cell_z_default = z;
+        const std::array<double, 2> band = depth_band(P, c.band);
+        char mmb[64];
+        std::snprintf(mmb, sizeof mmb, "%.1f-%.1f mm", 1e3 * band[0], 1e3 * band[1]);
+        h.cell = std::string(observable_name(c.obs)) + " / " + phase_name(P, c.phase) + " / " + mmb;
+      }
+      if (m > 0.0) factor = std::min(factor, std::sqrt(need / m));
+    }
+    if (!h.refused.empty() || !std::isfinite(factor)) {
+      h.min_detectable = nan;
+    } else if (std::isnan(e.null_value)) {  // a switch: on is either seen or not
+      h.min_detectable = factor <= 1.0 ? e.def : nan;
+    } else {
+      h.min_detectable = e.null_value + (e.def - e.null_value) * factor;
+      h.beyond_range = h.min_detectable > e.hi || h.min_detectable < e.lo;
+    }
+    out.effects.push_back(h);
+  }
+  return out;
+}
+
 }  // namespace
 
 // data -> noise -> calibration -> gap map -> screening -> refit -> held-out verification -> verdict
@@ -1030,6 +1127,8 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
   d.refits = refit(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
   d.verification = verify(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, d.refits, predict);
   d.verdict = judge(d.parameters, d.gaps, d.screening, d.refits, d.verification, opt);
+  if (d.verdict.verdict == "none" && opt.what_could_hide)
+    d.sensitivity = sensitivity(model, d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
   d.model_runs = predict.runs_done();
   d.sim_wall_s = predict.sim_wall_s();
   return d;

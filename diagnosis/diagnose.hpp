@@ -42,6 +42,7 @@ struct DiagnoseOptions {
   double significance = 3.0;                                        // z threshold of a gap cell
   double min_shrink = 0.3;                                          // held-out shrink that makes a verdict "effect"
   double max_gap_after = 2.0;                                       // ... and the held-out gap (RMS / sigma) it must leave at most: closed
+  bool what_could_hide = true;                                      // a "none": each candidate's smallest detectable strength (step 6)
   std::function<void(const std::string& stage, long done, long total)> progress;
 };
 
@@ -223,6 +224,34 @@ struct Verdict {
   std::vector<RankedEffect> ranking;
 };
 
+// 9. what could hide behind a "none" (step 6): per candidate effect, what its fingerprint at the
+//    library's default strength leaves once a recalibration has absorbed what it can, and so the
+//    smallest strength that would make a cell of the gap map significant.
+//    d = w (y(s_def) - y(calibrated)), b = argmin |d - J b|^2 + |b|^2 / sigma_p^2 (the calibration's
+//    prior, centred on the calibrated point: the fingerprint is small), l = d - J b, deflated per row by
+//    the calibration's own uncertainty as the gap map does.  A cell c of the map (its rows, n_eff from the
+//    data's residual there) is significant when its chi^2/n = X_c + m_c (X_c: the cell's chi^2/n in these
+//    data, below the bars; m_c: the mean of l^2 over it) passes both bars, X_c + m_c > 4 and
+//    (X_c + m_c - 1) / sqrt(2 / n_eff) > significance.  The trace is linear in the strength near its null,
+//    m_c quadratic, so the smallest detectable strength is s_null + (s_def - s_null) min_c sqrt(m_needed,c / m_c).  absorbed = 1 - |l|^2 / |d|^2 (before the
+//    deflation) is the share of the fingerprint the recalibration mimics (near 1: degenerate with it),
+//    mostly through `partner`.
+struct HiddenEffect {
+  std::string effect, param;
+  double null_strength = 0, default_strength = 0;  // NaN null: a switch (on / off)
+  double cell_z_default = 0;                       // the most sensitive cell's significance at the default
+  std::string cell;                                // that cell: observable / phase / depth band
+  double min_detectable = 0;                       // NaN: the effect leaves no trace here (or a switch not seen)
+  bool beyond_range = false;                       // min_detectable is above the library's range for it
+  double absorbed = 0;
+  std::string partner;                             // the calibration parameter that absorbs most of it
+  std::string refused;                             // the model refused the effect's run
+};
+struct Sensitivity {
+  bool ran = false;
+  std::vector<HiddenEffect> effects;
+};
+
 struct Diagnosis {
   Problem problem;
   Parameters parameters;
@@ -233,6 +262,7 @@ struct Diagnosis {
   Refits refits;
   Verification verification;
   Verdict verdict;
+  Sensitivity sensitivity;             // for a "none" verdict
   long model_runs = 0;
   double sim_wall_s = 0.0;
 };

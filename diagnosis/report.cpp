@@ -108,6 +108,17 @@ json to_json(const Diagnosis& d) {
   json ranking = json::array();
   for (const auto& r : d.verdict.ranking) ranking.push_back(ranked_json(r));
   j["ranking"] = ranking;
+  if (d.sensitivity.ran) {  // a "none": what could hide (docs/diagnosis.md, step 6)
+    json hj = json::array();
+    const auto opt_num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    for (const auto& h : d.sensitivity.effects)
+      hj.push_back({{"effect", h.effect}, {"param", h.param}, {"null_strength", opt_num(h.null_strength)},
+                    {"default_strength", h.default_strength}, {"cell_significance_at_default", h.cell_z_default},
+                    {"most_sensitive_cell", h.cell}, {"min_detectable_strength", opt_num(h.min_detectable)},
+                    {"min_detectable_beyond_library_range", h.beyond_range}, {"absorbed_by_recalibration", h.absorbed},
+                    {"absorbed_mostly_by", h.partner}, {"refused", h.refused}});
+    j["what_could_hide"] = {{"significance", d.verdict.significance}, {"effects", hj}};
+  }
   if (d.verification.pair) {
     const Pair& p = *d.verification.pair;
     const Candidate &a = d.screening.candidates[p.a], &b = d.screening.candidates[p.b];
@@ -163,7 +174,27 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
   os << "## Verdict: **" << v << "**\n\n";
   if (v == "none") {
     os << "No cell of the residual map departs from the data beyond the noise (measurement noise combined with the "
-          "model's own bed-to-bed scatter): the calibrated model explains these data.\n\n";
+          "model's own bed-to-bed scatter).  That is not proof that the calibrated model is right: an effect weaker "
+          "than these data can show, or one that a recalibration mimics, would leave the same map.\n\n";
+    if (d.sensitivity.ran) {
+      os << "### What could hide here\n\nEach candidate at the library's default strength, after a recalibration "
+            "absorbed what it can: the significance its trace would give the most sensitive cell of the residual map, "
+            "the smallest strength that would make a cell significant (both bars of the map: z > "
+         << num(d.verdict.significance, "%.0f") << " and an RMS above twice the noise), and the share of its "
+            "fingerprint the recalibration mimics (near 100 %: degenerate with that parameter; a condition that moves "
+            "the two apart, another mass, speed, depth or stroke energy, is what breaks it).\n\n"
+            "| effect | parameter (null -> default) | cell z at default (cell) | smallest detectable | mimicked by recalibration | mostly by |\n"
+            "|---|---|---|---|---|---|\n";
+      for (const auto& h : d.sensitivity.effects) {
+        os << "| " << h.effect << " | " << h.param << " (" << (std::isnan(h.null_strength) ? std::string("off") : num(h.null_strength, "%.3g"))
+           << " -> " << num(h.default_strength, "%.3g") << ") | " << num(h.cell_z_default, "%.2f") << " (" << h.cell << ") | "
+           << (!h.refused.empty() ? "refused by the model: " + h.refused
+               : std::isnan(h.min_detectable) ? std::string("not detectable here")
+                                              : num(h.min_detectable, "%.3g") + (h.beyond_range ? " (beyond the library's range)" : ""))
+           << " | " << num(100 * h.absorbed, "%.0f") << " % | " << (h.partner.empty() ? "-" : "`" + h.partner + "`") << " |\n";
+      }
+      os << "\n";
+    }
   } else {
     const GapCell& g = d.gaps.cells.at(static_cast<std::size_t>(d.gaps.worst));
     const std::array<double, 2> band = depth_band(P, g.band);

@@ -272,6 +272,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     DiagnoseOptions dopt = opt.diagnose;
     dopt.effects = opt.effects;
     dopt.workers = opt.workers;
+    dopt.what_could_hide = false;  // its scores do not use it; it would cost a round of runs per "none"
     const Diagnosis r = diagnose(model, data, dopt);
     const json dj = to_json(r);  // the case record keeps the diagnosis's gap and ranking as written
     const std::vector<RankedEffect>& ranking = r.verdict.ranking;

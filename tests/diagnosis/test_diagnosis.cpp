@@ -255,3 +255,53 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   CHECK(j["cases"][1]["verdict"] == "none");
   CHECK(fs::exists(d.p / "selfcheck.md"));
 }
+
+TEST_CASE("diagnose: a 'none' says what could hide, and its smallest detectable strength predicts detection", "[diagnosis][cli]") {
+  // data without any effect: the verdict is none, and every candidate gets its smallest detectable
+  // strength at these conditions (docs/diagnosis.md, step 6).  Then data with the hidden tether drag at
+  // half and at twice that strength: the diagnosis must stay quiet below it and name the drag above it
+  // (measured: 0.175 N; at 0.4 and 0.7 x none, at 1.4 and 2.5 x "effect: tether_drag", z 16.5 and 62.8).
+  TempDir d("hide");
+  const std::string small = " --set bed.particles=600 --set bed.width=0.04 --set run.duration=0.02";
+  const std::string diag = " --effects tether_drag,overburden,cohesion --iterations 5 --ensemble 2 --workers 2 -q --no-plot";
+  std::string err;
+  const auto json_of = [&](const fs::path& dir) {
+    std::ifstream in(dir / "diagnosis.json");
+    return nlohmann::json::parse(in);
+  };
+  REQUIRE(run("export-data" + small + " --workers 2 --out '" + (d.p / "clean.h5").string() + "'", d.p, &err) == 0);
+  REQUIRE(run("diagnose --data '" + (d.p / "clean.h5").string() + "'" + small + diag + " --out '" + (d.p / "clean").string() + "'", d.p, &err) == 0);
+  const auto j = json_of(d.p / "clean");
+  REQUIRE(j["verdict"] == "none");
+  REQUIRE(j["what_could_hide"]["effects"].size() == 3);
+  double mds = 0.0;
+  for (const auto& e : j["what_could_hide"]["effects"]) {
+    INFO(e.dump());
+    CHECK(e["absorbed_by_recalibration"].get<double>() >= 0.0);
+    CHECK(e["absorbed_by_recalibration"].get<double>() <= 1.0);
+    if (e["effect"] == "tether_drag") mds = e["min_detectable_strength"].get<double>();
+  }
+  REQUIRE(mds > 0.0);
+  {
+    std::ifstream in(d.p / "clean" / "report.md");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    CHECK(has(ss.str(), "What could hide here"));
+    CHECK_FALSE(has(ss.str(), "explains these data"));
+  }
+  for (const double fac : {0.5, 2.0}) {
+    const std::string tag = fac < 1.0 ? "below" : "above";
+    const fs::path data = d.p / (tag + ".h5"), out = d.p / tag;
+    REQUIRE(run("export-data" + small + " --set effects.tether_drag.enabled=true --set effects.tether_drag.force=" +
+                    std::to_string(fac * mds) + " --workers 2 --out '" + data.string() + "'", d.p, &err) == 0);
+    REQUIRE(run("diagnose --data '" + data.string() + "'" + small + diag + " --out '" + out.string() + "'", d.p, &err) == 0);
+    const auto r = json_of(out);
+    INFO(tag << " (" << fac * mds << " N): " << r["verdict"]);
+    if (fac < 1.0) {
+      CHECK(r["verdict"] == "none");
+    } else {
+      CHECK(r["verdict"] == "effect");
+      CHECK(r["ranking"][0]["effect"] == "tether_drag");
+    }
+  }
+}
