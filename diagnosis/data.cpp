@@ -20,7 +20,19 @@ namespace h5 = io::h5;
 void validate(const MeasuredRun& r, const std::string& where) {
   if (r.command != "impact" && r.command != "hammer")
     throw InputError(where + ": command = '" + r.command + "': allowed impact, hammer");
-  if (r.t.size() < 3) throw InputError(where + ": t has " + std::to_string(r.t.size()) + " samples, need at least 3");
+  for (std::size_t k = 0; k < r.stroke_depth.size(); ++k)
+    if (!std::isfinite(r.stroke_depth[k]))
+      throw InputError(where + ": stroke_depth of stroke " + std::to_string(k + 1) + " is not finite");
+  // a stroke log (depth after each stroke, no time series): what a mole team has from a hammering run
+  const bool stroke_log = r.t.empty() && r.depth.empty() && !r.stroke_depth.empty();
+  if (stroke_log) {
+    if (r.command != "hammer") throw InputError(where + ": a stroke log (stroke_depth without t and depth) needs command = 'hammer'");
+    if (r.stroke_depth.size() < 2)
+      throw InputError(where + ": the stroke log has " + std::to_string(r.stroke_depth.size()) + " stroke, need at least 2");
+    if (!r.velocity.empty() || !r.acceleration.empty())
+      throw InputError(where + ": velocity or acceleration without t: allowed only with a time series (t and depth)");
+  }
+  if (!stroke_log && r.t.size() < 3) throw InputError(where + ": t has " + std::to_string(r.t.size()) + " samples, need at least 3");
   if (r.depth.size() != r.t.size())
     throw InputError(where + ": depth has " + std::to_string(r.depth.size()) + " samples, t has " + std::to_string(r.t.size()));
   auto same = [&](const std::vector<double>& v, const char* name) {
@@ -106,10 +118,15 @@ Dataset read_h5(const std::string& path) {
       r.command = h5::attr_str(g, "command");
       if (g.attrExists("set")) r.set = read_string_array(g, "set");
       if (g.attrExists("noise_sigma")) r.noise_sigma = h5::attr_double(g, "noise_sigma");
-      for (const char* req : {"t", "depth"})
-        if (!h5::has(g, req)) throw InputError(where + ": dataset '" + std::string(req) + "' missing (t and depth are required)");
-      r.t = h5::read(g, "t");
-      r.depth = h5::read(g, "depth");
+      // t and depth, or (a hammer's stroke log) stroke_depth alone
+      const bool log_only = !h5::has(g, "t") && !h5::has(g, "depth") && h5::has(g, "stroke_depth");
+      if (!log_only)
+        for (const char* req : {"t", "depth"})
+          if (!h5::has(g, req)) throw InputError(where + ": dataset '" + std::string(req) + "' missing (t and depth are required, or stroke_depth alone for a hammer's stroke log)");
+      if (!log_only) {
+        r.t = h5::read(g, "t");
+        r.depth = h5::read(g, "depth");
+      }
       if (h5::has(g, "velocity")) r.velocity = h5::read(g, "velocity");
       if (h5::has(g, "acceleration")) r.acceleration = h5::read(g, "acceleration");
       if (h5::has(g, "stroke_depth")) r.stroke_depth = h5::read(g, "stroke_depth");
@@ -132,8 +149,10 @@ void write_h5(const std::string& path, const Dataset& d) {
     h5::attr(g, "command", r.command);
     write_string_array(g, "set", r.set);
     if (r.noise_sigma >= 0.0) h5::attr(g, "noise_sigma", r.noise_sigma);
-    h5::write(g, "t", r.t);
-    h5::write(g, "depth", r.depth);
+    if (!r.t.empty() || r.stroke_depth.empty()) {  // a stroke log has neither
+      h5::write(g, "t", r.t);
+      h5::write(g, "depth", r.depth);
+    }
     if (!r.velocity.empty()) h5::write(g, "velocity", r.velocity);
     if (!r.acceleration.empty()) h5::write(g, "acceleration", r.acceleration);
     if (!r.stroke_depth.empty()) h5::write(g, "stroke_depth", r.stroke_depth);
@@ -165,9 +184,10 @@ Column parse_header(const std::string& raw, const std::string& where) {
       {"stroke_depth", {{"m", 1.0}, {"mm", 1e-3}, {"cm", 1e-2}}},
       {"velocity", {{"m/s", 1.0}, {"mm/s", 1e-3}, {"cm/s", 1e-2}}},
       {"acceleration", {{"m/s^2", 1.0}, {"m/s2", 1.0}, {"g", 9.80665}}},
+      {"stroke", {{"-", 1.0}, {"#", 1.0}, {"", 1.0}}},
   };
   auto qi = units.find(q);
-  if (qi == units.end()) throw InputError(where + ": unknown column '" + q + "': allowed t, depth, velocity, acceleration, stroke_depth");
+  if (qi == units.end()) throw InputError(where + ": unknown column '" + q + "': allowed t, depth, velocity, acceleration, stroke_depth, stroke");
   auto ui = qi->second.find(u);
   if (ui == qi->second.end()) {
     std::string allowed;
@@ -194,7 +214,12 @@ void read_csv(const std::string& path, MeasuredRun& r) {
     if (data.count(c.quantity)) throw InputError(path + ":1: column '" + c.quantity + "' appears twice");
     data[c.quantity];
   }
-  if (!data.count("t") || !data.count("depth")) throw InputError(path + ":1: columns 't' and 'depth' are required");
+  // a time series (t, depth, ...) or a stroke log (stroke, depth: the depth after each stroke)
+  const bool log = data.count("stroke") > 0;
+  if (log && (data.count("velocity") || data.count("acceleration") || data.count("stroke_depth")))
+    throw InputError(path + ":1: a stroke log (column 'stroke') has columns stroke, depth and optionally t (the time of each stroke); allowed no velocity, acceleration or stroke_depth");
+  if (log && !data.count("depth")) throw InputError(path + ":1: a stroke log needs the column 'depth' (after each stroke)");
+  if (!log && (!data.count("t") || !data.count("depth"))) throw InputError(path + ":1: columns 't' and 'depth' are required (or 'stroke' and 'depth' for a stroke log)");
   long lineno = 1;
   while (std::getline(in, line)) {
     ++lineno;
@@ -218,6 +243,19 @@ void read_csv(const std::string& path, MeasuredRun& r) {
       ++c;
     }
     if (c != cols.size()) throw InputError(path + ":" + std::to_string(lineno) + ": " + std::to_string(c) + " cells, the header has " + std::to_string(cols.size()));
+  }
+  if (log) {
+    const std::vector<double>& st = data["stroke"];
+    for (std::size_t k = 0; k < st.size(); ++k)
+      if (st[k] != static_cast<double>(k + 1))
+        throw InputError(path + ": stroke log row " + std::to_string(k + 1) + " has stroke " + std::to_string(st[k]) +
+                         "; allowed the strokes 1, 2, 3, ... in order, one row each");
+    const std::vector<double>& ts = data["t"];
+    for (std::size_t k = 1; k < ts.size(); ++k)
+      if (!(ts[k] > ts[k - 1]))
+        throw InputError(path + ": stroke log row " + std::to_string(k + 1) + ": time is not increasing (t = " + std::to_string(ts[k]) + " s)");
+    r.stroke_depth = data["depth"];  // the time of each stroke is checked, not compared
+    return;
   }
   r.t = data["t"];
   r.depth = data["depth"];

@@ -59,13 +59,21 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
   p.command = data.runs.front().command;
   for (const auto& r : data.runs)
     if (r.command != p.command) throw InputError("--data: runs mix commands ('" + p.command + "' and '" + r.command + "'): diagnose one kind at a time");
-  for (const auto& r : data.runs) p.max_depth = std::max(p.max_depth, *std::max_element(r.depth.begin(), r.depth.end()));
+  for (const auto& r : data.runs) {
+    for (const double z : r.depth) p.max_depth = std::max(p.max_depth, z);
+    for (const double z : r.stroke_depth) p.max_depth = std::max(p.max_depth, z);
+  }
   if (!(p.max_depth > 0)) throw InputError("--data: the penetrator never goes below the surface (depth <= 0 everywhere)");
   for (std::size_t c = 0; c < data.runs.size(); ++c) {
     const MeasuredRun& r = data.runs[c];
     p.cond_names.push_back(r.name);
     p.cond_sets.push_back(r.set);
-    const double sd = r.noise_sigma >= 0 ? r.noise_sigma : estimate_noise(r.depth);
+    // a hammer condition with a stroke log runs as many strokes as it logs, unless its sets say otherwise
+    if (p.command == "hammer" && !r.stroke_depth.empty() &&
+        std::none_of(r.set.begin(), r.set.end(), [](const std::string& s) { return s.rfind("hammer.strokes=", 0) == 0; }))
+      p.cond_sets.back().push_back("hammer.strokes=" + std::to_string(r.stroke_depth.size()));
+    // a stroke log has no time series: its noise from the strokes' own depths
+    const double sd = r.noise_sigma >= 0 ? r.noise_sigma : estimate_noise(r.depth.empty() ? r.stroke_depth : r.depth);
     p.noise_estimated.push_back(r.noise_sigma < 0);
     // a floor: one micrometre (the data's own resolution is never better in practice)
     p.noise.push_back(std::max(sd, 1e-6));
@@ -107,7 +115,7 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
         }
       }
     } else {
-      const double T = r.t.back();
+      const double T = r.t.empty() ? 0.0 : r.t.back();  // (a stroke log: no time series)
       pt = {0.0, T / 3, 2 * T / 3, T};
       for (std::size_t k = 0; k < r.t.size(); k += stride) {
         Row row;

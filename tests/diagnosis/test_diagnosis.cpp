@@ -107,6 +107,51 @@ TEST_CASE("Measured data: CSV with units converts to SI and bad files name the f
   CHECK(has(m, "unknown extension"));
 }
 
+TEST_CASE("Measured data: a hammering run's stroke log (stroke -> depth) in CSV and HDF5, and its errors", "[diagnosis]") {
+  // what a mole team logs: the depth after each stroke (optionally the time of each stroke), no time
+  // series; it becomes the condition's stroke_depth observable (docs/diagnosis.md, "Measured data in")
+  TempDir d("log");
+  std::ofstream(d.p / "log.csv") << "stroke [-],t [s],depth [mm]\n1,0,31.5\n2,3.7,33.0\n3,7.4,34.1\n4,11.1,34.9\n";
+  std::ofstream(d.p / "m.toml") << "[[run]]\nname = \"run1\"\nfile = \"log.csv\"\ncommand = \"hammer\"\nset = [\"mole.initial_depth=0.03\"]\n";
+  const Dataset ds = molesim::diagnosis::read_data((d.p / "m.toml").string());
+  REQUIRE(ds.runs.size() == 1);
+  CHECK(ds.runs[0].t.empty());
+  CHECK(ds.runs[0].depth.empty());
+  REQUIRE(ds.runs[0].stroke_depth.size() == 4);
+  CHECK(ds.runs[0].stroke_depth[3] == Approx(34.9e-3));
+  // the same log through the HDF5 layout: a group with stroke_depth alone
+  const std::string f = (d.p / "log.h5").string();
+  molesim::diagnosis::write_h5(f, ds);
+  const Dataset back = molesim::diagnosis::read_h5(f);
+  REQUIRE(back.runs.size() == 1);
+  CHECK(back.runs[0].t.empty());
+  CHECK(back.runs[0].stroke_depth == ds.runs[0].stroke_depth);
+
+  auto manifest = [&](const std::string& csv, const std::string& command = "hammer") {
+    std::ofstream(d.p / "b.csv") << csv;
+    std::ofstream(d.p / "b.toml") << "[[run]]\nname = \"b\"\nfile = \"b.csv\"\ncommand = \"" << command << "\"\n";
+    return error_of([&] { molesim::diagnosis::read_data((d.p / "b.toml").string()); });
+  };
+  std::string m = manifest("stroke [-],depth [mm]\n1,30\n2,31\n4,32\n");
+  INFO(m);
+  CHECK(has(m, "b.csv"));
+  CHECK(has(m, "row 3 has stroke 4"));
+  CHECK(has(m, "allowed the strokes 1, 2, 3"));
+  m = manifest("stroke [-],t [s],depth [mm]\n1,0,30\n2,3.7,31\n3,3.7,32\n");
+  CHECK(has(m, "row 3: time is not increasing"));
+  m = manifest("stroke [-],depth [mm]\n1,30\n2,nan\n3,32\n");
+  CHECK(has(m, "b.csv:3"));
+  CHECK(has(m, "not a finite number"));
+  m = manifest("stroke [-],depth [mm]\n1,30\n2,31\n", "impact");
+  CHECK(has(m, "needs command = 'hammer'"));
+  m = manifest("stroke [-],depth [mm]\n1,30\n", "hammer");
+  CHECK(has(m, "need at least 2"));
+  m = manifest("stroke [-],t [s]\n1,0\n2,3.7\n");
+  CHECK(has(m, "needs the column 'depth'"));
+  m = manifest("stroke [-],depth [mm],velocity [m/s]\n1,30,0\n2,31,0\n");
+  CHECK(has(m, "allowed no velocity"));
+}
+
 TEST_CASE("Measured data: the HDF5 reader rejects a run without depth and a wrong command", "[diagnosis]") {
   TempDir d("h5bad");
   Dataset ds;
