@@ -155,14 +155,15 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
     p.rows_in[static_cast<std::size_t>(row.cond)].push_back(i);
   }
   // leave one condition out: fold c holds condition c out (its rows are the test rows)
+  p.every.resize(p.rows.size());
+  std::iota(p.every.begin(), p.every.end(), 0L);
+  p.in_sample = C == 1;
   for (std::size_t c = 0; c < C; ++c) {
     std::vector<long> tr, te;
     for (long i = 0; i < N; ++i) (p.rows[static_cast<std::size_t>(i)].cond == static_cast<int>(c) ? te : tr).push_back(i);
-    p.train.push_back(tr);
+    p.train.push_back(p.in_sample ? p.every : tr);  // one condition: in sample (Problem::in_sample)
     p.test.push_back(te);
   }
-  p.every.resize(p.rows.size());
-  std::iota(p.every.begin(), p.every.end(), 0L);
   return p;
 }
 

@@ -79,6 +79,10 @@ struct Problem {
   std::vector<std::vector<long>> rows_in;          // row indices per condition
   std::vector<std::vector<long>> train, test;      // per fold (= held-out condition): the other rows, its rows
   std::vector<long> every;                         // 0 ... rows - 1
+  // One condition: there is nothing to hold out.  The one fold then trains and tests on all rows, so
+  // every "held-out" number is an in-sample one (the fit to the data it is judged on); the report and
+  // diagnosis.json say so (heldout_check = false), and a shrink there shows a fit, not a prediction.
+  bool in_sample = false;
 };
 
 // The calibration parameters: fitted in log, within a factor calib_range of the model's values.

@@ -89,6 +89,8 @@ json to_json(const Diagnosis& d) {
   const Problem& P = d.problem;
   json j;
   j["verdict"] = d.verdict.verdict;
+  // one condition: every "heldout" number below is in sample (Problem::in_sample)
+  j["heldout_check"] = !P.in_sample;
   // what the verdict was judged by (docs/diagnosis.md, step 5)
   j["verdict_rule"] = {{"gap_cell_significance_z", d.verdict.significance}, {"gap_cell_rms_over_noise", d.verdict.cell_rms_over_noise},
                        {"effect_min_heldout_shrink", d.verdict.min_shrink}, {"effect_max_heldout_gap_after", d.verdict.max_gap_after}};
@@ -172,6 +174,11 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
   const std::string& v = d.verdict.verdict;
   const std::vector<RankedEffect>& ranking = d.verdict.ranking;
   os << "## Verdict: **" << v << "**\n\n";
+  if (P.in_sample)
+    os << "**One condition only: there is no condition to hold out.**  Every \"held-out\" number below is in "
+          "sample (fitted to the data it is judged on), so a shrink shows that an effect can fit these data, not that "
+          "it predicts data it was not fitted to.  Another condition (another speed, mass, depth or stroke energy) "
+          "is what would test it.\n\n";
   if (v == "none") {
     os << "No cell of the residual map departs from the data beyond the noise (measurement noise combined with the "
           "model's own bed-to-bed scatter).  That is not proof that the calibrated model is right: an effect weaker "
@@ -214,7 +221,8 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
         os << ", fitted together with";
         for (const auto& [k, x] : by_name(b.calibration)) os << " `" << k << " = " << num(x, "%.4g") << "`";
       }
-      os << ".\n\nHow much closer on conditions it was not fitted to (leave one condition out): held-out gap "
+      os << (P.in_sample ? ".\n\nHow much closer, in sample (one condition): gap "
+                         : ".\n\nHow much closer on conditions it was not fitted to (leave one condition out): held-out gap ")
          << num(b.gaps.before, "%.2f") << " -> " << num(b.gaps.after, "%.2f")
          << " (shrink " << num(100 * b.gaps.shrink, "%.0f") << " %); in the gap region "
          << num(b.gaps.before_region, "%.2f") << " -> " << num(b.gaps.after_region, "%.2f") << ".\n\n";

@@ -350,3 +350,25 @@ TEST_CASE("diagnose: a 'none' says what could hide, and its smallest detectable 
     }
   }
 }
+
+TEST_CASE("diagnose: data of one condition get a diagnosis that says its numbers are in sample", "[diagnosis][cli]") {
+  // one condition leaves no condition to hold out: the diagnosis still runs (the hidden drag is found
+  // and fitted), and diagnosis.json and report.md say that its "held-out" numbers are in sample
+  TempDir d("one");
+  const std::string small = " --set bed.particles=600 --set bed.width=0.04 --set run.duration=0.02";
+  std::string err;
+  REQUIRE(run("export-data" + small + " --condition 'penetrator.speed=3.0' --set effects.tether_drag.enabled=true"
+              " --set effects.tether_drag.force=0.5 --workers 2 --out '" + (d.p / "one.h5").string() + "'", d.p, &err) == 0);
+  REQUIRE(run("diagnose --data '" + (d.p / "one.h5").string() + "'" + small +
+              " --effects tether_drag,overburden --iterations 3 --ensemble 2 --workers 2 -q --no-plot --out '" + (d.p / "o").string() + "'", d.p, &err) == 0);
+  std::ifstream in(d.p / "o" / "diagnosis.json");
+  const auto j = nlohmann::json::parse(in);
+  CHECK(j["heldout_check"] == false);
+  CHECK(j["verdict"] == "effect");
+  CHECK(j["ranking"][0]["effect"] == "tether_drag");
+  std::ifstream rin(d.p / "o" / "report.md");
+  std::stringstream ss;
+  ss << rin.rdbuf();
+  CHECK(has(ss.str(), "One condition only"));
+  CHECK(has(ss.str(), "in sample (one condition)"));
+}
