@@ -59,6 +59,17 @@ void validate(const MeasuredRun& r, const std::string& where) {
 // ---- HDF5 ----------------------------------------------------------------------------------------
 
 namespace {
+// A stored noise_sigma (m): a standard deviation, so finite and >= 0; above 1 m it is not a depth noise.
+// (MeasuredRun::noise_sigma < 0 means "not given": a negative or NaN one must not pass as that.)
+double given_noise_sigma(double v, const std::string& where) {
+  if (!std::isfinite(v) || v < 0.0 || v > 1.0) {
+    std::ostringstream os;
+    os << where << " = " << v << ": allowed a standard deviation in [0, 1] m";
+    throw InputError(os.str());
+  }
+  return v;
+}
+
 std::vector<std::string> read_string_array(const H5::Group& g, const std::string& name) {
   H5::Attribute a = g.openAttribute(name);
   H5::DataType type = a.getDataType();
@@ -117,7 +128,7 @@ Dataset read_h5(const std::string& path) {
       if (!g.attrExists("command")) throw InputError(where + ": attribute 'command' missing (impact or hammer)");
       r.command = h5::attr_str(g, "command");
       if (g.attrExists("set")) r.set = read_string_array(g, "set");
-      if (g.attrExists("noise_sigma")) r.noise_sigma = h5::attr_double(g, "noise_sigma");
+      if (g.attrExists("noise_sigma")) r.noise_sigma = given_noise_sigma(h5::attr_double(g, "noise_sigma"), where + ": attribute noise_sigma");
       // t and depth, or (a hammer's stroke log) stroke_depth alone
       const bool log_only = !h5::has(g, "t") && !h5::has(g, "depth") && h5::has(g, "stroke_depth");
       if (!log_only)
@@ -198,6 +209,9 @@ Column parse_header(const std::string& raw, const std::string& where) {
 }
 
 void read_csv(const std::string& path, MeasuredRun& r) {
+  // a regular file only: a device (/dev/zero, a terminal, a FIFO) would never end or never answer
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError("'" + path + "': no such CSV file (a regular file is needed)");
   std::ifstream in(path);
   if (!in) throw InputError("'" + path + "': cannot open the CSV file");
   std::string line;
@@ -306,7 +320,11 @@ Dataset read_csv_manifest(const std::string& manifest_path) {
         r.set.push_back(*str);
       }
     }
-    if (auto ns = (*t)["noise_sigma"].value<double>()) r.noise_sigma = *ns;
+    if (t->contains("noise_sigma")) {
+      auto ns = (*t)["noise_sigma"].value<double>();
+      if (!ns) throw InputError(where + ": noise_sigma must be a number (m): allowed [0, 1]");
+      r.noise_sigma = given_noise_sigma(*ns, where + ": noise_sigma");
+    }
     const auto csv = (dir / *file).string();
     read_csv(csv, r);
     validate(r, where + " (" + csv + ")");

@@ -1,7 +1,8 @@
-# libFuzzer targets: the scenario parser (docs/fuzzing.md) and the bed importers (docs/interchange.md).
+# libFuzzer targets: the scenario parser and the measured-data importer (docs/fuzzing.md), and the bed
+# importers (docs/interchange.md).
 #   cmake -S . -B build-fuzz -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
 #         -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMOLESIM_FUZZ=ON -DBUILD_TESTING=OFF
-#   cmake --build build-fuzz --target fuzz_scenario fuzz_bed_lammps fuzz_bed_csv
+#   cmake --build build-fuzz --target fuzz_scenario fuzz_data fuzz_bed_lammps fuzz_bed_csv
 # This directory is always added: without MOLESIM_FUZZ only the regression replays below are built.
 if(MOLESIM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MOLESIM_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
@@ -14,15 +15,18 @@ endif()
 #    "fuzz regressions: NAME", which feeds it every listed input (the fuzzer's findings in
 #    regressions_NAME/ and the seeds); label fuzz-sanitize: it also runs under ASan + UBSan in CI.
 function(molesim_fuzzer name)
-  cmake_parse_arguments(F "" "" "INPUTS" ${ARGN})
+  cmake_parse_arguments(F "" "" "INPUTS;LIBS" ${ARGN})
+  if(NOT F_LIBS)
+    set(F_LIBS molesim_io)
+  endif()
   if(MOLESIM_FUZZ)
     add_executable(${name} ${name}.cpp)
-    target_link_libraries(${name} PRIVATE molesim_io)
+    target_link_libraries(${name} PRIVATE ${F_LIBS})
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   endif()
   if(BUILD_TESTING)
     add_executable(${name}_replay ${name}.cpp replay_main.cpp)
-    target_link_libraries(${name}_replay PRIVATE molesim_io)
+    target_link_libraries(${name}_replay PRIVATE ${F_LIBS})
     add_test(NAME "fuzz regressions: ${name}" COMMAND ${name}_replay ${F_INPUTS})
     set_tests_properties("fuzz regressions: ${name}" PROPERTIES LABELS fuzz-sanitize)
     if(TARGET molesim_sanitize_subset)
@@ -34,6 +38,10 @@ endfunction()
 file(GLOB _shipped_scenarios ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
 molesim_fuzzer(fuzz_scenario INPUTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions_scenario
                ${PROJECT_SOURCE_DIR}/tests/app/bad_scenarios ${_shipped_scenarios})
+
+# the diagnosis's measured-data importer (a TOML manifest and its CSV run; docs/fuzzing.md)
+molesim_fuzzer(fuzz_data INPUTS ${CMAKE_CURRENT_SOURCE_DIR}/corpus_data
+               LIBS molesim_diagnosis)
 
 # the bed importers, one fuzzer per format (their regressions are replayed by tests/io/test_bed_io.cpp)
 if(MOLESIM_FUZZ)
