@@ -102,6 +102,7 @@ struct DiagOpts {
   std::string twin = "alternate";
   unsigned seed = 1;
   double noise = 1e-4;
+  double ambiguity = 2.0;
 };
 int cmd_export_data(const DataOpts& o);        // cmd_diagnose.cpp
 int cmd_diagnose(const DiagOpts& o);

@@ -92,6 +92,7 @@ int cmd_diagnose(const DiagOpts& o) {
   dopt.workers = o.workers;
   dopt.calib_iterations = o.iterations;
   dopt.ensemble = o.ensemble;
+  dopt.ambiguity_dchi2 = o.ambiguity;
   const bool root = spread_is_root();  // under mpirun every rank runs its share of the model runs
   const bool tty = root && !o.quiet && ::isatty(2);
   const auto t0 = std::chrono::steady_clock::now();
@@ -120,9 +121,10 @@ int cmd_diagnose(const DiagOpts& o) {
     h5::write_text_atomic(o.out + "/selfcheck.json", s.dump(2) + "\n");
     h5::write_text_atomic(o.out + "/selfcheck.md", dg::selfcheck_markdown(s));
     if (!o.quiet)
-      std::printf("self-check, %d cases: top-1 %s, null false alarms %s, median held-out shrink %s, unexplained detected %s; "
+      std::printf("self-check, %d cases: top-1 %s (95 %% interval %s), null false alarms %s (%s), median held-out shrink %s, unexplained detected %s; "
                   "clearly detectable (%d): top-1 %s, median shrink %s (%.0f s)\n", o.cases,
-                  s["top1_accuracy"].dump().c_str(), s["null_false_alarm_rate"].dump().c_str(), s["median_heldout_shrink"].dump().c_str(),
+                  s["top1_accuracy"].dump().c_str(), s["scores"]["top1_all_effect_cases"]["ci95"].dump().c_str(),
+                  s["null_false_alarm_rate"].dump().c_str(), s["scores"]["null_false_alarms"]["ci95"].dump().c_str(), s["median_heldout_shrink"].dump().c_str(),
                   s["unexplained_detection_rate"].dump().c_str(), s["n_detectable"].get<int>(), s["top1_accuracy_detectable"].dump().c_str(),
                   s["median_heldout_shrink_detectable"].dump().c_str(), seconds_since(t0));
     return 0;

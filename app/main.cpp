@@ -125,6 +125,8 @@ int main(int argc, char** argv) {
   diag->add_option("--iterations", diag_o.iterations, "calibration iterations (Levenberg-Marquardt)")->check(CLI::Range(1, 100));
   diag->add_option("--ensemble", diag_o.ensemble, "beds every model prediction is averaged over (the same beds at every parameter point; docs/diagnosis.md)")->check(CLI::Range(1, 64));
   diag->add_option("--workers", diag_o.workers, "concurrent model runs (0 = all cores)")->check(CLI::Range(0, 256));
+  diag->add_option("--ambiguity", diag_o.ambiguity, "ambiguous when the runner-up's held-out chi^2 (effective rows) is within this of the best's (docs/diagnosis.md, step 6)")
+      ->check(CLI::Range(0.0, 1e9));
   diag->add_option("--out", diag_o.out, "output directory")->required();
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
   diag->add_option("--truths", diag_o.truths, "self-check: effects the hidden truths are drawn from, comma separated (default: the library)");

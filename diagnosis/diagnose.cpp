@@ -295,6 +295,25 @@ double lag1_rho(const Problem& p, const VectorXd& r) {
   return s2 > 0 ? std::clamp(lag / s2, 0.0, 0.99) : 0.0;
 }
 
+// The bed-to-bed ("chaos") covariance of the parameters of a linear fit with normal matrix A and
+// weighted columns X: reality is one more realisation of the packing, so the residual carries one
+// bed's deviation d (sampled by the scatter beds, Noise::dev) on top of the mean's 1/M, and the
+// parameters move by A^-1 X^T d.  Cov = (1 + 1/M) sum_q b_q b_q^T / (K - 1), b_q = A^-1 X^T d_q: the
+// sandwich estimator with the sampled bed-to-bed covariance across rows, which a diagonal weight
+// misses (rows of one trajectory move together).
+MatrixXd chaos_covariance(const MatrixXd& A, const MatrixXd& X, const Noise& nz) {
+  const long p = A.cols();
+  MatrixXd cov = MatrixXd::Zero(p, p);
+  const std::size_t K = nz.dev.size();
+  if (K < 2 || p == 0) return cov;
+  const Eigen::LDLT<MatrixXd> solve(A);
+  for (const VectorXd& d : nz.dev) {
+    const VectorXd b = solve.solve(X.transpose() * d);
+    cov += b * b.transpose();
+  }
+  return (1.0 + 1.0 / nz.ensemble) / static_cast<double>(K - 1) * cov;
+}
+
 double correlation_inflation(const Problem& p, const VectorXd& r) {
   const double rho = lag1_rho(p, r);
   return (1.0 + rho) / (1.0 - rho);
@@ -624,6 +643,9 @@ Noise bed_to_bed_scatter(const Problem& P, const Parameters& par, Predictor& pre
   }
   nz.sig_tot = (P.sigma.array().square() + (1.0 + 1.0 / M) * nz.sig_model.array().square()).sqrt();
   nz.w = nz.sig_tot.cwiseInverse();
+  VectorXd mean = VectorXd::Zero(N);
+  for (const VectorXd& y : ys) mean += y / static_cast<double>(ys.size());
+  for (const VectorXd& y : ys) nz.dev.push_back(nz.w.cwiseProduct(y - mean));
   return nz;
 }
 
@@ -648,6 +670,38 @@ Calibration calibrate(const Problem& P, const Parameters& par, const Noise& nz, 
   cal.r_si = P.value - cal.y;
   cal.r = nz.w.asDiagonal() * cal.r_si;
   cal.Jw = nz.w.asDiagonal() * cal.J;
+  // one standard deviation of each log parameter, as the refits' intervals are made (step 4):
+  // Cov = s^2 (J_w^T J_w + I / sigma_p^2)^-1, s^2 = max(1, chi^2 / dof) (1 + rho) / (1 - rho)
+  cal.theta_sd = VectorXd::Zero(np);
+  if (np > 0) {
+    const long N = static_cast<long>(P.rows.size());
+    MatrixXd A = cal.Jw.transpose() * cal.Jw;
+    A.diagonal().array() += 1.0 / (par.prior_sigma * par.prior_sigma);
+    const double dof = std::max(1.0, static_cast<double>(N - np));
+    const double s2 = std::max(1.0, cal.r.squaredNorm() / dof) * correlation_inflation(P, cal.r);
+    const MatrixXd cov = s2 * A.inverse();
+    const MatrixXd cov_chaos = chaos_covariance(A, cal.Jw, nz);
+    // delete-one-condition jackknife of the linear refits without each condition (as the refits')
+    const int C = static_cast<int>(P.cond_names.size());
+    std::vector<VectorXd> folds;
+    if (C >= 2 && !P.in_sample) {
+      const Prior pr = base_prior(par, cal);
+      for (int c = 0; c < C; ++c) {
+        const auto& trn = P.train[static_cast<std::size_t>(c)];
+        folds.push_back(recal(rows_of(cal.Jw, trn), rows_of(cal.r, trn), pr));
+      }
+    }
+    for (long j = 0; j < np; ++j) {
+      double jk = 0;
+      if (!folds.empty()) {
+        double mean = 0;
+        for (const VectorXd& b : folds) mean += b(j) / C;
+        for (const VectorXd& b : folds) jk += (b(j) - mean) * (b(j) - mean);
+        jk *= (C - 1.0) / C;
+      }
+      cal.theta_sd(j) = std::sqrt(std::max({0.0, cov(j, j), cov_chaos(j, j), jk}));
+    }
+  }
   return cal;
 }
 
@@ -844,6 +898,8 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
     //    of one condition pull the strength to, against the others, is the model-reality mismatch
     //    that a least-squares interval assumes away (the conditions are the independent units).
     double sd_model = 0;
+    bool chaos_wins = false;
+    VectorXd theta_sd_model(npl);
     {
       MatrixXd A = Jc.transpose() * Jc;
       for (long j = 0; j < npl; ++j) A(j, j) += 1.0 / (par.prior_sigma * par.prior_sigma);
@@ -851,7 +907,11 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
       const double dof = std::max(1.0, static_cast<double>(N) - static_cast<double>(npl) - 1.0);
       rf.residual_rho = lag1_rho(P, rc);
       const double s2 = std::max(1.0, rc.squaredNorm() / dof) * correlation_inflation(P, rc);
-      sd_model = std::sqrt(std::max(0.0, s2 * A.inverse()(npl, npl)));
+      const MatrixXd cov = s2 * A.inverse();
+      const MatrixXd cov_chaos = chaos_covariance(A, Jc, nz);  // reality is one more packing
+      sd_model = std::sqrt(std::max({0.0, cov(npl, npl), cov_chaos(npl, npl)}));
+      for (long j = 0; j < npl; ++j) theta_sd_model(j) = std::sqrt(std::max({0.0, cov(j, j), cov_chaos(j, j)}));
+      if (cov_chaos(npl, npl) > cov(npl, npl)) chaos_wins = true;
     }
     VectorXd eh = cal.r;
     std::vector<double> u_fold;
@@ -870,9 +930,22 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
       sd_jk = std::sqrt((C - 1.0) / C * sd_jk);
     }
     const double sd = std::max(sd_model, sd_jk);
-    rf.interval_from = sd_jk > sd_model ? "jackknife" : "model";
+    rf.interval_from = sd_jk > sd_model ? "jackknife" : chaos_wins ? "bed-to-bed" : "model";
     rf.s_lo = std::min(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
     rf.s_hi = std::max(s_of(f.p(npl) - sd), s_of(f.p(npl) + sd));
+    rf.s_lo2 = std::min(s_of(f.p(npl) - 2 * sd), s_of(f.p(npl) + 2 * sd));
+    rf.s_hi2 = std::max(s_of(f.p(npl) - 2 * sd), s_of(f.p(npl) + 2 * sd));
+    // the calibration fitted with it: the same two estimates per log parameter
+    rf.theta_sd = theta_sd_model;
+    if (C >= 2)
+      for (long j = 0; j < npl; ++j) {
+        double mean = 0, v = 0;
+        for (const VectorXd& t : rf.theta_fold) mean += t(j) / C;
+        for (const VectorXd& t : rf.theta_fold) v += (t(j) - mean) * (t(j) - mean);
+        rf.theta_sd(j) = std::max(rf.theta_sd(j), std::sqrt((C - 1.0) / C * v));
+      }
+    rf.e_heldout = eh;
+    rf.heldout_rho = lag1_rho(P, eh);
     score(rf, eh, P.every, g.region, g.base_gap, g.base_gap_region);
     out.refits.push_back(rf);
   }
@@ -930,6 +1003,7 @@ Verification verify(const Problem& P, const Parameters& par, const Noise& nz, co
     };
     if (!refused_in(0)) {
       const VectorXd eb = heldout_runs(0);
+      v.e_base = eb;
       v.base = rms(eb, P.every);
       v.base_region = rms(eb, g.region);
       for (std::size_t q = 0; q < refits.size(); ++q) {
@@ -938,6 +1012,8 @@ Verification verify(const Problem& P, const Parameters& par, const Noise& nz, co
         Refit& rf = refits[q];
         const VectorXd ea = heldout_runs(from);
         rf.verified = true;
+        rf.e_heldout = ea;
+        rf.heldout_rho = lag1_rho(P, ea);
         score(rf, ea, P.every, g.region, v.base, v.base_region);
       }
       std::stable_sort(refits.begin(), refits.end(), [](const Refit& a, const Refit& b) {
@@ -967,15 +1043,134 @@ Verification verify(const Problem& P, const Parameters& par, const Noise& nz, co
   return v;
 }
 
+// ---- 8. the nested held-out check (step 5; diagnose.hpp NestedCheck) --------------------------------
+// The ranking above chooses its best entry with every condition in view: the held-out numbers of that
+// entry are those of a choice that saw the held-out condition.  Here the choice itself is made inside
+// each fold.  What stays outside: the point every linear fold fit is made around (the fit to all
+// conditions), as in steps 3 and 4; the verification runs remove that linearisation from the
+// prediction, not from the fitted values.
+namespace {
+// the rows of the conditions in `conds`
+std::vector<long> rows_of_conds(const Problem& P, const std::vector<int>& conds) {
+  std::vector<long> out;
+  for (int c : conds) out.insert(out.end(), P.rows_in[static_cast<std::size_t>(c)].begin(), P.rows_in[static_cast<std::size_t>(c)].end());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The held-out gap of the linear model r ~ X b within the conditions `conds` only: each of them
+// predicted from the others (in sample when there is one).
+double inner_gap(const Problem& P, const MatrixXd& X, const VectorXd& r, const std::vector<int>& conds, const Prior& pr) {
+  const std::vector<long> all = rows_of_conds(P, conds);
+  VectorXd e = r;
+  if (conds.size() < 2) {
+    const VectorXd b = recal(rows_of(X, all), rows_of(r, all), pr);
+    for (long i : all) e(i) = r(i) - X.row(i).dot(b);
+    return rms(e, all);
+  }
+  for (int d : conds) {
+    std::vector<int> others;
+    for (int c : conds)
+      if (c != d) others.push_back(c);
+    const std::vector<long> trn = rows_of_conds(P, others);
+    const VectorXd b = recal(rows_of(X, trn), rows_of(r, trn), pr);
+    for (long i : P.rows_in[static_cast<std::size_t>(d)]) e(i) = r(i) - X.row(i).dot(b);
+  }
+  return rms(e, all);
+}
+}  // namespace
+
+NestedCheck nested_check(const Problem& P, const Parameters& par, const Noise& nz, const Calibration& cal, const GapMap& g,
+                         const Screening& s, const Verification& v, Predictor& predict, const DiagnoseOptions& opt) {
+  NestedCheck out;
+  const int C = static_cast<int>(P.cond_names.size());
+  if (!s.ran || P.in_sample || C < 2 || !opt.nested) return out;
+  out.ran = true;
+  const long N = static_cast<long>(P.rows.size());
+  const long np = par.theta0.size();
+  const Prior prior = base_prior(par, cal);
+  const VectorXd& r0 = cal.r;
+  const VectorXd e_base = v.e_base.size() == N ? v.e_base : g.e_base;
+  out.before = rms(e_base, P.every);
+  VectorXd e = e_base;
+  std::vector<Point> pts;             // folds whose choice no verification run covers
+  std::vector<int> pts_fold;
+  for (int c = 0; c < C; ++c) {
+    std::vector<int> others;
+    for (int q = 0; q < C; ++q)
+      if (q != c) others.push_back(q);
+    FoldChoice fc;
+    fc.cond = c;
+    fc.inner_before = inner_gap(P, cal.Jw, r0, others, prior);
+    double best = 1e300;
+    std::size_t kbest = s.screens.size();
+    for (std::size_t k = 0; k < s.screens.size(); ++k) {
+      const Screen& sc = s.screens[k];
+      if (!sc.refused.empty() || sc.fp_norm < 1e-9) continue;
+      MatrixXd X(N, cal.Jw.cols() + 1);
+      X << cal.Jw, sc.fp;
+      const double gk = inner_gap(P, X, r0, others, prior);
+      if (gk < best) { best = gk; kbest = k; }
+    }
+    fc.inner_after = kbest < s.screens.size() ? best : fc.inner_before;
+    // the fold's choice is the alternative with the smallest inner held-out gap, the baseline among them
+    // (model selection by cross-validation); the verdict's bars then judge the outer result once.  A bar
+    // inside as well (shrink >= min_shrink) judged twice: a tether drag of twice its smallest detectable
+    // strength, named with an outer shrink of 0.49, had inner shrinks 0.28 and 0.27 in two folds and so
+    // came out "unexplained"
+    const bool closes = kbest < s.screens.size() && best < fc.inner_before;
+    if (closes) {
+      const Candidate& cand = s.candidates[kbest];
+      fc.effect = cand.name;
+      const Refit* rf = nullptr;
+      for (const Refit& x : v.refits)
+        if (x.k == kbest && x.verified) rf = &x;
+      if (rf) {  // its verification run of condition c, at the strength and calibration fitted without c
+        fc.from_verification = true;
+        fc.strength = rf->s_fold[static_cast<std::size_t>(c)];
+        for (long i : P.rows_in[static_cast<std::size_t>(c)]) e(i) = rf->e_heldout(i);
+      } else {   // the fold's own linear fit of (calibration, amplitude) on the other conditions, run at c
+        MatrixXd X(N, cal.Jw.cols() + 1);
+        X << cal.Jw, s.screens[kbest].fp;
+        const std::vector<long> trn = rows_of_conds(P, others);
+        const VectorXd b = recal(rows_of(X, trn), rows_of(r0, trn), prior);
+        fc.strength = std::isnan(cand.null_value) ? cand.def
+                                                  : std::clamp(cand.null_value + b(np) * (cand.def - cand.null_value), cand.lo, cand.hi);
+        pts.push_back({concat(theta_sets(par, VectorXd(cal.theta + b.head(np))), effect_sets(cand, fc.strength)), {c}});
+        pts_fold.push_back(c);
+      }
+    }
+    out.folds.push_back(fc);
+  }
+  if (!pts.empty()) {
+    const std::vector<Eval> ev = predict.evaluate("nested held-out check", pts, true);
+    for (std::size_t q = 0; q < pts.size(); ++q) {
+      const int c = pts_fold[q];
+      FoldChoice& fc = out.folds[static_cast<std::size_t>(c)];
+      if (!ev[q].refused.empty()) {  // the model refused the fold's choice: that fold predicts with the baseline
+        fc.effect += " (refused by the model: " + ev[q].refused + ")";
+        continue;
+      }
+      for (long i : P.rows_in[static_cast<std::size_t>(c)]) e(i) = nz.w(i) * (P.value(i) - ev[q].y(i));
+    }
+  }
+  out.after = rms(e, P.every);
+  out.shrink = out.before > 0 ? 1.0 - out.after / out.before : 0.0;
+  const std::string top = !v.refits.empty() && v.refits.front().verified ? s.candidates[v.refits.front().k].name : "";
+  for (const FoldChoice& fc : out.folds) out.agree += !top.empty() && fc.effect == top;
+  return out;
+}
+
 // ---- 8. the verdict and the ranking it is judged on (step 5) ------------------------------------------
 std::string short_key(const std::string& key) { return key.substr(key.rfind('.') + 1); }
 
-Verdict judge(const Parameters& par, const GapMap& g, const Screening& s, const Refits& rfs, const Verification& v,
-              const DiagnoseOptions& opt) {
+Verdict judge(const Problem& P, const Parameters& par, const GapMap& g, const Screening& s, const Refits& rfs, const Verification& v,
+              const NestedCheck& nested, const DiagnoseOptions& opt) {
   Verdict out;
   out.significance = opt.significance;
   out.min_shrink = opt.min_shrink;
   out.max_gap_after = opt.max_gap_after;
+  out.ambiguity_dchi2 = opt.ambiguity_dchi2;
   if (!s.ran) return out;  // no significant gap (or no candidate): none
   auto entry = [&](const Candidate& e, double strength, const HeldOutGaps& gaps, double fp_rms, std::string method) {
     RankedEffect r;
@@ -992,9 +1187,13 @@ Verdict judge(const Parameters& par, const GapMap& g, const Screening& s, const 
                            {rf.base, rf.gap_after, rf.shrink, rf.base_region, rf.gap_after_region, rf.shrink_region},
                            s.screens[rf.k].fp_norm, "refit");
     r.refitted = true;
-    r.interval = {rf.s_lo, rf.s_hi, rf.residual_rho, rf.interval_from};
+    r.interval = {rf.s_lo, rf.s_hi, rf.s_lo2, rf.s_hi2, rf.residual_rho, rf.interval_from};
     r.fold_strengths = rf.s_fold;
     r.calibration = named(par, rf.theta);
+    for (std::size_t q = 0; q < par.names.size(); ++q) {
+      const long j = static_cast<long>(q);
+      r.calibration_interval.push_back({par.names[q], {std::exp(rf.theta(j) - rf.theta_sd(j)), std::exp(rf.theta(j) + rf.theta_sd(j))}});
+    }
     r.fit_iterations = rf.fit_log;
     r.verified_with_runs = rf.verified;
     out.ranking.push_back(r);
@@ -1018,9 +1217,21 @@ Verdict judge(const Parameters& par, const GapMap& g, const Screening& s, const 
   // AND leaves at most max_gap_after (RMS / sigma; 2 is the RMS bar of a significant gap cell).  A
   // candidate that only halves a large gap (an out-of-library cause partly mimicked, e.g. eta_t x4
   // fitted by overburden 29 N/m, after 2.6) leaves the gap open: unexplained.
+  // The nested check (the choice made inside every fold) must pass the same shrink: the best entry's
+  // own held-out numbers come from a choice that saw the held-out condition.
   const auto& best = v.refits;
-  out.verdict = (!best.empty() && best.front().shrink >= opt.min_shrink && best.front().gap_after <= opt.max_gap_after)
-                    ? "effect" : "unexplained";
+  auto closes = [&](const Refit& rf) { return rf.shrink >= opt.min_shrink && rf.gap_after <= opt.max_gap_after; };
+  const bool nested_ok = !nested.ran || nested.shrink >= opt.min_shrink;
+  out.verdict = (!best.empty() && closes(best.front()) && nested_ok) ? "effect" : "unexplained";
+  // ambiguous: the runner-up (verified too) closes the gap about as well, its held-out chi^2 within
+  // ambiguity_dchi2 of the best's in effective independent rows (diagnose.hpp, Verdict)
+  if (best.size() >= 2 && best[0].verified && best[1].verified) {
+    const double n = static_cast<double>(P.rows.size());
+    const double rho = std::clamp(best[0].heldout_rho, 0.0, 0.99);
+    out.runner_up = s.candidates[best[1].k].name;
+    out.runner_up_dchi2 = n * (1.0 - rho) / (1.0 + rho) * (best[1].gap_after * best[1].gap_after - best[0].gap_after * best[0].gap_after);
+    if (out.verdict == "effect" && closes(best[1]) && out.runner_up_dchi2 < opt.ambiguity_dchi2) out.verdict = "ambiguous";
+  }
   return out;
 }
 
@@ -1122,8 +1333,8 @@ Sensitivity sensitivity(const Scenario& model, const Problem& P, const Parameter
 
 }  // namespace
 
-// data -> noise -> calibration -> gap map -> screening -> refit -> held-out verification -> verdict
-// (docs/diagnosis.md, steps 1-5); every stage reads only what the earlier ones produced.
+// data -> noise -> calibration -> gap map -> screening -> refit -> held-out verification -> nested check -> verdict
+// (docs/diagnosis.md, steps 1-7); every stage reads only what the earlier ones produced.
 Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOptions& opt) {
   Diagnosis d;
   d.problem = build_problem(data, opt.max_samples);
@@ -1135,7 +1346,8 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
   d.screening = screen(model, d.problem, d.parameters, d.noise, d.calibration, d.gaps, predict, opt);
   d.refits = refit(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
   d.verification = verify(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, d.refits, predict);
-  d.verdict = judge(d.parameters, d.gaps, d.screening, d.refits, d.verification, opt);
+  d.nested = nested_check(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, d.verification, predict, opt);
+  d.verdict = judge(d.problem, d.parameters, d.gaps, d.screening, d.refits, d.verification, d.nested, opt);
   if (d.verdict.verdict == "none" && opt.what_could_hide)
     d.sensitivity = sensitivity(model, d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
   d.model_runs = predict.runs_done();

@@ -12,7 +12,8 @@
 //                orthogonal to the calibration directions, scored by the held-out gap       (Screening, step 4)
 //  refit         the best ones refitted with real runs, strength and calibration together   (Refits, step 4)
 //  verification  the refits checked with real runs on held-out conditions; the best pair    (Verification, step 4)
-//  verdict       effect | none | unexplained, and the ranking                                (Verdict, step 5)
+//  nested        the candidate choice repeated inside each fold, held-out gap of the procedure (NestedCheck, step 5)
+//  verdict       effect | ambiguous | none | unexplained, and the ranking                    (Verdict, step 6)
 // diagnosis.json and report.md are written from the result (diagnosis/report.hpp).
 #include <Eigen/Core>
 #include <array>
@@ -42,7 +43,9 @@ struct DiagnoseOptions {
   double significance = 3.0;                                        // z threshold of a gap cell
   double min_shrink = 0.3;                                          // held-out shrink that makes a verdict "effect"
   double max_gap_after = 2.0;                                       // ... and the held-out gap (RMS / sigma) it must leave at most: closed
-  bool what_could_hide = true;                                      // a "none": each candidate's smallest detectable strength (step 6)
+  bool what_could_hide = true;                                      // a "none": each candidate's smallest detectable strength (step 7)
+  bool nested = true;                                               // the candidate choice repeated inside every held-out fold (step 5)
+  double ambiguity_dchi2 = 2.0;                                     // runner-up within this held-out chi^2 (effective rows): ambiguous
   std::function<void(const std::string& stage, long done, long total)> progress;
 };
 
@@ -97,6 +100,10 @@ struct Parameters {
 struct Noise {
   int ensemble = 1;                    // M: beds every prediction is averaged over
   Eigen::VectorXd sig_model, sig_tot, w;
+  // Each scatter bed's weighted deviation from their mean, w (y_q - mean_q y): samples of the bed-to-bed
+  // covariance across the rows (a packing moves a whole trajectory, not one row).  A fit's parameters
+  // move by A^-1 J^T d_q when reality is bed q instead of the mean: the "chaos" part of every interval.
+  std::vector<Eigen::VectorXd> dev;
 };
 
 // One iteration of a Levenberg-Marquardt fit as logged: the parameter values tried (by name) and
@@ -116,6 +123,8 @@ struct Calibration {
   Eigen::MatrixXd J;                   // dy/dtheta there (unweighted)
   Eigen::MatrixXd Jw;                  // w J: the calibration directions
   Eigen::VectorXd r_si, r;             // residual z - y (SI) and weighted, w (z - y)
+  Eigen::VectorXd theta_sd;            // one standard deviation of theta (log), Cov = s^2 (J_w^T J_w + prior)^-1,
+                                       // s^2 = max(1, chi^2/dof) (1 + rho)/(1 - rho) (as the refits' intervals)
   std::vector<FitStep> log;
 };
 
@@ -164,6 +173,9 @@ struct Screening {
 struct Refit {
   std::size_t k = 0;                   // the candidate
   double s_all = 0, s_lo = 0, s_hi = 0;
+  double s_lo2 = 0, s_hi2 = 0;         // two standard deviations
+  Eigen::VectorXd theta_sd;            // one standard deviation of the calibration fitted with it (log), the
+                                       // larger of the model-based and the jackknife estimates as for the strength
   double residual_rho = 0;             // lag-1 autocorrelation of the refit's residual (widens the interval)
   std::string interval_from;           // "model" or "jackknife": the larger of the two estimates
   Eigen::VectorXd theta;               // calibration fitted together with the effect (log)
@@ -171,6 +183,8 @@ struct Refit {
   std::vector<double> s_fold;
   std::vector<Eigen::VectorXd> theta_fold;  // calibration of each fold (log), fitted without its condition
   bool verified = false;
+  Eigen::VectorXd e_heldout;           // its held-out residuals (weighted; from runs once verified)
+  double heldout_rho = 0;              // lag-1 autocorrelation of e_heldout along each series
   double base = 0, base_region = 0;    // held-out baseline gap this entry is compared with
   Eigen::VectorXd y_all;
   std::vector<FitStep> fit_log;
@@ -194,8 +208,31 @@ struct Pair {
 //    fitted to (and ranked by that), and the best pair (step 4).
 struct Verification {
   double base = 0, base_region = 0;    // the baseline's verified held-out gaps
+  Eigen::VectorXd e_base;              // the baseline's held-out residuals from runs (empty: refused)
   std::vector<Refit> refits;           // verified ones first, then by shrink
   std::optional<Pair> pair;
+};
+
+// 8. nested held-out check: the candidate CHOICE repeated inside every fold, so that the held-out
+//    condition takes no part in choosing what predicts it (step 5).  Per fold c, on the other
+//    conditions only: every screened candidate's linear model (calibration directions + fingerprint)
+//    scored by an inner leave-one-condition-out over them (in sample when they are one condition), and
+//    the alternative with the smallest inner gap chosen, the baseline (no effect) among them; condition c
+//    is then predicted with real runs by what the fold
+//    chose, at the strength and calibration fitted without c.  The procedure's held-out gap is the RMS
+//    of these predictions over all conditions.
+struct FoldChoice {
+  int cond = 0;
+  std::string effect;                  // empty: the fold chose no effect (the baseline)
+  double strength = 0;
+  double inner_before = 0, inner_after = 0;  // the inner held-out gaps of the baseline and of the choice
+  bool from_verification = false;      // its prediction reused a verification run (else: its own run)
+};
+struct NestedCheck {
+  bool ran = false;
+  std::vector<FoldChoice> folds;
+  double before = 0, after = 0, shrink = 0;  // the verified baseline's held-out gap, the procedure's
+  int agree = 0;                       // folds that chose the overall best entry
 };
 
 // An entry of the ranking: a refitted candidate (with interval, calibration, fit) or a screened one.
@@ -203,8 +240,8 @@ struct HeldOutGaps {                   // RMS / sigma_tot on held-out conditions
   double before = 0, after = 0, shrink = 0;
   double before_region = 0, after_region = 0, shrink_region = 0;  // shrink_region: refitted only
 };
-struct StrengthInterval {              // one standard deviation (refitted only)
-  double lo = 0, hi = 0, residual_rho = 0;
+struct StrengthInterval {              // one standard deviation (refitted only); lo2, hi2: two
+  double lo = 0, hi = 0, lo2 = 0, hi2 = 0, residual_rho = 0;
   std::string from;                    // "model" or "jackknife"
 };
 struct RankedEffect {
@@ -217,18 +254,26 @@ struct RankedEffect {
   StrengthInterval interval;
   std::vector<double> fold_strengths;
   std::vector<std::pair<std::string, double>> calibration;
+  std::vector<std::pair<std::string, std::array<double, 2>>> calibration_interval;  // one standard deviation
   std::vector<FitStep> fit_iterations;
   bool verified_with_runs = false;
 };
 
-// 8. verdict: effect | none | unexplained, the rule it was judged by and the ranking (step 5).
+// 9. verdict: effect | ambiguous | none | unexplained, the rule it was judged by and the ranking (step 6).
+//    ambiguous: the best entry closes the gap, and so does the runner-up (both verified with runs), whose
+//    held-out chi^2 counted in effective independent rows, n_eff (g_2^2 - g_1^2) with
+//    n_eff = N (1 - rho)/(1 + rho), exceeds the best's by less than ambiguity_dchi2 (2: a likelihood
+//    ratio below e, "substantial support" for both in Burnham & Anderson's scale).
 struct Verdict {
   std::string verdict = "none";
   double significance = 0, cell_rms_over_noise = 2.0, min_shrink = 0, max_gap_after = 0;
+  double ambiguity_dchi2 = 0;
+  std::string runner_up;               // the runner-up the best entry was compared with (verified)
+  double runner_up_dchi2 = -1;         // its held-out chi^2 excess over the best (effective rows); < 0: none compared
   std::vector<RankedEffect> ranking;
 };
 
-// 9. what could hide behind a "none" (step 6): per candidate effect, what its fingerprint at the
+// 10. what could hide behind a "none" (step 7): per candidate effect, what its fingerprint at the
 //    library's default strength leaves once a recalibration has absorbed what it can, and so the
 //    smallest strength that would make a cell of the gap map significant.
 //    d = w (y(s_def) - y(calibrated)), b = argmin |d - J b|^2 + |b|^2 / sigma_p^2 (the calibration's
@@ -265,6 +310,7 @@ struct Diagnosis {
   Screening screening;
   Refits refits;
   Verification verification;
+  NestedCheck nested;
   Verdict verdict;
   Sensitivity sensitivity;             // for a "none" verdict
   long model_runs = 0;

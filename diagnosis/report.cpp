@@ -43,6 +43,12 @@ json values_json(const std::vector<std::pair<std::string, double>>& values) {
   return d;
 }
 
+json intervals_json(const std::vector<std::pair<std::string, std::array<double, 2>>>& iv) {
+  json d = json::object();
+  for (const auto& [k, v] : iv) d[k] = {v[0], v[1]};
+  return d;
+}
+
 json fit_json(const std::vector<FitStep>& log) {
   json a = json::array();
   for (const FitStep& s : log) {
@@ -62,6 +68,8 @@ json ranked_json(const RankedEffect& r) {
   if (r.refitted)
     return {{"effect", r.effect}, {"params", {{r.param, r.strength}}},
             {"interval", {{r.param, {r.interval.lo, r.interval.hi}}}},
+            {"interval_2sd", {{r.param, {r.interval.lo2, r.interval.hi2}}}},
+            {"calibration_interval", intervals_json(r.calibration_interval)},
             {"interval_residual_rho", r.interval.residual_rho}, {"interval_from", r.interval.from},
             {"fold_params", r.fold_strengths},
             {"heldout_gap_before", r.gaps.before}, {"heldout_gap_after", r.gaps.after},
@@ -91,9 +99,25 @@ json to_json(const Diagnosis& d) {
   j["verdict"] = d.verdict.verdict;
   // one condition: every "heldout" number below is in sample (Problem::in_sample)
   j["heldout_check"] = !P.in_sample;
-  // what the verdict was judged by (docs/diagnosis.md, step 5)
+  // what the verdict was judged by (docs/diagnosis.md, step 6)
   j["verdict_rule"] = {{"gap_cell_significance_z", d.verdict.significance}, {"gap_cell_rms_over_noise", d.verdict.cell_rms_over_noise},
-                       {"effect_min_heldout_shrink", d.verdict.min_shrink}, {"effect_max_heldout_gap_after", d.verdict.max_gap_after}};
+                       {"effect_min_heldout_shrink", d.verdict.min_shrink}, {"effect_max_heldout_gap_after", d.verdict.max_gap_after},
+                       {"nested_min_heldout_shrink", d.nested.ran ? json(d.verdict.min_shrink) : json(nullptr)},
+                       {"ambiguous_below_dchi2", d.verdict.ambiguity_dchi2}};
+  if (d.verdict.runner_up_dchi2 >= 0 || !d.verdict.runner_up.empty())
+    j["runner_up"] = {{"effect", d.verdict.runner_up}, {"heldout_dchi2_effective", d.verdict.runner_up_dchi2}};
+  if (d.nested.ran) {
+    json folds = json::array();
+    for (const FoldChoice& f : d.nested.folds)
+      folds.push_back({{"held_out", P.cond_names[static_cast<std::size_t>(f.cond)]}, {"chose", f.effect.empty() ? json(nullptr) : json(f.effect)},
+                       {"strength", f.effect.empty() ? json(nullptr) : json(f.strength)}, {"inner_gap_before", f.inner_before},
+                       {"inner_gap_after", f.inner_after}, {"prediction_from_verification_run", f.from_verification}});
+    j["nested_heldout"] = {{"heldout_gap_before", d.nested.before}, {"heldout_gap_after", d.nested.after}, {"shrink", d.nested.shrink},
+                           {"folds_agreeing_with_best", d.nested.agree}, {"folds", folds}};
+  } else {
+    j["nested_heldout"] = nullptr;
+  }
+
   if (d.gaps.worst >= 0) {
     const GapCell& w = d.gaps.cells[static_cast<std::size_t>(d.gaps.worst)];
     j["gap"] = {{"observable", observable_name(w.obs)}, {"phase", phase_name(P, w.phase)},
@@ -110,7 +134,7 @@ json to_json(const Diagnosis& d) {
   json ranking = json::array();
   for (const auto& r : d.verdict.ranking) ranking.push_back(ranked_json(r));
   j["ranking"] = ranking;
-  if (d.sensitivity.ran) {  // a "none": what could hide (docs/diagnosis.md, step 6)
+  if (d.sensitivity.ran) {  // a "none": what could hide (docs/diagnosis.md, step 7)
     json hj = json::array();
     const auto opt_num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
     for (const auto& h : d.sensitivity.effects)
@@ -132,8 +156,12 @@ json to_json(const Diagnosis& d) {
     j["pair"] = nullptr;
   }
   json cal = {{"parameters", d.parameters.names}, {"iterations", fit_json(d.calibration.log)}};
-  for (std::size_t q = 0; q < d.parameters.names.size(); ++q)
-    cal["fitted"][d.parameters.names[q]] = std::exp(d.calibration.theta(static_cast<long>(q)));
+  for (std::size_t q = 0; q < d.parameters.names.size(); ++q) {
+    const long jj = static_cast<long>(q);
+    const double t = d.calibration.theta(jj), sd = jj < d.calibration.theta_sd.size() ? d.calibration.theta_sd(jj) : 0.0;
+    cal["fitted"][d.parameters.names[q]] = std::exp(t);
+    cal["interval"][d.parameters.names[q]] = {std::exp(t - sd), std::exp(t + sd)};  // one standard deviation
+  }
   j["calibration"] = cal;
   json conds = json::array();
   for (std::size_t c = 0; c < P.cond_names.size(); ++c)
@@ -212,7 +240,12 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
       os << "t = " << num(g.t0, "%.4f") << "-" << num(g.t1, "%.4f") << " s";
     os << ", depth band " << mm(band[0]) << "-" << mm(band[1]) << " mm: RMS residual " << mm(g.rms_si) << " mm = "
        << num(std::sqrt(g.chi2n), "%.2f") << " x noise (significance z = " << num(g.z, "%.1f") << ").\n\n";
-    if (v == "effect" && !ranking.empty()) {
+    if ((v == "effect" || v == "ambiguous") && !ranking.empty()) {
+      if (v == "ambiguous")
+        os << "**Ambiguous:** " << ranking[0].effect << " and " << d.verdict.runner_up << " both close the held-out gap, and "
+           << "the runner-up's held-out chi^2 (in effective independent rows) is only " << num(d.verdict.runner_up_dchi2, "%.2g")
+           << " above the best's (below " << num(d.verdict.ambiguity_dchi2, "%.0f") << "): these data do not tell them apart.  "
+              "A condition where their fingerprints differ (another mass, speed, depth or stroke energy) is what would.\n\n";
       const RankedEffect& b = ranking[0];
       os << "Which: **" << b.effect << "** with ";
       os << "`" << b.param << " = " << num(b.strength, "%.4g") << "`";
@@ -226,10 +259,18 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
          << num(b.gaps.before, "%.2f") << " -> " << num(b.gaps.after, "%.2f")
          << " (shrink " << num(100 * b.gaps.shrink, "%.0f") << " %); in the gap region "
          << num(b.gaps.before_region, "%.2f") << " -> " << num(b.gaps.after_region, "%.2f") << ".\n\n";
+      if (d.nested.ran)
+        os << "The choice made inside each fold (nested: the held-out condition takes no part in choosing what predicts it): "
+           << d.nested.agree << " of " << d.nested.folds.size() << " folds chose " << b.effect << "; the procedure's held-out gap "
+           << num(d.nested.before, "%.2f") << " -> " << num(d.nested.after, "%.2f") << " (shrink " << num(100 * d.nested.shrink, "%.0f") << " %).\n\n";
     } else {
       os << "No candidate of the library closes the held-out gap (a shrink of at least 30 % that leaves at most 2 x the "
-            "noise on conditions it was not fitted to): the cause is outside the library (or a combination it cannot "
-            "express).  The ranking below shows how far each candidate got.\n\n";
+            "noise on conditions it was not fitted to, and the same shrink when the choice is made inside each fold): the "
+            "cause is outside the library (or a combination it cannot express).  The ranking below shows how far each "
+            "candidate got.\n\n";
+      if (d.nested.ran)
+        os << "Nested (the choice made inside each fold): held-out gap " << num(d.nested.before, "%.2f") << " -> "
+           << num(d.nested.after, "%.2f") << " (shrink " << num(100 * d.nested.shrink, "%.0f") << " %).\n\n";
     }
   }
   os << "![residual map](residual_map.png)\n\n![data, baseline and best candidate](overlays.png)\n\n";
@@ -277,6 +318,27 @@ std::string selfcheck_markdown(const json& s) {
     os << "| median held-out shrink, clearly detectable | " << f("median_heldout_shrink_detectable") << " | >= 0.6 |\n";
     os << "| unexplained detection rate, clearly detectable (" << s["n_out_of_library_detectable"].get<int>() << " cases) | "
        << f("unexplained_detection_rate_detectable") << " | |\n";
+  }
+  if (s.contains("scores")) {  // over all cases, 95 % Wilson intervals
+    const json& sc = s["scores"];
+    auto rc = [&](const json& r) {
+      if (r["rate"].is_null()) return std::string("- (0 cases)");
+      return std::to_string(r["k"].get<int>()) + " of " + std::to_string(r["n"].get<int>()) + " = " + num(r["rate"].get<double>(), "%.2f") + " (" +
+             num(r["ci95"][0].get<double>(), "%.2f") + "-" + num(r["ci95"][1].get<double>(), "%.2f") + ")";
+    };
+    os << "\n**Over all cases** (rate, 95 % Wilson interval):\n\n| score | value |\n|---|---|\n";
+    os << "| top-1 (verdict effect, truth first), all effect cases | " << rc(sc["top1_all_effect_cases"]) << " |\n";
+    os << "| truth in an ambiguous pair | " << rc(sc["truth_in_ambiguous_pair"]) << " |\n";
+    os << "| null false alarms | " << rc(sc["null_false_alarms"]) << " |\n";
+    os << "| out of library -> unexplained | " << rc(sc["unexplained_out_of_library"]) << " |\n";
+    auto md = [&](const json& v) { return v.is_null() ? std::string("-") : num(v.get<double>(), "%.2f"); };
+    os << "| median held-out shrink of the truth / nested (choice inside each fold) | " << md(sc["median_heldout_shrink_of_truth"]) << " / "
+       << md(sc["median_nested_heldout_shrink"]) << " |\n";
+    for (const auto& b : sc["power_curve"]["pooled_thirds_of_range"])
+      os << "| power: top-1 with the true strength in " << num(b["relative_strength"][0].get<double>(), "%.2f") << "-"
+         << num(b["relative_strength"][1].get<double>(), "%.2f") << " of its drawn range | " << rc(b) << " |\n";
+    for (auto it = sc["interval_coverage"].begin(); it != sc["interval_coverage"].end(); ++it)
+      os << "| coverage of " << it.key() << ": 1 sd (nominal 0.68) / 2 sd (0.95) | " << rc(it.value()["sd1"]) << " / " << rc(it.value()["sd2"]) << " |\n";
   }
   if (s.contains("by_twin"))
     for (auto it = s["by_twin"].begin(); it != s["by_twin"].end(); ++it) {

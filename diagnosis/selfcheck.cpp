@@ -3,7 +3,9 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -101,6 +103,13 @@ Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::str
   return make_dataset(conditions, tr, noise, seed, store_sigma, sample_every, command);
 }
 
+std::array<double, 2> wilson95(int k, int n) {
+  if (n <= 0) return {0.0, 1.0};
+  const double z = 1.96, p = static_cast<double>(k) / n, z2n = z * z / n;
+  const double centre = (p + z2n / 2) / (1 + z2n), half = z * std::sqrt(p * (1 - p) / n + z2n / (4.0 * n)) / (1 + z2n);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
 namespace {
 // Strengths of a hidden effect in the self-check model (a 12 mm, 20 g disc at 2-4 m/s into 2,000
 // discs): physically plausible where a source exists, as strong as plausible otherwise.  Whether a
@@ -154,6 +163,20 @@ std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937
 // trajectory) stays below sqrt(2 / (1 + 1/M)) = 1.27 for M = 4: its RMS is sqrt(2) sigma_m.  The scores
 // are also given from z >= 1, 1.5 and 2 (scores_by_detectability).
 constexpr double kDetectableZ = 3.0;
+
+// a rate with its count and 95 % Wilson interval
+json rate_ci(int a, int n) {
+  if (n <= 0) return {{"k", a}, {"n", n}, {"rate", nullptr}, {"ci95", nullptr}};
+  const std::array<double, 2> ci = wilson95(a, n);
+  return {{"k", a}, {"n", n}, {"rate", static_cast<double>(a) / n}, {"ci95", {ci[0], ci[1]}}};
+}
+
+// where the truth's strength lies in the range it was drawn from, 0 ... 1 (a switch: 1)
+double relative_strength(const std::string& name, double s) {
+  for (const auto& t : kTruth)
+    if (name == t.name) return t.hi > t.lo ? (s - t.lo) / (t.hi - t.lo) : 1.0;
+  return 1.0;
+}
 
 bool drawable(const std::string& name) {
   for (const auto& t : kTruth)
@@ -280,9 +303,11 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     const std::string top = ranking.empty() ? "" : ranking[0].effect;
     bool ok = false;
     double shrink = 0.0;
+    bool truth_in_ambiguous = false;
     if (kind == "effect") {
       ++n_eff;
       ok = verdict == "effect" && top == tj["effect"].get<std::string>();
+      truth_in_ambiguous = verdict == "ambiguous" && (top == tj["effect"].get<std::string>() || r.verdict.runner_up == tj["effect"].get<std::string>());
       n_eff_ok += ok;
       for (const auto& e : ranking)
         if (e.effect == tj["effect"]) { shrink = e.gaps.shrink; break; }
@@ -300,7 +325,47 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
                {"noise_sigma_given", store_sigma}, {"heldout_shrink_of_truth", shrink},
                {"heldout_gap_baseline", dj["heldout_gap_baseline"]}, {"gap", dj["gap"]},
                {"ranking", dj["ranking"]}, {"model_runs", dj["model_runs"]},
+               {"truth_in_ambiguous_pair", truth_in_ambiguous}, {"runner_up", dj.contains("runner_up") ? dj["runner_up"] : json(nullptr)},
+               {"nested_heldout", dj["nested_heldout"]},
                {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+    // Do the stated intervals cover the truth?  The strength: the true effect's refitted entry when it
+    // was named first.  k and mu: the calibration of the answer (the named entry's, else the baseline's)
+    // against reality's (k x kfac, mu the model's: the cases perturb k only).
+    {
+      json cov;
+      if (kind == "effect" && !ranking.empty() && ranking[0].effect == tj["effect"] && ranking[0].refitted) {
+        const double st = tj["strength"].get<double>();
+        const RankedEffect& e = ranking[0];
+        bool a_switch = false;  // rotation: on or off, no strength to cover
+        for (const auto& t : kTruth)
+          if (e.effect == t.name) a_switch = t.lo == t.hi;
+        if (!a_switch)
+          cov["strength"] = {{"truth", st}, {"fitted", e.strength}, {"sd1", {e.interval.lo, e.interval.hi}}, {"sd2", {e.interval.lo2, e.interval.hi2}},
+                             {"covered_1sd", st >= e.interval.lo && st <= e.interval.hi}, {"covered_2sd", st >= e.interval.lo2 && st <= e.interval.hi2}};
+      }
+      const bool named = (verdict == "effect" || verdict == "ambiguous") && !ranking.empty() && ranking[0].refitted;
+      std::map<std::string, std::array<double, 3>> cal;  // value, lo, hi (one sd)
+      if (named) {
+        std::map<std::string, double> val(ranking[0].calibration.begin(), ranking[0].calibration.end());
+        for (const auto& [key, iv] : ranking[0].calibration_interval) cal[key] = {val[key], iv[0], iv[1]};
+      } else {
+        for (std::size_t q = 0; q < r.parameters.names.size(); ++q) {
+          const long j = static_cast<long>(q);
+          const double t = r.calibration.theta(j), sd = r.calibration.theta_sd(j);
+          cal[r.parameters.names[q]] = {std::exp(t), std::exp(t - sd), std::exp(t + sd)};
+        }
+      }
+      Scenario ts = model;
+      for (const auto& a : truth) ts.set(a);
+      for (const auto& [key, v] : cal) {
+        const double t = ts.f(key);
+        // two sd in log: the interval is symmetric in log theta
+        const double l2 = v[1] * v[1] / v[0], h2 = v[2] * v[2] / v[0];
+        cov[key] = {{"truth", t}, {"fitted", v[0]}, {"sd1", {v[1], v[2]}}, {"covered_1sd", t >= v[1] && t <= v[2]},
+                  {"covered_2sd", t >= l2 && t <= h2}, {"from", named ? "named effect's refit" : "baseline calibration"}};
+      }
+      cj["interval_coverage"] = cov;
+    }
     if (n_hidden > 0) {
       // the calibration values of reality (e.g. its k x kfac) relative to the model's: where the
       // calibration's prior and bounds put a recalibration that would mimic the hidden difference
@@ -363,7 +428,58 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     }
     by_z.push_back({{"z_min", zmin}, {"effect_cases", n}, {"top1_accuracy", rate(ok, n)}, {"median_heldout_shrink", median_of(sh)}});
   }
-  return {{"cases", cases}, {"n_effect_cases", n_eff}, {"scores_by_detectability", by_z}, {"n_null_cases", n_null}, {"n_out_of_library_cases", n_ool},
+  // Over ALL cases, each rate with its Wilson 95 % interval; the power curve (top-1 against where the
+  // true strength lies in the range it was drawn from, per effect and pooled in thirds of the range)
+  // instead of a filter on the truth; the coverage of the stated intervals (nominal: 68.3 % for one
+  // standard deviation, 95.4 % for two); the nested held-out shrink of every effect case.
+  json scores;
+  {
+    int amb = 0, amb_truth = 0;
+    std::vector<double> nested;
+    std::map<std::string, std::array<int, 4>> cover;  // key -> covered 1 sd, covered 2 sd, n
+    json power_pts = json::object();
+    std::array<std::array<int, 2>, 3> thirds{};
+    for (const auto& c : cases) {
+      if (c.contains("skipped")) continue;
+      if (c["verdict"] == "ambiguous") ++amb;
+      if (c["kind"] == "effect") {
+        amb_truth += c["truth_in_ambiguous_pair"].get<bool>();
+        const std::string e = c["truth"]["effect"].get<std::string>();
+        const double rs = relative_strength(e, c["truth"]["strength"].get<double>());
+        power_pts[e].push_back({{"strength", c["truth"]["strength"]}, {"relative", rs}, {"correct", c["correct"]}});
+        auto& b = thirds[static_cast<std::size_t>(std::clamp(static_cast<int>(rs * 3.0), 0, 2))];
+        ++b[1];
+        b[0] += c["correct"].get<bool>();
+        const json& nh = c["nested_heldout"];
+        nested.push_back(nh.is_null() ? 0.0 : nh["shrink"].get<double>());
+      }
+      for (auto it = c["interval_coverage"].begin(); it != c["interval_coverage"].end(); ++it) {
+        auto& v = cover[it.key()];
+        v[0] += it.value()["covered_1sd"].get<bool>();
+        v[1] += it.value()["covered_2sd"].get<bool>();
+        ++v[2];
+      }
+    }
+    json power = {{"by_effect", power_pts}, {"pooled_thirds_of_range", json::array()}};
+    for (int q = 0; q < 3; ++q) {
+      json b = rate_ci(thirds[static_cast<std::size_t>(q)][0], thirds[static_cast<std::size_t>(q)][1]);
+      b["relative_strength"] = {q / 3.0, (q + 1) / 3.0};
+      power["pooled_thirds_of_range"].push_back(b);
+    }
+    json coverage = json::object();
+    for (const auto& [k, v] : cover)
+      coverage[k] = {{"sd1", rate_ci(v[0], v[2])}, {"sd2", rate_ci(v[1], v[2])}, {"nominal_sd1", 0.683}, {"nominal_sd2", 0.954}};
+    scores = {{"top1_all_effect_cases", rate_ci(n_eff_ok, n_eff)},
+              {"truth_in_ambiguous_pair", rate_ci(amb_truth, n_eff)},
+              {"null_false_alarms", rate_ci(n_null_alarm, n_null)},
+              {"unexplained_out_of_library", rate_ci(n_ool_ok, n_ool)},
+              {"ambiguous_verdicts", amb},
+              {"median_heldout_shrink_of_truth", median_of(shrinks)},
+              {"median_nested_heldout_shrink", median_of(nested)},
+              {"power_curve", power},
+              {"interval_coverage", coverage}};
+  }
+  return {{"cases", cases}, {"scores", scores}, {"n_effect_cases", n_eff}, {"scores_by_detectability", by_z}, {"n_null_cases", n_null}, {"n_out_of_library_cases", n_ool},
           {"top1_accuracy", rate(n_eff_ok, n_eff)}, {"null_false_alarm_rate", rate(n_null_alarm, n_null)},
           {"median_heldout_shrink", median_of(shrinks)},
           {"unexplained_detection_rate", rate(n_ool_ok, n_ool)},

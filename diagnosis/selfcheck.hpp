@@ -3,6 +3,7 @@
 // a hidden effect (or none, or one outside the library), a different bed seed or time step and
 // different calibration values than the model, plus measurement noise; the diagnosis runs blind and
 // is scored.
+#include <array>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -37,6 +38,11 @@ struct SelfcheckOptions {
   DiagnoseOptions diagnose;
   std::function<void(int k, int n, const std::string& what)> progress;
 };
+
+// The Wilson score interval of a binomial proportion k / n at 95 % (z = 1.96), {lo, hi}: unlike the
+// normal approximation it stays inside [0, 1] and keeps near its coverage at small n and near 0 and 1,
+// where a self-check's rates are (Brown, Cai & DasGupta 2001, Stat. Sci. 16).  n = 0: {0, 1}.
+std::array<double, 2> wilson95(int k, int n);
 
 nlohmann::json selfcheck(const scenarios::Scenario& model, const std::vector<std::vector<std::string>>& conditions,
                          const SelfcheckOptions& opt);

@@ -15,6 +15,7 @@
 
 #include "diagnosis/data.hpp"
 #include "diagnosis/diagnose.hpp"
+#include "diagnosis/selfcheck.hpp"
 #include "scenarios/scenario.hpp"
 
 namespace fs = std::filesystem;
@@ -101,6 +102,18 @@ TEST_CASE("Measured data: CSV with units converts to SI and bad files name the f
   CHECK(has(m, "'abc'"));
   m = manifest("t,depth [m]\n0,0.1\n1,0.2\n2,0.3\n");
   CHECK(has(m, "has no unit"));
+  // a noise_sigma that is not a standard deviation is refused (not silently taken as "not given")
+  for (const char* bad : {"-1e-4", "nan", "2.0", "\"0.1\""}) {
+    std::ofstream(d.p / "n.toml") << "[[run]]\nname = \"a\"\nfile = \"a.csv\"\nnoise_sigma = " << bad << "\n";
+    m = error_of([&] { molesim::diagnosis::read_data((d.p / "n.toml").string()); });
+    INFO(bad << ": " << m);
+    CHECK(has(m, "noise_sigma"));
+    CHECK(has(m, "allowed"));
+  }
+  // a CSV must be a regular file (a device would never end)
+  std::ofstream(d.p / "dev.toml") << "[[run]]\nname = \"a\"\nfile = \"/dev/zero\"\n";
+  m = error_of([&] { molesim::diagnosis::read_data((d.p / "dev.toml").string()); });
+  CHECK(has(m, "regular file"));
   m = error_of([&] { molesim::diagnosis::read_data((d.p / "nope.h5").string()); });
   CHECK(has(m, "no such file"));
   m = error_of([&] { molesim::diagnosis::read_data((d.p / "a.csv").string()); });
@@ -298,7 +311,43 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   CHECK(j["top1_accuracy_detectable"].is_null() == (z < 3.0));
   CHECK(j["cases"][1]["kind"] == "null");
   CHECK(j["cases"][1]["verdict"] == "none");
+  // the nested check (the candidate chosen inside each fold): one choice per held-out condition, and
+  // for the named drag the procedure's held-out gap shrinks too (the verdict requires min_shrink 0.3)
+  const auto& nested = j["cases"][0]["nested_heldout"];
+  REQUIRE(nested.is_object());
+  CHECK(nested["folds"].size() == 3);
+  CHECK(nested["shrink"].get<double>() >= 0.3);
+  CHECK(nested["heldout_gap_after"].get<double>() < nested["heldout_gap_before"].get<double>());
+  // scores over all cases carry their counts and 95 % intervals; every case says whether its stated
+  // intervals covered reality's k (the cases move k) and the drag
+  const auto& sc = j["scores"];
+  CHECK(sc["top1_all_effect_cases"]["n"] == 1);
+  CHECK(sc["null_false_alarms"]["n"] == 1);
+  CHECK(sc["null_false_alarms"]["ci95"][1].get<double>() > 0.5);  // one null case says little
+  CHECK(j["cases"][0]["interval_coverage"].contains("material.k"));
+  CHECK(j["cases"][0]["interval_coverage"].contains("strength"));
+  CHECK(j["cases"][1]["interval_coverage"]["material.k"]["from"] == "baseline calibration");
   CHECK(fs::exists(d.p / "selfcheck.md"));
+}
+
+// The Wilson interval inverts the score test: its bounds p solve |p_hat - p| = z sqrt(p (1 - p) / n)
+// (z = 1.96), and for k = 0 the upper bound is z^2 / (n + z^2) (0.161 for 0 of 20: the false-alarm
+// bound of a 20-null-case self-check).
+TEST_CASE("wilson95: the bounds solve the score equation", "[diagnosis]") {
+  const double z = 1.96;
+  for (auto [k, n] : std::vector<std::pair<int, int>>{{0, 20}, {1, 20}, {12, 32}, {4, 4}, {7, 16}}) {
+    const auto ci = molesim::diagnosis::wilson95(k, n);
+    const double ph = static_cast<double>(k) / n;
+    INFO(k << " of " << n << ": " << ci[0] << " - " << ci[1]);
+    CHECK(ci[0] <= ph);
+    CHECK(ci[1] >= ph);
+    for (double p : ci) {
+      if ((p == 0.0 && k == 0) || (p == 1.0 && k == n)) continue;
+      CHECK(std::abs(std::abs(ph - p) - z * std::sqrt(p * (1 - p) / n)) < 1e-12);
+    }
+  }
+  CHECK(molesim::diagnosis::wilson95(0, 20)[1] == Approx(z * z / (20 + z * z)).epsilon(1e-12));
+  CHECK(molesim::diagnosis::wilson95(0, 20)[0] == 0.0);
 }
 
 TEST_CASE("diagnose: a 'none' says what could hide, and its smallest detectable strength predicts detection", "[diagnosis][cli]") {
