@@ -11,7 +11,7 @@
 //     at least 3 samples, depth and any velocity/acceleration of t's length, all finite) or a stroke
 //     log (stroke_depth alone, at least 2 strokes, finite, command hammer); noise_sigma either not
 //     given (< 0, exactly the reader's -1) or a finite standard deviation in [0, 1] m.
-// The files live in one temporary directory per process, rewritten for every input.
+// The files live in one temporary directory per process, rewritten for every input, removed at exit.
 #include <unistd.h>
 
 #include <cmath>
@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -35,13 +36,20 @@ namespace {
   std::abort();
 }
 
+std::string g_dir;
+void remove_workdir() {
+  std::error_code ec;
+  std::filesystem::remove_all(g_dir, ec);
+}
+
 const std::string& workdir() {
-  static const std::string dir = [] {
+  if (g_dir.empty()) {
     char tmpl[] = "/tmp/molesim-fuzz-data-XXXXXX";
     if (!mkdtemp(tmpl)) fail("mkdtemp", tmpl);
-    return std::string(tmpl);
-  }();
-  return dir;
+    g_dir = tmpl;
+    std::atexit(remove_workdir);  // the replay's and the fuzzer's normal exits leave nothing behind
+  }
+  return g_dir;
 }
 
 void write(const std::string& path, const std::string& text) {
