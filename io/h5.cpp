@@ -111,6 +111,10 @@ AtomicH5::AtomicH5(std::string path)
       file_(tmp_, H5F_ACC_TRUNC) {}
 
 void AtomicH5::commit() {
+  // flush first: H5File::close() only closes the file once the caller's groups and datasets are
+  // closed too (HDF5's default weak close degree), so without it the rename could come before the
+  // metadata reach the disk, and a kill in between leaves an unreadable file under the final name
+  file_.flush(H5F_SCOPE_GLOBAL);
   file_.close();
   std::filesystem::rename(tmp_, path_);
   done_ = true;
