@@ -81,13 +81,15 @@ double MoleCoupler::step(mole::MoleState& ms, double f_extra) {
   f_last_ = -load.fy;                         //    upward force on the casing acts along -z
   fx_last_ = load.fx;
   if (lat_.on()) {
-    vx_ = lat_.velocity_after(vx_, load.fx, bed_.dt());  // pinning: m_tot x'' = F_L + F_bed,x
+    vx_ = lat_.velocity_after(vx_, bed_.pose(casing_).x, load.fx, bed_.dt());  // pinning: m_tot x'' = F_scoop(x) + F_bed,x
     if (lat_gamma_ > 0.0) vx_ *= std::exp(-lat_gamma_ * bed_.dt());
   }
   mole_.advance(ms, bed_.dt(), f_last_ + f_extra);  // 3. mole over the same dt (CVODE, impacts)
   sync(ms);                                   // 4. casing motion back to the bed
   return f_last_;
 }
+
+double MoleCoupler::scoop_load() const { return lat_.on() ? lat_.load_at(bed_.pose(casing_).x) : 0.0; }
 
 double MoleCoupler::bed_work() const { return bed_.load(casing_).work; }
 

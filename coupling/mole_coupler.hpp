@@ -76,6 +76,8 @@ class MoleCoupler {
   // checkpointed value).  Without it (or with load.force = 0) x stays where it is, as before.
   void set_lateral_load(const LateralLoad& load);
   double lateral_velocity() const { return vx_; }
+  // N (slice): the scoop's present load on the hull, F_scoop(x) of lateral_load.hpp (0 when not pinned)
+  double scoop_load() const;
   // The runner's rest phase (docs/coupling.md): the lateral velocity decays as the grains' do,
   // v_x *= exp(-gamma dt) after each step (0 = off).
   void set_lateral_damping(double gamma) { lat_gamma_ = gamma; }

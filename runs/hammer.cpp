@@ -302,10 +302,19 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   pin.mass = m_mole;
   pin.mu = hs.lateral_load_mu;
   pin.v_reg = hs.lateral_load_vreg;
+  pin.stiffness = hs.lateral_load_stiffness * frac;  // the arm's k_s scales with the slice as its load
+  pin.x_wall = 0.5 * model.width + hs.clearance;     // x_0 (the insertion's axis) + the gap beside the hull
+  pin.width = model.width;
   const bool pin_fric = pin.on() && pin.mu > 0.0;
   if (pin_fric && granular::tether_drag_rate(dt, pin.mu * pin.force, ps.m_casing, pin.v_reg) >= 2.0)
     throw InputError("mole.lateral_load_vreg = " + std::to_string(pin.v_reg) + " m/s: the scoop friction's near-rest damping rate makes the coupled step unstable; allowed: lateral_load_vreg > " +
                      std::to_string(granular::tether_drag_min_vreg(dt, pin.mu * pin.force, ps.m_casing)) + " m/s");
+  // the arm's spring alone on the three masses: the symplectic step needs dt sqrt(k_s / m_tot) < 2 with
+  // the hull contacts' stiffness on top, so k_s alone is held to a quarter of that
+  if (pin.on() && dt * std::sqrt(pin.stiffness / pin.mass) >= 0.5)
+    throw InputError("mole.lateral_load_stiffness = " + std::to_string(hs.lateral_load_stiffness) +
+                     " N/m: the arm's spring makes the coupled lateral step unstable at run.dt; allowed: below " +
+                     std::to_string(0.25 * pin.mass / (dt * dt) / frac) + " N/m");
   if (pin.on()) coupler.set_lateral_load(pin);
   if (progress) progress(0.0, static_cast<double>(nstrokes), 0);  // the start: the reference of the rate
   // Per-step timing by phase of the stroke (io/results.hpp PhaseTiming): one clock read at the start
@@ -394,7 +403,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       const double f_damp = resting ? -hs.rest_damping * m_mole * ms.v_c : 0.0;
       const double z_prev = ms.z_c;
       double f = 0.0;
-      const double f_scoop = pin_fric ? pin.scoop_friction(ms.v_c) : 0.0;
+      const double f_scoop = pin_fric ? pin.scoop_friction(ms.v_c, coupler.scoop_load()) : 0.0;
       try {
         f = coupler.step(ms, f_drag + f_damp + f_scoop);
         t_cs = clk::now();
@@ -478,7 +487,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       try {
         for (long kw = 0; kw < nwait; ++kw) {  // the tether drag and the scoop act on as in the stroke
           const double fd = drag_on ? -granular::tether_drag_magnitude(drag_f, drag_v, ms.v_c) : 0.0;
-          const double fs = pin_fric ? pin.scoop_friction(ms.v_c) : 0.0;
+          const double fs = pin_fric ? pin.scoop_friction(ms.v_c, coupler.scoop_load()) : 0.0;
           const double zp = ms.z_c;
           open_step(res.timing.wait);
           coupler.step(ms, fd + fs);

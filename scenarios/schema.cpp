@@ -136,6 +136,8 @@ std::vector<KeySpec> make_schema() {
         "height above the tip apex along the casing where the lateral load acts; informational: the casing's rotation is held fixed, so it sets no moment"),
       F("mole.lateral_load_mu", 0.0, 0.0, 10.0, "",
         "friction coefficient at the scoop's own contact: an axial force -mu x load x tanh(v_c / lateral_load_vreg) on the casing (0 = none)"),
+      F("mole.lateral_load_stiffness", 0.0, 0.0, 1e7, "N/m",
+        "pinning: the arm's stiffness k_s (3D; the slice gets f of it): the scoop presses with max(0, lateral_load - k_s (x - x_wall)), x_wall where the hull touches the hole's +x wall (mole.clearance beside it), so the mole is held between scoop and wall (0 = a constant load that follows the casing)"),
       F("mole.lateral_load_vreg", 1e-3, 1e-6, 1.0, "m/s",
         "smoothing speed of the scoop's friction (as effects.tether_drag.v_reg; stable while dt mu load f / (m_casing v_reg) < 2)"),
       // ---- hammering runs

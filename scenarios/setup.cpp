@@ -279,6 +279,7 @@ HammerSpec hammer_spec(const Scenario& sc) {
   s.lateral_load_height = sc.f("mole.lateral_load_height");
   s.lateral_load_mu = sc.f("mole.lateral_load_mu");
   s.lateral_load_vreg = sc.f("mole.lateral_load_vreg");
+  s.lateral_load_stiffness = sc.f("mole.lateral_load_stiffness");
   return s;
 }
 

@@ -86,8 +86,9 @@ struct HammerSpec {
   double rest_damping = 0.0, wait = 0.0;                        // hammer.rest_damping (1/s), hammer.wait (s)
   long series_every = 1;                                       // hammer.series_every
   // pinning (coupling/lateral_load.hpp): mole.lateral_load (N, 3D), .lateral_load_height (m, informational),
-  // .lateral_load_mu, .lateral_load_vreg (m/s)
+  // .lateral_load_mu, .lateral_load_vreg (m/s), .lateral_load_stiffness (N/m, 3D)
   double lateral_load = 0.0, lateral_load_height = 0.0, lateral_load_mu = 0.0, lateral_load_vreg = 0.0;
+  double lateral_load_stiffness = 0.0;
 };
 HammerSpec hammer_spec(const Scenario& sc);
 // The mole's tip: mole.tip, mole.tip_angle_deg, base width mole.diameter, the [penetrator] ogive keys.

@@ -5,6 +5,7 @@
 // One small bed per process (as in test_coupled.cpp), not cached.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -83,12 +84,15 @@ struct Pinned {
   double v0 = 0.0, v1 = 0.0;   // m/s, lateral velocity at the start and the end of that window
   double offset = 0.0;         // m, lateral displacement when pressed
   Block pull;                  // N, the grains' force against the pull-out, -F_y, over its last 0.05 s
+  Block scoop;                 // N, the scoop's load F_scoop(x) over the pressing window
+  Block offset_mean;           // m, the lateral displacement over the pressing window
   double m_tot = 0.0, hull_mu = 0.0, window = 0.0;
 };
 
 // The casing inserted and settled as run_hammer does; then pressed by F_L (slice, +x) for 0.4 s with
 // its axis held, then pulled out at 5 mm/s for 0.1 s with the lateral degree of freedom still free.
-Pinned press_and_pull(const Scenario& sc, double F_L) {
+// k_s > 0: the arm's spring (lateral_load.hpp), its wall at the insertion's axis (clearance 0 here).
+Pinned press_and_pull(const Scenario& sc, double F_L, double k_s = 0.0) {
   const HammerSpec hs = hammer_spec(sc);
   const mole::TipSpec tip = mole_tip(sc);
   const coupling::SliceMapping map{hs.slice_thickness, hs.diameter};
@@ -109,6 +113,9 @@ Pinned press_and_pull(const Scenario& sc, double F_L) {
   coupling::LateralLoad pin;
   pin.force = F_L;
   pin.mass = ps.m_hammer + ps.m_casing + ps.m_suppressor;
+  pin.stiffness = k_s;
+  pin.x_wall = x0 + hs.clearance;
+  pin.width = model.width;
   Pinned out;
   out.m_tot = pin.mass;
   out.hull_mu = hs.hull_mu;
@@ -116,7 +123,7 @@ Pinned press_and_pull(const Scenario& sc, double F_L) {
   const double dt = bed.dt();
   const long n_press = std::lround(0.4 / dt), n_win = std::lround(0.2 / dt), n_pull = std::lround(0.1 / dt);
   out.window = n_win * dt;
-  std::vector<double> fx, fy;
+  std::vector<double> fx, fy, fs, dx;
   for (long k = 0; k < n_press + n_pull; ++k) {
     if (k == n_press - n_win) out.v0 = vx;
     if (k == n_press) {
@@ -129,12 +136,18 @@ Pinned press_and_pull(const Scenario& sc, double F_L) {
     bed.set_pose(b, p);
     bed.step();
     const coupling::BodyLoad L = bed.load(b);
-    if (pin.on()) vx = pin.velocity_after(vx, L.fx, dt);  // as MoleCoupler::step
-    if (k >= n_press - n_win && k < n_press) fx.push_back(L.fx);
+    if (pin.on()) vx = pin.velocity_after(vx, bed.pose(b).x, L.fx, dt);  // as MoleCoupler::step
+    if (k >= n_press - n_win && k < n_press) {
+      fx.push_back(L.fx);
+      fs.push_back(pin.load_at(bed.pose(b).x));
+      dx.push_back(bed.pose(b).x - x0);
+    }
     if (k >= n_press + n_pull / 2) fy.push_back(-L.fy);
   }
   out.fx_press = block_mean(fx);
   out.pull = block_mean(fy);
+  out.scoop = block_mean(fs);
+  out.offset_mean = block_mean(dx);
   return out;
 }
 
@@ -167,6 +180,41 @@ TEST_CASE("pinning: the pressed casing comes to lateral rest in the mean, where 
   CHECK(bound < 0.15 * F_L);
   CHECK(held.offset > 0.0);                 // pressed towards +x ...
   CHECK(held.offset < 0.25 * kHullReach);   // ... against a wall that holds (no ploughing through the bed)
+}
+
+TEST_CASE("pinning by a stiff arm: the casing settles where the grains balance the scoop's load there, inside F_L / k_s of the wall",
+          "[coupled][pinning]") {
+  // the arm's law F_scoop(x) = max(0, F_L - k_s (x - x_wall)) (coupling/lateral_load.hpp)
+  coupling::LateralLoad law;
+  law.force = 2.0;
+  law.stiffness = 1e3;
+  law.x_wall = 0.079;
+  law.width = 0.08;
+  CHECK(law.load_at(0.079) == 2.0);                       // at the wall: the preload
+  CHECK(law.load_at(0.080) == Approx(1.0).margin(1e-12));  // 1 mm into it, through the periodic side
+  CHECK(law.load_at(0.078) == Approx(3.0).margin(1e-12));  // pushed back towards the scoop: more
+  CHECK(law.load_at(0.0835) == 0.0);                      // 4.5 mm in: the scoop has lost contact
+  law.stiffness = 0.0;
+  CHECK(law.load_at(0.02) == 2.0);                        // k_s = 0: the constant load wherever x is
+
+  // In the bed: F_L = 0.1 N (slice) with k_s = 5e3 N/m, so the scoop lets go 0.02 mm into the wall,
+  // below the 0.036 mm the constant load of the first case presses the casing in this bed.
+  const double F_L = 0.1, k_s = 5e3;
+  const Pinned held = press_and_pull(scenario(), F_L, k_s);
+  std::printf("[pinning arm] F_L = %.3g N, k_s = %.3g N/m: offset %.4g mm at the end, %.4g mm (+- %.2g) in the mean (F_L/k_s = %.4g mm); scoop load %.5f N, grains' x force %.5f N (+- %.2g)\n",
+              F_L, k_s, 1e3 * held.offset, 1e3 * held.offset_mean.mean, 1e3 * held.offset_mean.se, 1e3 * F_L / k_s, held.scoop.mean,
+              held.fx_press.mean, held.fx_press.se);
+  // The casing rings sideways (it overshoots the release point once, from rest at the wall), but in the
+  // mean it sits between the wall and the point where the arm lets go, F_L / k_s into the wall; the
+  // constant load of the first case holds it 0.036 mm in, beyond that point (3 standard errors margin)
+  CHECK(held.offset_mean.mean > -3.0 * held.offset_mean.se);
+  CHECK(held.offset_mean.mean < F_L / k_s + 3.0 * held.offset_mean.se);
+  // momentum balance over the window as in the first case, now with the position-dependent load:
+  //   m_tot (v1 - v0) = T (<F_scoop> + <F_bed,x>)
+  const double bound = held.m_tot * (std::abs(held.v1) + std::abs(held.v0)) / held.window;
+  CHECK(std::abs(held.fx_press.mean + held.scoop.mean) <= bound + 1e-12);
+  CHECK(held.scoop.mean > 0.0);
+  CHECK(held.scoop.mean <= F_L);  // pressed into the wall, never back past the wall towards the scoop
 }
 
 // KNOWN SHORTFALL (tagged mayfail): measured +0.0175 N at F_L = 0.1 N (0.4 s of pressing; +0.0095 N
