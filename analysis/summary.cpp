@@ -117,7 +117,8 @@ json tips_json(const TipRuns& in) {
 json strokes_json(const io::HammerResult& r) {
   json a = json::array();
   const double f = r.slice_fraction > 0.0 ? r.slice_fraction : 1.0;
-  for (const auto& s : r.strokes)
+  const bool pinned = io::pinned(r);
+  for (const auto& s : r.strokes) {
     a.push_back({{"index", s.index}, {"depth_m", s.depth}, {"progress_m", s.progress}, {"recoil_m", s.recoil},
                  {"casing_peak_velocity_mps", s.v_peak}, {"energy_closure", s.closure}, {"duration_s", s.duration},
                  {"at_rest", s.at_rest}, {"released_J", s.released}, {"work_bed_J", s.work_bed},
@@ -129,6 +130,12 @@ json strokes_json(const io::HammerResult& r) {
                          {"released_J", s.released / f}, {"work_bed_J", s.work_bed / f},
                          {"hammer_blow_impulse_Ns", s.hammer_blow_impulse / f},
                          {"second_blow_impulse_Ns", s.second_blow_impulse / f}}}});
+    if (pinned) {  // the scoop (coupling/lateral_load.hpp): where the casing is and how hard it is pressed
+      a.back()["lateral_offset_m"] = s.lateral_offset;
+      a.back()["work_scoop_J"] = s.work_scoop;
+      a.back()["3d"]["scoop_load_N"] = s.scoop_load / f;
+    }
+  }
   return a;
 }
 

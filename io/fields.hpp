@@ -16,7 +16,7 @@
 // The one remaining guard against a member added to a struct but not to its list below.
 static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 296,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 224,
+static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 232,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 344 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
@@ -161,6 +161,7 @@ void fields(A& a, HammerResult& r) {
     e("work_tether_drag", s.work_tether_drag);
     e("work_scoop", s.work_scoop);
     e("lateral_offset", s.lateral_offset);
+    e("scoop_load", s.scoop_load);
     e("peak_tip_force", s.peak_tip_force);
     e("peak_recoil_force", s.peak_recoil_force);
     e("rest_phase_start", s.rest_phase_start);

@@ -66,7 +66,8 @@ struct StrokeRecord {
   double max_overlap_fraction = 0.0;          // largest grain overlap / radius near the casing at the end
   double work_tether_drag = 0.0;              // J (slice), work of the tether_drag effect on the casing (<= 0)
   double work_scoop = 0.0;                    // J (slice), work of the pinning scoop's friction on the casing (<= 0)
-  double lateral_offset = 0.0;                // m, casing x at the stroke's end minus its insertion x (pinning)
+  double lateral_offset = 0.0;                // m, casing x at the stroke's end minus the hole's axis x (pinning)
+  double scoop_load = 0.0;                    // N (slice), the scoop's load on the hull at the stroke's end (pinning)
   double peak_tip_force = 0.0;     // N (slice), largest step-averaged grain force resisting the casing (-z, backwards)
   double peak_recoil_force = 0.0;  // N (slice), largest backward push of the suppressor's brake spring + damper on the casing
   double rest_phase_start = -1.0;  // s into the stroke when the mechanism came to rest and the rest phase began (-1: never)
@@ -113,6 +114,14 @@ struct HammerResult {
   std::vector<Snapshot> snapshots;  // the bed and casing after settling and every hammer.snapshot_every strokes
   HammerTiming timing;              // not archived (see PhaseTiming)
 };
+
+// A pinned run (mole.lateral_load > 0): some stroke's casing moved sideways or felt the scoop.  Unpinned,
+// x is held exactly and both stay 0, so its results gain no pinning columns.
+inline bool pinned(const HammerResult& r) {
+  for (const auto& s : r.strokes)
+    if (s.lateral_offset != 0.0 || s.scoop_load != 0.0) return true;
+  return false;
+}
 
 // Where a run's bed came from.
 struct BedInfo {

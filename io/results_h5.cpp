@@ -97,6 +97,11 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::attr(sg, "units", "forces N in the 2D slice (divide by the group's slice_fraction for the whole mole)");
   h5::write(sg, "peak_tip_force_N", col([](const StrokeRecord& s) { return s.peak_tip_force; }));
   h5::write(sg, "peak_recoil_force_N", col([](const StrokeRecord& s) { return s.peak_recoil_force; }));
+  if (pinned(r)) {  // the scoop (coupling/lateral_load.hpp)
+    h5::write(sg, "lateral_offset_m", col([](const StrokeRecord& s) { return s.lateral_offset; }));
+    h5::write(sg, "scoop_load_N", col([](const StrokeRecord& s) { return s.scoop_load; }));
+    h5::write(sg, "work_scoop_J", col([](const StrokeRecord& s) { return s.work_scoop; }));
+  }
   H5::Group lg = h5::group(g, "ledger");
   h5::attr(lg, "units", "J in the 2D slice (divide by slice_fraction for the whole mole)");
   h5::write(lg, "released", col([](const StrokeRecord& s) { return s.released; }));

@@ -85,13 +85,14 @@ double max_overlap_near(const coupling::BedFrame& fr, const granular::Body& body
 }  // namespace
 
 std::vector<bool> casing_cut(const granular::BedState& bed, const granular::Body& casing, double width, double x0,
-                             double y_base, double clearance) {
+                             double y_base, double clearance, double clearance_minus_x) {
   std::vector<bool> drop(bed.n, false);
+  const double c_minus = clearance_minus_x < 0.0 ? clearance : clearance_minus_x;
   for (std::size_t i = 0; i < bed.n; ++i) {
     const double dx = granular::wrap_dx(bed.x()[i] - x0, width), dy = bed.y()[i] - y_base;
     // the clearance only beside the hull: under the tip base a disc is cut with its own radius, so the
     // tip is not hung in a gap it would fall through in stroke 1
-    const double reach = dy < 0.0 ? bed.r[i] : bed.r[i] + clearance;
+    const double reach = dy < 0.0 ? bed.r[i] : bed.r[i] + (dx < 0.0 ? c_minus : clearance);
     drop[i] = granular::disc_vs_body(casing, dx, dy, reach).touching;
   }
   return drop;
@@ -127,6 +128,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   // Insertion: carve the casing's shape (plus the clearance beside the hull) out of the relaxed bed at
   // the initial depth, then let the grains settle against the fixed casing.
   const double x0 = 0.5 * model.width;
+  const bool pinned_by_arm = !three_d && hs.lateral_load > 0.0 && hs.lateral_load_stiffness > 0.0;
   const double L = mole::tip_length(tip);
   if (2.0 * (0.5 * tip.base_width + 2e-3) >= model.width)
     throw InputError("mole.diameter = " + std::to_string(tip.base_width) + " m: the casing must be narrower than bed.width = " +
@@ -198,9 +200,14 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     }
     bed.clear_bodies();
     place(granular::free_surface_near(bed, model.width, x0, kSurfaceHalfWidth));
-    granular::remove_discs(bed, casing_cut(bed, casing, model.width, x0, y_base, hs.clearance));
+    // pinned by an arm (coupling/lateral_load.hpp): the hole is the same 2 c wider than the mole, but the
+    // casing goes in against its +x wall (axis at x0 + c, the whole gap on the scoop's side), where the
+    // arm presses with F_L; a mole started in the middle would be thrown across the gap at the first blow
+    const double x_in = x0 + (pinned_by_arm ? hs.clearance : 0.0);
+    granular::remove_discs(bed, pinned_by_arm ? casing_cut(bed, casing, model.width, x_in, y_base, 0.0, 2.0 * hs.clearance)
+                                              : casing_cut(bed, casing, model.width, x0, y_base, hs.clearance));
     b = bed.add_body();
-    bed.body(b)[granular::BX] = x0;
+    bed.body(b)[granular::BX] = x_in;
     bed.body(b)[granular::BY] = y_base;
     if (native) {
       sim_.emplace(model, std::vector<granular::Body>{casing}, bed, hs.integrator, hs.dt, threads(sc));
@@ -523,6 +530,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.work_tether_drag = drag_work;
     rec.work_scoop = scoop_work;
     rec.lateral_offset = granular::wrap_dx(bed_view.pose(b).x - x0, model.width);
+    rec.scoop_load = coupler.scoop_load();
     rec.work_bed_bedside = -(coupler.bed_work() - bed_w0);
     rec.closure = led.released > 0.0 ? std::abs(led.closure) / led.released : 0.0;
     rec.closure_J = led.closure;

@@ -16,9 +16,11 @@ namespace molesim::runs {
 // (x0, y_base), casing upright (its frame: y < 0 is the tip).  A disc whose centre lies in the tip
 // region (y < y_base) goes if it overlaps the casing (the remaining ones touch the tip); a disc beside
 // the hull (y >= y_base) goes if it comes within `clearance` of it: the hole is wider than the mole
-// along the hull only, and the tip rests on the soil from the start.
+// along the hull only, and the tip rests on the soil from the start.  clearance_minus_x < 0: the same
+// clearance on both sides; else the gap beside the hull on the -x side (discs whose centre is at
+// x < x0), `clearance` then being the +x side's (a pinned mole inserted against the +x wall).
 std::vector<bool> casing_cut(const granular::BedState& bed, const granular::Body& casing, double width, double x0,
-                             double y_base, double clearance);
+                             double y_base, double clearance, double clearance_minus_x = -1.0);
 
 // The bed for the mole (same cache as the impact beds).  A blow-up stops the run at once: the strokes
 // completed before it and the series up to it are kept, `incomplete` says why.

@@ -130,3 +130,30 @@ TEST_CASE("insertion: mole.clearance widens the hole along the hull only, the ti
   CHECK(fall_new <= 0.0);
   CHECK(fall_old >= c);
 }
+
+TEST_CASE("insertion against the +x wall (a mole pinned by the arm): the whole gap on the scoop's side, the hull touching the wall",
+          "[runs][hammer][pinning]") {
+  // run_hammer with mole.lateral_load > 0 and lateral_load_stiffness > 0 puts the casing's axis at
+  // x0 + c and cuts with clearance 0 on +x and 2 c on -x: the same hole 2 c wider than the mole
+  const Scenario sc = Scenario::from_string(kBase, {}, "test_insertion");
+  const granular::BedState bed0 = runs::make_bed(sc);
+  Site st = site(sc, bed0);
+  const double c = sc.f("mole.clearance");
+  st.x0 += c;
+  granular::BedState bed = bed0;
+  granular::remove_discs(bed, runs::casing_cut(bed, st.casing, st.width, st.x0, st.y_base, 0.0, 2.0 * c));
+  int overlapping = 0, minus_within = 0, plus_near = 0, tip_near = 0;
+  for (std::size_t i = 0; i < bed.n; ++i) {
+    const double dx = granular::wrap_dx(bed.x()[i] - st.x0, st.width), dy = bed.y()[i] - st.y_base;
+    if (granular::disc_vs_body(st.casing, dx, dy, bed.r[i]).touching) ++overlapping;
+    if (dy >= 0.0 && dx < 0.0 && granular::disc_vs_body(st.casing, dx, dy, bed.r[i] + 2.0 * c).touching) ++minus_within;
+    if (dy >= 0.0 && dx > 0.0 && granular::disc_vs_body(st.casing, dx, dy, 1.5 * bed.r[i]).touching) ++plus_near;
+    if (dy < 0.0 && granular::disc_vs_body(st.casing, dx, dy, 1.5 * bed.r[i]).touching) ++tip_near;
+  }
+  std::printf("[insertion pinned] axis at x0 + %.3g m: overlapping %d, within 2c on the scoop's side %d, within 0.5 r on the wall's side %d, "
+              "within 0.5 r of the tip %d\n", c, overlapping, minus_within, plus_near, tip_near);
+  CHECK(overlapping == 0);   // nothing cut too little
+  CHECK(minus_within == 0);  // the scoop's side: the whole 2 c gap
+  CHECK(plus_near > 0);      // the wall's side: grains against the hull
+  CHECK(tip_near > 0);       // the tip still rests on its grains
+}

@@ -257,5 +257,9 @@ TEST_CASE("pinning in a hammering run: the casing moves sideways under the load,
     CHECK(s.lateral_offset > 0.0);
     CHECK(r0.strokes[k].lateral_offset == 0.0);  // unpinned: x held exactly
     CHECK(r0.strokes[k].work_scoop == 0.0);
+    CHECK(s.scoop_load == Approx(0.5 * r.slice_fraction).epsilon(1e-12));  // k_s = 0: the constant load
+    CHECK(r0.strokes[k].scoop_load == 0.0);
   }
+  CHECK(io::pinned(r));  // so its results carry lateral_offset_m, scoop_load_N, work_scoop_J ...
+  CHECK_FALSE(io::pinned(r0));  // ... and the unpinned run's are unchanged
 }
