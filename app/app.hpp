@@ -103,6 +103,7 @@ struct DiagOpts {
   unsigned seed = 1;
   double noise = 1e-4;
   double ambiguity = 2.0;
+  bool no_extra_conditions = false;
 };
 int cmd_export_data(const DataOpts& o);        // cmd_diagnose.cpp
 int cmd_diagnose(const DiagOpts& o);

@@ -93,6 +93,7 @@ int cmd_diagnose(const DiagOpts& o) {
   dopt.calib_iterations = o.iterations;
   dopt.ensemble = o.ensemble;
   dopt.ambiguity_dchi2 = o.ambiguity;
+  dopt.extra_conditions = !o.no_extra_conditions;
   const bool root = spread_is_root();  // under mpirun every rank runs its share of the model runs
   const bool tty = root && !o.quiet && ::isatty(2);
   const auto t0 = std::chrono::steady_clock::now();

@@ -127,6 +127,8 @@ int main(int argc, char** argv) {
   diag->add_option("--workers", diag_o.workers, "concurrent model runs (0 = all cores)")->check(CLI::Range(0, 256));
   diag->add_option("--ambiguity", diag_o.ambiguity, "ambiguous when the runner-up's held-out chi^2 (effective rows) is within this of the best's (docs/diagnosis.md, step 6)")
       ->check(CLI::Range(0.0, 1e9));
+  diag->add_flag("--no-extra-conditions", diag_o.no_extra_conditions,
+                 "a 'none' verdict: do not run the extra conditions that say which one would break a degeneracy (docs/diagnosis.md, step 7)");
   diag->add_option("--out", diag_o.out, "output directory")->required();
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
   diag->add_option("--truths", diag_o.truths, "self-check: effects the hidden truths are drawn from, comma separated (default: the library)");

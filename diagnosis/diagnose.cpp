@@ -1235,6 +1235,135 @@ Verdict judge(const Problem& P, const Parameters& par, const GapMap& g, const Sc
   return out;
 }
 
+// The factor on (s_def - s_null) that makes a cell significant: a cell whose data give chi^2/n = X
+// (below the bars) and whose recalibrated trace adds m = mean(l^2) there passes both bars when
+// X + m_needed > 4 and (X + m_needed - 1) / sqrt(2 / n_eff) > significance; the trace grows linearly
+// with the strength, m quadratically, so the factor is sqrt(m_needed / m).  Infinity: no cell sees it.
+double detect_factor(double m, double chi2n, double neff, double significance) {
+  if (m <= 0.0) return std::numeric_limits<double>::infinity();
+  const double need = std::max({4.0 - chi2n, 1.0 + significance * std::sqrt(2.0 / neff) - chi2n, 1e-6});
+  return std::sqrt(need / m);
+}
+
+double strength_at(const Candidate& e, double factor) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (!std::isfinite(factor)) return nan;
+  if (std::isnan(e.null_value)) return factor <= 1.0 ? e.def : nan;  // a switch: on is seen or not
+  return e.null_value + (e.def - e.null_value) * factor;
+}
+
+// Which one extra condition would lower each effect's smallest detectable strength most
+// (ExtraCondition, diagnose.hpp: 10b).  `fps` and `deflate` are the data rows' fingerprints and
+// deflation of the Sensitivity stage; `pr` its recalibration prior.
+void extra_conditions(const Scenario& model, const Problem& P, const Parameters& par, const Calibration& cal, const Noise& nz,
+                      const GapMap& gaps, const std::vector<Candidate>& cands, const std::vector<VectorXd>& fps,
+                      const VectorXd& deflate, const Prior& pr, const DiagnoseOptions& opt, Sensitivity& out) {
+  if (P.cond_names.empty()) return;
+  // the controls varied, from the data's first condition
+  const std::vector<std::pair<std::string, double>> controls =
+      P.command == "impact" ? std::vector<std::pair<std::string, double>>{{"penetrator.speed", 0.5}, {"penetrator.speed", 2.0},
+                                                                         {"penetrator.mass", 0.5}, {"penetrator.mass", 2.0}}
+                            : std::vector<std::pair<std::string, double>>{{"mole.stroke", 0.7}, {"mole.stroke", 1.4}, {"mole.initial_depth", 1.5}};
+  const std::string text = model.to_toml();
+  const Scenario s0 = Scenario::from_string(text, P.cond_sets[0], "diagnose");
+  std::vector<Scenario> conds;
+  for (const auto& cs : P.cond_sets) conds.push_back(Scenario::from_string(text, cs, "diagnose"));
+  const long N = static_cast<long>(P.rows.size()), np = par.theta0.size();
+  const std::vector<long>& tmpl = P.rows_in[0];
+  const long n_o = static_cast<long>(tmpl.size());
+  const double rho = std::clamp(lag1_rho(P, cal.r), 0.0, 0.99);
+  const double neff_o = std::max(1.0, static_cast<double>(n_o) * (1 - rho) / (1 + rho));
+  VectorXd hs(np);
+  theta_steps(par, cal.theta, hs);
+  const std::vector<std::string> calib_sets = theta_sets(par, cal.theta);
+  for (const auto& [key, factor] : controls) {
+    const double v = factor * s0.f(key);
+    if (!(v > 0.0)) continue;
+    // a condition the data already have is no extra one
+    bool have = false;
+    for (const Scenario& c : conds) have = have || std::abs(c.f(key) - v) <= 1e-9 * std::abs(v);
+    if (have) continue;
+    ExtraCondition xc;
+    xc.set = key + "=" + fmt(v);
+    // its problem: the first condition's rows and times under the changed control
+    Problem P2;
+    P2.command = P.command;
+    P2.max_depth = P.max_depth;
+    P2.nbands = P.nbands;
+    P2.cond_names = {xc.set};
+    P2.cond_sets = {P.cond_sets[0]};
+    P2.cond_sets[0].push_back(xc.set);
+    P2.noise = {P.noise[0]};
+    P2.noise_estimated = {P.noise_estimated[0]};
+    P2.phase_times = {P.phase_times[0]};
+    P2.rows_in.assign(1, {});
+    VectorXd w2(n_o);
+    for (long k = 0; k < n_o; ++k) {
+      Row r = P.rows[static_cast<std::size_t>(tmpl[static_cast<std::size_t>(k)])];
+      r.cond = 0;
+      P2.rows.push_back(r);
+      P2.rows_in[0].push_back(k);
+      P2.every.push_back(k);
+      w2(k) = nz.w(tmpl[static_cast<std::size_t>(k)]);
+    }
+    P2.value = VectorXd::Zero(n_o);
+    P2.sigma = VectorXd::Ones(n_o);
+    std::vector<Eval> ev;
+    try {
+      Predictor pre(model, P2, opt);
+      std::vector<Point> pts{{calib_sets, {}}};
+      for (long j = 0; j < np; ++j) {
+        VectorXd q = cal.theta;
+        q(j) += hs(j);
+        pts.push_back({theta_sets(par, q), {}});
+      }
+      for (const Candidate& e : cands) pts.push_back({concat(calib_sets, effect_sets(e, e.def)), {}});
+      ev = pre.evaluate("extra condition " + xc.set, pts, true);
+      out.extra_runs += pre.runs_done();
+    } catch (const InputError& e) {
+      xc.refused = e.what();
+    }
+    if (xc.refused.empty() && !ev.front().refused.empty()) xc.refused = ev.front().refused;
+    for (long j = 0; xc.refused.empty() && j < np; ++j)
+      if (!ev[static_cast<std::size_t>(1 + j)].refused.empty()) xc.refused = ev[static_cast<std::size_t>(1 + j)].refused;
+    out.options.push_back(xc);
+    if (!xc.refused.empty()) continue;
+    const VectorXd& y0 = ev.front().y;
+    MatrixXd J(N + n_o, np);
+    J.topRows(N) = cal.Jw;
+    for (long j = 0; j < np; ++j) J.block(N, j, n_o, 1) = w2.cwiseProduct(ev[static_cast<std::size_t>(1 + j)].y - y0) / hs(j);
+    for (std::size_t k = 0; k < cands.size(); ++k) {
+      HiddenEffect& h = out.effects[k];
+      const Eval& ek = ev[1 + static_cast<std::size_t>(np) + k];
+      if (!h.refused.empty() || !ek.refused.empty()) continue;
+      VectorXd d(N + n_o);
+      d.head(N) = fps[k];
+      d.tail(n_o) = w2.cwiseProduct(ek.y - y0);
+      const VectorXd b = recal(J, d, pr);
+      const VectorXd left = np > 0 ? VectorXd(d - J * b) : d;
+      double f = std::numeric_limits<double>::infinity();
+      for (const GapCell& c : gaps.cells) {
+        double m = 0.0;
+        for (const long i : c.idx) m += std::pow(left(i) * deflate(i), 2);
+        m /= static_cast<double>(std::max<std::size_t>(1, c.idx.size()));
+        f = std::min(f, detect_factor(m, c.chi2n, c.neff, opt.significance));
+      }
+      // the new condition's own cell: no data there yet, so chi^2/n = 1 (the noise alone)
+      f = std::min(f, detect_factor(left.tail(n_o).squaredNorm() / static_cast<double>(n_o), 1.0, neff_o, opt.significance));
+      const double mds = strength_at(cands[k], f);
+      if (std::isnan(mds)) continue;
+      const bool better = std::isnan(h.min_detectable) || std::abs(mds - cands[k].null_value) < std::abs(h.min_detectable - cands[k].null_value);
+      const bool best_yet = h.extra_condition.empty() || std::abs(mds - cands[k].null_value) < std::abs(h.extra_min_detectable - cands[k].null_value);
+      if (better && best_yet) {
+        h.extra_condition = xc.set;
+        h.extra_min_detectable = mds;
+        const double dd = d.squaredNorm();
+        h.extra_absorbed = dd > 0 ? 1.0 - left.squaredNorm() / dd : 0.0;
+      }
+    }
+  }
+}
+
 // What could hide behind a "none" (the Sensitivity stage, diagnose.hpp).  The fingerprints come from
 // the screening when it ran, otherwise from one evaluation of every candidate at its default strength
 // on the calibrated point (the screening's own runs).
@@ -1307,7 +1436,6 @@ Sensitivity sensitivity(const Scenario& model, const Problem& P, const Parameter
       for (const long i : c.idx) m += std::pow(left(i) * deflate(i), 2);
       m /= static_cast<double>(std::max<std::size_t>(1, c.idx.size()));
       // this cell's chi^2/n in these data is c.chi2n (below both bars: a "none"); the effect adds m
-      const double need = std::max({4.0 - c.chi2n, 1.0 + opt.significance * std::sqrt(2.0 / c.neff) - c.chi2n, 1e-6});
       const double z = m / std::sqrt(2.0 / c.neff);
       if (z > h.cell_z_default) {
         h.cell_z_default = z;
@@ -1316,18 +1444,13 @@ Sensitivity sensitivity(const Scenario& model, const Problem& P, const Parameter
         std::snprintf(mmb, sizeof mmb, "%.1f-%.1f mm", 1e3 * band[0], 1e3 * band[1]);
         h.cell = std::string(observable_name(c.obs)) + " / " + phase_name(P, c.phase) + " / " + mmb;
       }
-      if (m > 0.0) factor = std::min(factor, std::sqrt(need / m));
+      factor = std::min(factor, detect_factor(m, c.chi2n, c.neff, opt.significance));
     }
-    if (!h.refused.empty() || !std::isfinite(factor)) {
-      h.min_detectable = nan;
-    } else if (std::isnan(e.null_value)) {  // a switch: on is either seen or not
-      h.min_detectable = factor <= 1.0 ? e.def : nan;
-    } else {
-      h.min_detectable = e.null_value + (e.def - e.null_value) * factor;
-      h.beyond_range = h.min_detectable > e.hi || h.min_detectable < e.lo;
-    }
+    h.min_detectable = h.refused.empty() ? strength_at(e, factor) : nan;
+    h.beyond_range = !std::isnan(e.null_value) && !std::isnan(h.min_detectable) && (h.min_detectable > e.hi || h.min_detectable < e.lo);
     out.effects.push_back(h);
   }
+  if (opt.extra_conditions) extra_conditions(model, P, par, cal, nz, gaps, cands, fps, deflate, pr, opt, out);
   return out;
 }
 

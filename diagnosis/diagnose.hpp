@@ -44,6 +44,7 @@ struct DiagnoseOptions {
   double min_shrink = 0.3;                                          // held-out shrink that makes a verdict "effect"
   double max_gap_after = 2.0;                                       // ... and the held-out gap (RMS / sigma) it must leave at most: closed
   bool what_could_hide = true;                                      // a "none": each candidate's smallest detectable strength (step 7)
+  bool extra_conditions = true;                                     // ... and which one extra condition would lower it most (runs)
   bool nested = true;                                               // the candidate choice repeated inside every held-out fold (step 5)
   double ambiguity_dchi2 = 2.0;                                     // runner-up within this held-out chi^2 (effective rows): ambiguous
   std::function<void(const std::string& stage, long done, long total)> progress;
@@ -295,10 +296,27 @@ struct HiddenEffect {
   double absorbed = 0;
   std::string partner;                             // the calibration parameter that absorbs most of it
   std::string refused;                             // the model refused the effect's run
+  // The one extra condition (of Sensitivity::options) that would lower min_detectable most, with the
+  // smallest detectable strength and the absorbed share once its rows are added; empty: none helps.
+  std::string extra_condition;
+  double extra_min_detectable = 0, extra_absorbed = 0;
+};
+// 10b. which extra condition would break a degeneracy (step 7): the data's first condition run again
+//    with one control changed (impact: penetrator.speed or .mass x 0.5, x 2; hammer: mole.stroke x 0.7,
+//    x 1.4, mole.initial_depth x 1.5), on the same beds at the calibrated point, its calibration
+//    directions and every candidate's fingerprint; its rows (the first condition's times and weights)
+//    are added to the data's and the recalibration and the smallest detectable strength recomputed,
+//    the new condition's own cell taken at chi^2/n = 1 (no data there yet: the noise alone) with
+//    n_eff from the data's lag-1 correlation.  The one with the smallest strength is named per effect.
+struct ExtraCondition {
+  std::string set;                 // e.g. "penetrator.speed=1.8"
+  std::string refused;             // the model refused its runs
 };
 struct Sensitivity {
   bool ran = false;
   std::vector<HiddenEffect> effects;
+  std::vector<ExtraCondition> options;  // the extra conditions tried (empty: extra_conditions off)
+  long extra_runs = 0;
 };
 
 struct Diagnosis {

@@ -142,8 +142,14 @@ json to_json(const Diagnosis& d) {
                     {"default_strength", h.default_strength}, {"cell_significance_at_default", h.cell_z_default},
                     {"most_sensitive_cell", h.cell}, {"min_detectable_strength", opt_num(h.min_detectable)},
                     {"min_detectable_beyond_library_range", h.beyond_range}, {"absorbed_by_recalibration", h.absorbed},
-                    {"absorbed_mostly_by", h.partner}, {"refused", h.refused}});
-    j["what_could_hide"] = {{"significance", d.verdict.significance}, {"effects", hj}};
+                    {"absorbed_mostly_by", h.partner}, {"refused", h.refused},
+                    {"extra_condition", h.extra_condition.empty() ? json(nullptr) : json(h.extra_condition)},
+                    {"extra_condition_min_detectable_strength", h.extra_condition.empty() ? json(nullptr) : opt_num(h.extra_min_detectable)},
+                    {"extra_condition_absorbed", h.extra_condition.empty() ? json(nullptr) : json(h.extra_absorbed)}});
+    json oj = json::array();
+    for (const auto& o : d.sensitivity.options) oj.push_back({{"set", o.set}, {"refused", o.refused}});
+    j["what_could_hide"] = {{"significance", d.verdict.significance}, {"effects", hj}, {"extra_conditions_tried", oj},
+                            {"extra_condition_runs", d.sensitivity.extra_runs}};
   }
   if (d.verification.pair) {
     const Pair& p = *d.verification.pair;
@@ -218,16 +224,25 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
          << num(d.verdict.significance, "%.0f") << " and an RMS above twice the noise), and the share of its "
             "fingerprint the recalibration mimics (near 100 %: degenerate with that parameter; a condition that moves "
             "the two apart, another mass, speed, depth or stroke energy, is what breaks it).\n\n"
-            "| effect | parameter (null -> default) | cell z at default (cell) | smallest detectable | mimicked by recalibration | mostly by |\n"
-            "|---|---|---|---|---|---|\n";
+            "The last column: of the extra conditions tried (the first condition with one control changed, run at the "
+            "calibrated point), the one that would lower the smallest detectable strength most, with that strength and "
+            "the share then mimicked.\n\n"
+            "| effect | parameter (null -> default) | cell z at default (cell) | smallest detectable | mimicked by recalibration | mostly by | one more condition |\n"
+            "|---|---|---|---|---|---|---|\n";
       for (const auto& h : d.sensitivity.effects) {
         os << "| " << h.effect << " | " << h.param << " (" << (std::isnan(h.null_strength) ? std::string("off") : num(h.null_strength, "%.3g"))
            << " -> " << num(h.default_strength, "%.3g") << ") | " << num(h.cell_z_default, "%.2f") << " (" << h.cell << ") | "
            << (!h.refused.empty() ? "refused by the model: " + h.refused
                : std::isnan(h.min_detectable) ? std::string("not detectable here")
                                               : num(h.min_detectable, "%.3g") + (h.beyond_range ? " (beyond the library's range)" : ""))
-           << " | " << num(100 * h.absorbed, "%.0f") << " % | " << (h.partner.empty() ? "-" : "`" + h.partner + "`") << " |\n";
+           << " | " << num(100 * h.absorbed, "%.0f") << " % | " << (h.partner.empty() ? "-" : "`" + h.partner + "`") << " | "
+           << (h.extra_condition.empty() ? std::string(d.sensitivity.options.empty() ? "not tried" : "none lowers it")
+                                         : "`" + h.extra_condition + "`: " + num(h.extra_min_detectable, "%.3g") + ", " +
+                                               num(100 * h.extra_absorbed, "%.0f") + " % mimicked")
+           << " |\n";
       }
+      for (const auto& o : d.sensitivity.options)
+        if (!o.refused.empty()) os << "\nExtra condition `" << o.set << "` refused by the model: " << o.refused << "\n";
       os << "\n";
     }
   } else {

@@ -352,7 +352,7 @@ TEST_CASE("wilson95: the bounds solve the score equation", "[diagnosis]") {
 
 TEST_CASE("diagnose: a 'none' says what could hide, and its smallest detectable strength predicts detection", "[diagnosis][cli]") {
   // data without any effect: the verdict is none, and every candidate gets its smallest detectable
-  // strength at these conditions (docs/diagnosis.md, step 6).  Then data with the hidden tether drag at
+  // strength at these conditions and at one more condition (docs/diagnosis.md, step 7).  Then data with the hidden tether drag at
   // half and at twice that strength: the diagnosis must stay quiet below it and name the drag above it
   // (measured: 0.175 N; at 0.4 and 0.7 x none, at 1.4 and 2.5 x "effect: tether_drag", z 16.5 and 62.8).
   TempDir d("hide");
@@ -376,12 +376,50 @@ TEST_CASE("diagnose: a 'none' says what could hide, and its smallest detectable 
     if (e["effect"] == "tether_drag") mds = e["min_detectable_strength"].get<double>();
   }
   REQUIRE(mds > 0.0);
+  // which one more condition would lower it (step 7): for the drag one lowers it, and the prediction is
+  // tested below with data at a strength between the two smallest detectable strengths (measured: the
+  // first condition at penetrator.speed=1.0 takes the drag's from 0.175 to 0.082 N)
+  std::string extra;
+  double mds_extra = 0.0;
+  CHECK(j["what_could_hide"]["extra_conditions_tried"].size() >= 2);
+  CHECK(j["what_could_hide"]["extra_condition_runs"].get<long>() > 0);
+  for (const auto& e : j["what_could_hide"]["effects"])
+    if (e["effect"] == "tether_drag" && e["extra_condition"].is_string()) {
+      extra = e["extra_condition"].get<std::string>();
+      mds_extra = e["extra_condition_min_detectable_strength"].get<double>();
+    }
+  REQUIRE_FALSE(extra.empty());
+  REQUIRE(mds_extra < 0.8 * mds);
   {
     std::ifstream in(d.p / "clean" / "report.md");
     std::stringstream ss;
     ss << in.rdbuf();
     CHECK(has(ss.str(), "What could hide here"));
+    CHECK(has(ss.str(), "one more condition"));
     CHECK_FALSE(has(ss.str(), "explains these data"));
+  }
+  {
+    // the drag at the geometric mean of the two: hidden in the data's three speeds, named once the
+    // suggested condition is added (the first condition with the one control changed)
+    const double s_mid = std::sqrt(mds * mds_extra);
+    const std::string cond = extra.rfind("penetrator.speed=", 0) == 0 ? extra : "penetrator.speed=2.0 " + extra;
+    const std::string drag = " --set effects.tether_drag.enabled=true --set effects.tether_drag.force=" + std::to_string(s_mid);
+    const std::string three = " --condition penetrator.speed=2.0 --condition penetrator.speed=3.0 --condition penetrator.speed=4.0";
+    for (const bool with_extra : {false, true}) {
+      const std::string tag = with_extra ? "extra" : "three";
+      const fs::path data = d.p / (tag + ".h5"), out = d.p / tag;
+      REQUIRE(run("export-data" + small + drag + three + (with_extra ? " --condition '" + cond + "'" : std::string()) +
+                      " --workers 2 --out '" + data.string() + "'", d.p, &err) == 0);
+      REQUIRE(run("diagnose --data '" + data.string() + "'" + small + diag + " --out '" + out.string() + "'", d.p, &err) == 0);
+      const auto r = json_of(out);
+      INFO(tag << " (" << s_mid << " N, extra condition " << cond << "): " << r["verdict"]);
+      if (!with_extra) {
+        CHECK(r["verdict"] == "none");
+      } else {
+        CHECK(r["verdict"] == "effect");
+        CHECK(r["ranking"][0]["effect"] == "tether_drag");
+      }
+    }
   }
   for (const double fac : {0.5, 2.0}) {
     const std::string tag = fac < 1.0 ? "below" : "above";
