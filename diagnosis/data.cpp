@@ -3,6 +3,7 @@
 #include <H5Cpp.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -196,9 +197,10 @@ Column parse_header(const std::string& raw, const std::string& where) {
       {"velocity", {{"m/s", 1.0}, {"mm/s", 1e-3}, {"cm/s", 1e-2}}},
       {"acceleration", {{"m/s^2", 1.0}, {"m/s2", 1.0}, {"g", 9.80665}}},
       {"stroke", {{"-", 1.0}, {"#", 1.0}, {"", 1.0}}},
+      {"run", {{"-", 1.0}, {"#", 1.0}, {"", 1.0}}},
   };
   auto qi = units.find(q);
-  if (qi == units.end()) throw InputError(where + ": unknown column '" + q + "': allowed t, depth, velocity, acceleration, stroke_depth, stroke");
+  if (qi == units.end()) throw InputError(where + ": unknown column '" + q + "': allowed t, depth, velocity, acceleration, stroke_depth, stroke, run");
   auto ui = qi->second.find(u);
   if (ui == qi->second.end()) {
     std::string allowed;
@@ -208,7 +210,29 @@ Column parse_header(const std::string& raw, const std::string& where) {
   return {q, ui->second};
 }
 
-void read_csv(const std::string& path, MeasuredRun& r) {
+// A stroke log with a `run` column holds several hammering runs (sessions) one after the other: run j
+// becomes its own condition, named "<name>_run<j>", with the manifest's sets and, from run 2 on,
+// mole.initial_depth = the last depth of run j - 1 (a session starts where the one before ended).
+std::vector<MeasuredRun> split_runs(const MeasuredRun& r, const std::vector<double>& run) {
+  std::vector<MeasuredRun> out;
+  for (std::size_t k = 0; k < run.size(); ++k) {
+    if (k == 0 || run[k] != run[k - 1]) {
+      MeasuredRun q = r;
+      q.name = r.name + "_run" + std::to_string(static_cast<long>(run[k]));
+      q.stroke_depth.clear();
+      if (k > 0) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "mole.initial_depth=%.17g", r.stroke_depth[k - 1]);
+        q.set.push_back(buf);
+      }
+      out.push_back(std::move(q));
+    }
+    out.back().stroke_depth.push_back(r.stroke_depth[k]);
+  }
+  return out;
+}
+
+std::vector<MeasuredRun> read_csv(const std::string& path, MeasuredRun r) {
   // a regular file only: a device (/dev/zero, a terminal, a FIFO) would never end or never answer
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw InputError("'" + path + "': no such CSV file (a regular file is needed)");
@@ -233,6 +257,7 @@ void read_csv(const std::string& path, MeasuredRun& r) {
   if (log && (data.count("velocity") || data.count("acceleration") || data.count("stroke_depth")))
     throw InputError(path + ":1: a stroke log (column 'stroke') has columns stroke, depth and optionally t (the time of each stroke); allowed no velocity, acceleration or stroke_depth");
   if (log && !data.count("depth")) throw InputError(path + ":1: a stroke log needs the column 'depth' (after each stroke)");
+  if (!log && data.count("run")) throw InputError(path + ":1: column 'run' splits a stroke log into hammering runs; allowed only with the column 'stroke'");
   if (!log && (!data.count("t") || !data.count("depth"))) throw InputError(path + ":1: columns 't' and 'depth' are required (or 'stroke' and 'depth' for a stroke log)");
   long lineno = 1;
   while (std::getline(in, line)) {
@@ -260,16 +285,27 @@ void read_csv(const std::string& path, MeasuredRun& r) {
   }
   if (log) {
     const std::vector<double>& st = data["stroke"];
-    for (std::size_t k = 0; k < st.size(); ++k)
-      if (st[k] != static_cast<double>(k + 1))
+    const bool runs = data.count("run") > 0;
+    const std::vector<double> run = runs ? data["run"] : std::vector<double>(st.size(), 1.0);
+    for (std::size_t k = 0; k < st.size(); ++k) {
+      // the runs 1, 2, 3, ... in order; a new run's strokes go on counting or start again at 1
+      if (run[k] != (k == 0 ? 1.0 : run[k - 1]) && !(k > 0 && run[k] == run[k - 1] + 1.0))
+        throw InputError(path + ": stroke log row " + std::to_string(k + 1) + " has run " + std::to_string(run[k]) +
+                         "; allowed the runs 1, 2, 3, ... in order, each a block of rows");
+      const bool new_run = k > 0 && run[k] != run[k - 1];
+      const bool ok = k == 0 ? st[k] == 1.0 : (st[k] == st[k - 1] + 1.0 || (new_run && st[k] == 1.0));
+      if (!ok)
         throw InputError(path + ": stroke log row " + std::to_string(k + 1) + " has stroke " + std::to_string(st[k]) +
-                         "; allowed the strokes 1, 2, 3, ... in order, one row each");
+                         (runs ? "; allowed the strokes 1, 2, 3, ... in order, one row each (a new run may start again at 1)"
+                               : "; allowed the strokes 1, 2, 3, ... in order, one row each"));
+    }
     const std::vector<double>& ts = data["t"];
     for (std::size_t k = 1; k < ts.size(); ++k)
       if (!(ts[k] > ts[k - 1]))
         throw InputError(path + ": stroke log row " + std::to_string(k + 1) + ": time is not increasing (t = " + std::to_string(ts[k]) + " s)");
     r.stroke_depth = data["depth"];  // the time of each stroke is checked, not compared
-    return;
+    if (runs) return split_runs(r, run);
+    return {r};
   }
   r.t = data["t"];
   r.depth = data["depth"];
@@ -279,6 +315,7 @@ void read_csv(const std::string& path, MeasuredRun& r) {
     // stroke_depth has one value per stroke, not per sample: only the leading non-padded cells count
     r.stroke_depth = data["stroke_depth"];
   }
+  return {r};
 }
 }  // namespace
 
@@ -326,9 +363,10 @@ Dataset read_csv_manifest(const std::string& manifest_path) {
       r.noise_sigma = given_noise_sigma(*ns, where + ": noise_sigma");
     }
     const auto csv = (dir / *file).string();
-    read_csv(csv, r);
-    validate(r, where + " (" + csv + ")");
-    d.runs.push_back(std::move(r));
+    for (MeasuredRun& q : read_csv(csv, r)) {
+      validate(q, where + " (" + csv + (q.name != r.name ? ", " + q.name : std::string()) + ")");
+      d.runs.push_back(std::move(q));
+    }
   }
   return d;
 }

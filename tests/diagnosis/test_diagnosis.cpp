@@ -163,6 +163,34 @@ TEST_CASE("Measured data: a hammering run's stroke log (stroke -> depth) in CSV 
   CHECK(has(m, "needs the column 'depth'"));
   m = manifest("stroke [-],depth [mm],velocity [m/s]\n1,30,0\n2,31,0\n");
   CHECK(has(m, "allowed no velocity"));
+  // a `run` column: several hammering runs (sessions) in one log, each its own condition, a later one
+  // starting where the one before ended; strokes may go on counting or start again at 1
+  for (const char* csv : {"run [-],stroke [-],depth [mm]\n1,1,30\n1,2,31\n1,3,31.5\n2,1,31.6\n2,2,32.0\n",
+                          "run [-],stroke [-],depth [mm]\n1,1,30\n1,2,31\n1,3,31.5\n2,4,31.6\n2,5,32.0\n"}) {
+    std::ofstream(d.p / "r.csv") << csv;
+    std::ofstream(d.p / "r.toml") << "[[run]]\nname = \"s\"\nfile = \"r.csv\"\ncommand = \"hammer\"\nset = [\"mole.initial_depth=0.029\"]\n";
+    const Dataset rs = molesim::diagnosis::read_data((d.p / "r.toml").string());
+    REQUIRE(rs.runs.size() == 2);
+    CHECK(rs.runs[0].name == "s_run1");
+    CHECK(rs.runs[1].name == "s_run2");
+    CHECK(rs.runs[0].stroke_depth.size() == 3);
+    REQUIRE(rs.runs[1].stroke_depth.size() == 2);
+    CHECK(rs.runs[1].stroke_depth[0] == Approx(31.6e-3));
+    CHECK(rs.runs[0].set == std::vector<std::string>{"mole.initial_depth=0.029"});
+    REQUIRE(rs.runs[1].set.size() == 2);  // the manifest's, then where run 2 starts (the later one wins)
+    CHECK(rs.runs[1].set[1].rfind("mole.initial_depth=", 0) == 0);
+    CHECK(std::stod(rs.runs[1].set[1].substr(19)) == rs.runs[0].stroke_depth.back());
+  }
+  m = manifest("run [-],stroke [-],depth [mm]\n1,1,30\n1,2,31\n3,3,32\n3,4,33\n");
+  CHECK(has(m, "row 3 has run 3"));
+  CHECK(has(m, "allowed the runs 1, 2, 3"));
+  m = manifest("run [-],stroke [-],depth [mm]\n1,1,30\n1,2,31\n1,1,32\n");
+  CHECK(has(m, "row 3 has stroke 1"));
+  m = manifest("run [-],stroke [-],depth [mm]\n1,1,30\n1,2,31\n2,3,32\n");
+  CHECK(has(m, "b_run2"));
+  CHECK(has(m, "need at least 2"));
+  m = manifest("run [-],t [s],depth [mm]\n1,0,30\n1,1,31\n");
+  CHECK(has(m, "column 'run'"));
 }
 
 TEST_CASE("Measured data: the HDF5 reader rejects a run without depth and a wrong command", "[diagnosis]") {
