@@ -1245,6 +1245,13 @@ double detect_factor(double m, double chi2n, double neff, double significance) {
   return std::sqrt(need / m);
 }
 
+// m_c: the mean over a cell's rows of the recalibrated trace l, deflated as the gap map deflates
+double cell_trace(const VectorXd& left, const VectorXd& deflate, const GapCell& c) {
+  double m = 0.0;
+  for (const long i : c.idx) m += std::pow(left(i) * deflate(i), 2);
+  return m / static_cast<double>(std::max<std::size_t>(1, c.idx.size()));
+}
+
 double strength_at(const Candidate& e, double factor) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (!std::isfinite(factor)) return nan;
@@ -1343,10 +1350,7 @@ void extra_conditions(const Scenario& model, const Problem& P, const Parameters&
       const VectorXd left = np > 0 ? VectorXd(d - J * b) : d;
       double f = std::numeric_limits<double>::infinity();
       for (const GapCell& c : gaps.cells) {
-        double m = 0.0;
-        for (const long i : c.idx) m += std::pow(left(i) * deflate(i), 2);
-        m /= static_cast<double>(std::max<std::size_t>(1, c.idx.size()));
-        f = std::min(f, detect_factor(m, c.chi2n, c.neff, opt.significance));
+        f = std::min(f, detect_factor(cell_trace(left, deflate, c), c.chi2n, c.neff, opt.significance));
       }
       // the new condition's own cell: no data there yet, so chi^2/n = 1 (the noise alone)
       f = std::min(f, detect_factor(left.tail(n_o).squaredNorm() / static_cast<double>(n_o), 1.0, neff_o, opt.significance));
@@ -1432,9 +1436,7 @@ Sensitivity sensitivity(const Scenario& model, const Problem& P, const Parameter
     // per cell: the mean squared trace at the default, and the factor on the strength that makes it significant
     double factor = std::numeric_limits<double>::infinity();
     for (const GapCell& c : gaps.cells) {
-      double m = 0.0;
-      for (const long i : c.idx) m += std::pow(left(i) * deflate(i), 2);
-      m /= static_cast<double>(std::max<std::size_t>(1, c.idx.size()));
+      const double m = cell_trace(left, deflate, c);
       // this cell's chi^2/n in these data is c.chi2n (below both bars: a "none"); the effect adds m
       const double z = m / std::sqrt(2.0 / c.neff);
       if (z > h.cell_z_default) {
