@@ -89,6 +89,8 @@ struct DataOpts {
   std::string model, out;
   std::vector<std::string> conditions, sets;
   double noise = 1e-4, sample_every = 5e-4;
+  double accel_noise = -1.0;     // m/s^2: < 0: no acceleration column
+  double depth_offset = 0.0, time_origin = 0.0;  // what the synthetic gauge adds: depth + offset, read at t - origin
   unsigned seed = 1;
   bool no_sigma = false;
   std::string command = "impact";
@@ -104,6 +106,7 @@ struct DiagOpts {
   double noise = 1e-4;
   double ambiguity = 2.0;
   bool no_extra_conditions = false;
+  double depth_offset_sigma = 0.0, time_origin_sigma = 0.0;  // nuisance priors (0: not fitted)
 };
 int cmd_export_data(const DataOpts& o);        // cmd_diagnose.cpp
 int cmd_diagnose(const DiagOpts& o);

@@ -66,7 +66,8 @@ int cmd_export_data(const DataOpts& o) {
     for (const auto& a : c) probe.set(a);
   }
   if (o.out.empty() || fs::path(o.out).extension() != ".h5") throw InputError("--out '" + o.out + "': a .h5 file is expected");
-  auto d = molesim::diagnosis::synthesize(model, conds, {}, o.noise, o.seed, !o.no_sigma, o.workers, o.sample_every, o.command);
+  const molesim::diagnosis::Gauge gauge{o.accel_noise, o.depth_offset, o.time_origin};
+  auto d = molesim::diagnosis::synthesize(model, conds, {}, o.noise, o.seed, !o.no_sigma, o.workers, o.sample_every, o.command, gauge);
   if (!spread_is_root()) return 0;  // every rank ran its share; rank 0 writes
   if (!fs::path(o.out).parent_path().empty()) prepare_out(fs::path(o.out).parent_path().string());
   molesim::diagnosis::write_h5(o.out, d);
@@ -94,6 +95,8 @@ int cmd_diagnose(const DiagOpts& o) {
   dopt.ensemble = o.ensemble;
   dopt.ambiguity_dchi2 = o.ambiguity;
   dopt.extra_conditions = !o.no_extra_conditions;
+  dopt.nuisance.depth_offset_sigma = o.depth_offset_sigma;
+  dopt.nuisance.time_origin_sigma = o.time_origin_sigma;
   const bool root = spread_is_root();  // under mpirun every rank runs its share of the model runs
   const bool tty = root && !o.quiet && ::isatty(2);
   const auto t0 = std::chrono::steady_clock::now();

@@ -111,6 +111,10 @@ int main(int argc, char** argv) {
   exportd->add_option("--command", data_o.command, "impact or hammer runs")->check(CLI::IsMember({"impact", "hammer"}));
   exportd->add_option("--noise", data_o.noise, "Gaussian noise on depth (m)")->check(CLI::Range(0.0, 1.0));
   exportd->add_option("--sample-every", data_o.sample_every, "sampling interval (s)")->check(CLI::Range(1e-6, 1.0));
+  exportd->add_option("--accel-noise", data_o.accel_noise,
+                      "also write the casing's acceleration, each sample the mean over one sampling interval, with Gaussian noise of this size (m/s^2)")->check(CLI::Range(0.0, 1e6));
+  exportd->add_option("--depth-offset", data_o.depth_offset, "a gauge zero error added to every depth (m)")->check(CLI::Range(-1.0, 1.0));
+  exportd->add_option("--time-origin", data_o.time_origin, "the data's clock starts this late: sample t holds the model at t + origin (s)")->check(CLI::Range(-1.0, 1.0));
   exportd->add_option("--seed", data_o.seed, "noise seed");
   exportd->add_flag("--no-sigma", data_o.no_sigma, "do not store noise_sigma (the diagnosis then estimates it)");
   exportd->add_option("--workers", data_o.workers, "concurrent runs (0 = all cores)")->check(CLI::Range(0, 256));
@@ -129,6 +133,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e9));
   diag->add_flag("--no-extra-conditions", diag_o.no_extra_conditions,
                  "a 'none' verdict: do not run the extra conditions that say which one would break a degeneracy (docs/diagnosis.md, step 7)");
+  diag->add_option("--depth-offset-sigma", diag_o.depth_offset_sigma,
+                   "fit a depth offset per condition with a Gaussian prior of this width (m; 0: none; docs/diagnosis.md, step 2b)")->check(CLI::Range(0.0, 1.0));
+  diag->add_option("--time-origin-sigma", diag_o.time_origin_sigma,
+                   "fit a time origin per condition with a Gaussian prior of this width (s; 0: none)")->check(CLI::Range(0.0, 10.0));
   diag->add_option("--out", diag_o.out, "output directory")->required();
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
   diag->add_option("--truths", diag_o.truths, "self-check: effects the hidden truths are drawn from, comma separated (default: the library)");

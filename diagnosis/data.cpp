@@ -42,6 +42,12 @@ void validate(const MeasuredRun& r, const std::string& where) {
   };
   same(r.velocity, "velocity");
   same(r.acceleration, "acceleration");
+  auto finite = [&](const std::vector<double>& v, const char* name) {
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (!std::isfinite(v[k])) throw InputError(where + ": " + name + " of sample " + std::to_string(k) + " is not finite");
+  };
+  finite(r.velocity, "velocity");
+  finite(r.acceleration, "acceleration");
   for (std::size_t k = 0; k < r.t.size(); ++k) {
     if (!std::isfinite(r.t[k]) || !std::isfinite(r.depth[k]))
       throw InputError(where + ": sample " + std::to_string(k) + " is not finite");
@@ -55,6 +61,8 @@ void validate(const MeasuredRun& r, const std::string& where) {
     throw InputError(where + ": a hammer run needs depth or stroke_depth");
   if (std::isfinite(r.noise_sigma) && r.noise_sigma > 1.0)
     throw InputError(where + ": noise_sigma = " + std::to_string(r.noise_sigma) + " m: allowed [0, 1] m");
+  if (r.acceleration_noise_sigma >= 0 && r.acceleration.empty())
+    throw InputError(where + ": acceleration_noise_sigma without an acceleration column: allowed only with acceleration data");
 }
 
 // ---- HDF5 ----------------------------------------------------------------------------------------
@@ -66,6 +74,16 @@ double given_noise_sigma(double v, const std::string& where) {
   if (!std::isfinite(v) || v < 0.0 || v > 1.0) {
     std::ostringstream os;
     os << where << " = " << v << ": allowed a standard deviation in [0, 1] m";
+    throw InputError(os.str());
+  }
+  return v;
+}
+
+// A stored acceleration_noise_sigma (m/s^2): finite, >= 0, at most 1e6 m/s^2 (~1e5 g).
+double given_accel_sigma(double v, const std::string& where) {
+  if (!std::isfinite(v) || v < 0.0 || v > 1e6) {
+    std::ostringstream os;
+    os << where << " = " << v << ": allowed a standard deviation in [0, 1e6] m/s^2";
     throw InputError(os.str());
   }
   return v;
@@ -130,6 +148,8 @@ Dataset read_h5(const std::string& path) {
       r.command = h5::attr_str(g, "command");
       if (g.attrExists("set")) r.set = read_string_array(g, "set");
       if (g.attrExists("noise_sigma")) r.noise_sigma = given_noise_sigma(h5::attr_double(g, "noise_sigma"), where + ": attribute noise_sigma");
+      if (g.attrExists("acceleration_noise_sigma"))
+        r.acceleration_noise_sigma = given_accel_sigma(h5::attr_double(g, "acceleration_noise_sigma"), where + ": attribute acceleration_noise_sigma");
       // t and depth, or (a hammer's stroke log) stroke_depth alone
       const bool log_only = !h5::has(g, "t") && !h5::has(g, "depth") && h5::has(g, "stroke_depth");
       if (!log_only)
@@ -161,6 +181,7 @@ void write_h5(const std::string& path, const Dataset& d) {
     h5::attr(g, "command", r.command);
     write_string_array(g, "set", r.set);
     if (r.noise_sigma >= 0.0) h5::attr(g, "noise_sigma", r.noise_sigma);
+    if (r.acceleration_noise_sigma >= 0.0) h5::attr(g, "acceleration_noise_sigma", r.acceleration_noise_sigma);
     if (!r.t.empty() || r.stroke_depth.empty()) {  // a stroke log has neither
       h5::write(g, "t", r.t);
       h5::write(g, "depth", r.depth);
@@ -340,8 +361,8 @@ Dataset read_csv_manifest(const std::string& manifest_path) {
     if (!t) throw InputError(where + ": expected a table");
     for (const auto& [key, v] : *t) {
       const std::string ks(key.str());
-      if (ks != "name" && ks != "file" && ks != "command" && ks != "set" && ks != "noise_sigma")
-        throw InputError(where + ": unknown key '" + ks + "': allowed name, file, command, set, noise_sigma");
+      if (ks != "name" && ks != "file" && ks != "command" && ks != "set" && ks != "noise_sigma" && ks != "acceleration_noise_sigma")
+        throw InputError(where + ": unknown key '" + ks + "': allowed name, file, command, set, noise_sigma, acceleration_noise_sigma");
     }
     MeasuredRun r;
     auto name = (*t)["name"].value<std::string>();
@@ -361,6 +382,11 @@ Dataset read_csv_manifest(const std::string& manifest_path) {
       auto ns = (*t)["noise_sigma"].value<double>();
       if (!ns) throw InputError(where + ": noise_sigma must be a number (m): allowed [0, 1]");
       r.noise_sigma = given_noise_sigma(*ns, where + ": noise_sigma");
+    }
+    if (t->contains("acceleration_noise_sigma")) {
+      auto ns = (*t)["acceleration_noise_sigma"].value<double>();
+      if (!ns) throw InputError(where + ": acceleration_noise_sigma must be a number (m/s^2): allowed [0, 1e6]");
+      r.acceleration_noise_sigma = given_accel_sigma(*ns, where + ": acceleration_noise_sigma");
     }
     const auto csv = (dir / *file).string();
     for (MeasuredRun& q : read_csv(csv, r)) {

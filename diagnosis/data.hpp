@@ -5,7 +5,7 @@
 //  (m/s, + down), acceleration (m/s^2, + down) and, for hammering, stroke_depth (m, tip depth at the
 //  end of each stroke) optional; attributes command ("impact" | "hammer"), set (array of
 //  variable-length strings "key=value": the overrides that define the condition, applied to the
-//  model scenario) and optionally noise_sigma (m, of depth).
+//  model scenario) and optionally noise_sigma (m, of depth) and acceleration_noise_sigma (m/s^2).
 //  CSV: one file per run, columns named with units ("t [s]", "depth [mm]", ...), plus a TOML manifest
 //  listing the runs.
 #include <string>
@@ -19,6 +19,7 @@ struct MeasuredRun {
   std::vector<std::string> set;
   std::vector<double> t, depth, velocity, acceleration, stroke_depth;  // optional ones may be empty
   double noise_sigma = -1.0;                                           // m; < 0: not given
+  double acceleration_noise_sigma = -1.0;                              // m/s^2, of acceleration; < 0: not given
 };
 
 struct Dataset {

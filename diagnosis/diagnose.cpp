@@ -54,6 +54,28 @@ std::vector<double> smooth_velocity(const std::vector<double>& t, const std::vec
   return v;
 }
 
+// The velocity and acceleration rows of sample k, when the run has them (after its depth row `row`).
+// Their noise: the run's own (acceleration_noise_sigma, velocity from the data), else estimated as for depth, with a floor.
+void add_rate_rows(Problem& p, const MeasuredRun& r, std::size_t k, const Row& row) {
+  if (!r.velocity.empty()) {
+    Row rv = row;
+    rv.obs = kVelocity;
+    rv.value = r.velocity[k];
+    rv.sigma = std::max(estimate_noise(r.velocity), 1e-4);
+    p.rows.push_back(rv);
+  }
+  if (!r.acceleration.empty()) {
+    Row ra = row;
+    ra.obs = kAcceleration;
+    ra.value = r.acceleration[k];
+    ra.sigma = r.acceleration_noise_sigma >= 0 ? std::max(r.acceleration_noise_sigma, 1e-6) : std::max(estimate_noise(r.acceleration), 1e-3);
+    // half the sampling interval around sample k (one-sided at the ends)
+    const std::size_t a = k > 0 ? k - 1 : k, b = std::min(r.t.size() - 1, k + 1);
+    ra.h = 0.5 * (r.t[b] - r.t[a]) / static_cast<double>(std::max<std::size_t>(1, b - a));
+    p.rows.push_back(ra);
+  }
+}
+
 Problem build_problem(const Dataset& data, std::size_t max_samples) {
   Problem p;
   p.command = data.runs.front().command;
@@ -106,13 +128,7 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
         row.value = r.depth[k];
         row.sigma = p.noise.back();
         p.rows.push_back(row);
-        if (!r.velocity.empty()) {
-          Row rv = row;
-          rv.obs = kVelocity;
-          rv.value = r.velocity[k];
-          rv.sigma = std::max(estimate_noise(r.velocity), 1e-4);
-          p.rows.push_back(rv);
-        }
+        add_rate_rows(p, r, k, row);
       }
     } else {
       const double T = r.t.empty() ? 0.0 : r.t.back();  // (a stroke log: no time series)
@@ -127,6 +143,7 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
         row.value = r.depth[k];
         row.sigma = p.noise.back();
         p.rows.push_back(row);
+        add_rate_rows(p, r, k, row);
       }
       const std::size_t ns = r.stroke_depth.size();
       for (std::size_t k = 0; k < ns; ++k) {
@@ -167,10 +184,12 @@ Problem build_problem(const Dataset& data, std::size_t max_samples) {
   return p;
 }
 
-// The model's value of one observable at one time (or stroke) of a trace.
-double sample_obs(const Trace& t, int obs, double tq) {
+// The model's value of one observable at one time (or stroke) of a trace; h: the half-window of an
+// acceleration row (Row::h), whose model value is the velocity's mean slope over t +- h.
+double sample_obs(const Trace& t, int obs, double tq, double h = 0.0) {
   if (obs == kDepth) return sample_at(t.t, t.depth, tq);
   if (obs == kVelocity) return sample_at(t.t, t.velocity, tq);
+  if (obs == kAcceleration) return (sample_at(t.t, t.velocity, tq + h) - sample_at(t.t, t.velocity, tq - h)) / (2.0 * h);
   const std::size_t k = static_cast<std::size_t>(tq);
   return t.stroke_depth.empty() ? 0.0 : t.stroke_depth[std::min(k, t.stroke_depth.size() - 1)];
 }
@@ -364,7 +383,7 @@ std::vector<GapCell> map_cells(const Problem& p, const VectorXd& rw, const Vecto
 // ---- names of what the rows are grouped by ---------------------------------------------------------
 
 const char* observable_name(int obs) {
-  static const char* const kName[] = {"depth", "velocity", "stroke_depth"};
+  static const char* const kName[] = {"depth", "velocity", "stroke_depth", "acceleration"};
   return kName[obs];
 }
 
@@ -393,6 +412,7 @@ struct Point {
 struct Eval {
   VectorXd y;                      // the ensemble mean on the rows
   std::vector<VectorXd> members;   // each bed's prediction
+  std::vector<std::array<double, 2>> nuisance;  // per condition: the profiled depth offset (m) and time origin (s)
   std::string refused;             // a run the model refused (tolerant batches): no prediction
 };
 
@@ -415,7 +435,11 @@ class Predictor {
     const Scenario first = runner_.resolve(specs_for({}, 0));
     seed0_ = first.i("bed.seed");
     M_ = first.s("bed.file").empty() ? std::max(1, opt.ensemble) : 1;
+    nuisance_ = opt.nuisance;
+    w_ = P_.sigma.cwiseInverse();
   }
+  // The weights the nuisance is profiled with: 1 / measurement noise until the bed-to-bed scatter is known.
+  void set_weights(const VectorXd& w) { w_ = w; }
   Predictor(const Predictor&) = delete;  // the runner's progress callback points at this object
   Predictor& operator=(const Predictor&) = delete;
 
@@ -450,17 +474,25 @@ class Predictor {
     for (std::size_t p = 0; p < pts.size(); ++p) {
       Eval& e = out[p];
       e.members.assign(static_cast<std::size_t>(members), VectorXd::Zero(N));
-      for (int cond : cs[p])
-        for (int q = 0; q < members; ++q, ++k) {
-          if (!tr[k].error.empty()) {
-            if (e.refused.empty()) e.refused = tr[k].error;
+      e.nuisance.assign(static_cast<std::size_t>(C), {0.0, 0.0});
+      for (int cond : cs[p]) {
+        const std::size_t k0 = k;
+        k += static_cast<std::size_t>(members);
+        std::vector<Trace> mine;  // this condition's beds that ran (a refused one leaves its rows at 0)
+        std::vector<std::size_t> which;
+        for (std::size_t q = k0; q < k; ++q) {
+          if (!tr[q].error.empty()) {
+            if (e.refused.empty()) e.refused = tr[q].error;
             continue;
           }
-          for (long i : P_.rows_in[static_cast<std::size_t>(cond)]) {
-            const Row& r = P_.rows[static_cast<std::size_t>(i)];
-            e.members[static_cast<std::size_t>(q)](i) = sample_obs(tr[k], r.obs, r.t);
-          }
+          mine.push_back(tr[q]);
+          which.push_back(q - k0);
         }
+        if (mine.empty()) continue;
+        const std::array<double, 2> nu = profile_nuisance(cond, mine);
+        sample_condition(cond, mine, which, nu, e.members);
+        e.nuisance[static_cast<std::size_t>(cond)] = nu;
+      }
       e.y = VectorXd::Zero(N);
       for (const auto& m : e.members) e.y += m / static_cast<double>(members);
     }
@@ -476,7 +508,73 @@ class Predictor {
     r.sets.insert(r.sets.end(), extra.begin(), extra.end());
     return r;
   }
+  // Condition c's rows of the member beds `which`, with the nuisance nu = (depth offset, time origin):
+  // the model read at t + tau (not stroke rows: their "time" is a stroke index), delta added to depths.
+  void sample_condition(int c, const std::vector<Trace>& tr, const std::vector<std::size_t>& which,
+                        const std::array<double, 2>& nu, std::vector<VectorXd>& members) const {
+    for (std::size_t q = 0; q < tr.size(); ++q)
+      for (long i : P_.rows_in[static_cast<std::size_t>(c)]) {
+        const Row& r = P_.rows[static_cast<std::size_t>(i)];
+        const double tq = r.obs == kStroke ? r.t : r.t + nu[1];
+        const double off = r.obs == kDepth || r.obs == kStroke ? nu[0] : 0.0;
+        members[which[q]](i) = sample_obs(tr[q], r.obs, tq, r.h) + off;
+      }
+  }
+  // The mean of the beds of condition c at time origin tau (no offset), on its rows in order.
+  VectorXd mean_at(int c, const std::vector<Trace>& tr, double tau) const {
+    const auto& idx = P_.rows_in[static_cast<std::size_t>(c)];
+    VectorXd m = VectorXd::Zero(static_cast<long>(idx.size()));
+    for (const Trace& t : tr)
+      for (std::size_t j = 0; j < idx.size(); ++j) {
+        const Row& r = P_.rows[static_cast<std::size_t>(idx[j])];
+        m(static_cast<long>(j)) += sample_obs(t, r.obs, r.obs == kStroke ? r.t : r.t + tau, r.h) / static_cast<double>(tr.size());
+      }
+    return m;
+  }
+  // The nuisance of condition c (diagnose.hpp NuisanceSpec) that minimises
+  // |w (z - y(t + tau) - delta m)|^2 + delta^2 / sd^2 + tau^2 / st^2 over its rows (m = 1 on depth and
+  // stroke-depth rows): Gauss-Newton in (delta, tau), dy/dtau by a central difference over st / 20,
+  // each kept within 4 prior widths (as the calibration has bounds); a parameter whose prior width is 0 stays 0.
+  std::array<double, 2> profile_nuisance(int c, const std::vector<Trace>& tr) const {
+    const double sd = nuisance_.depth_offset_sigma, st = nuisance_.time_origin_sigma;
+    if (!(sd > 0) && !(st > 0)) return {0.0, 0.0};
+    const auto& idx = P_.rows_in[static_cast<std::size_t>(c)];
+    const long n = static_cast<long>(idx.size());
+    VectorXd z(n), w2(n), mk(n);
+    for (long j = 0; j < n; ++j) {
+      const long i = idx[static_cast<std::size_t>(j)];
+      const Row& r = P_.rows[static_cast<std::size_t>(i)];
+      z(j) = P_.value(i);
+      w2(j) = w_(i) * w_(i);
+      mk(j) = r.obs == kDepth || r.obs == kStroke ? 1.0 : 0.0;
+    }
+    const double md = w2.dot(mk);  // mk^2 = mk
+    double delta = 0.0, tau = 0.0;
+    const double eps = st / 20.0;
+    for (int it = 0; it < (st > 0 ? 8 : 1); ++it) {
+      const VectorXd rho = z - mean_at(c, tr, tau);
+      VectorXd g = VectorXd::Zero(n);
+      if (st > 0) g = (mean_at(c, tr, tau + eps) - mean_at(c, tr, tau - eps)) / (2.0 * eps);
+      Eigen::Matrix2d A = Eigen::Matrix2d::Identity();
+      Eigen::Vector2d b = Eigen::Vector2d::Zero();
+      if (sd > 0) { A(0, 0) = md + 1.0 / (sd * sd); b(0) = w2.dot(mk.cwiseProduct(rho)); }
+      if (st > 0) { A(1, 1) = w2.dot(g.cwiseProduct(g)) + 1.0 / (st * st); b(1) = w2.dot(g.cwiseProduct(rho)) - tau / (st * st); }
+      if (sd > 0 && st > 0) A(0, 1) = A(1, 0) = w2.dot(mk.cwiseProduct(g));
+      const Eigen::Vector2d x = A.ldlt().solve(b);
+      delta = x(0);
+      const double tau_new = std::clamp(tau + x(1), -4.0 * st, 4.0 * st);
+      const double moved = std::abs(tau_new - tau);
+      tau = tau_new;
+      if (!(st > 0) || moved < 1e-3 * st) break;
+    }
+    if (sd > 0 && st > 0)  // the offset at the final time origin (linear in delta: exact)
+      delta = w2.dot(mk.cwiseProduct(z - mean_at(c, tr, tau))) / (md + 1.0 / (sd * sd));
+    return {std::clamp(delta, -4.0 * sd, 4.0 * sd), tau};
+  }
+
   const Problem& P_;
+  NuisanceSpec nuisance_;
+  VectorXd w_;
   ModelRunner runner_;
   std::function<void(const std::string&, long, long)> progress_;
   std::string stage_;
@@ -1466,7 +1564,16 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
   Predictor predict(model, d.problem, opt);
   d.parameters = parameter_space(model, opt);
   d.noise = bed_to_bed_scatter(d.problem, d.parameters, predict);
+  predict.set_weights(d.noise.w);  // the nuisance (if any) is profiled with the same weights as everything else
   d.calibration = calibrate(d.problem, d.parameters, d.noise, predict, opt);
+  d.nuisance = opt.nuisance;
+  if (opt.nuisance.any()) {  // the calibrated baseline's nuisance per condition (its runs are in memory: no new run)
+    const Eval e = predict.evaluate("nuisance", {{theta_sets(d.parameters, d.calibration.theta), {}}}, false).front();
+    for (const auto& nu : e.nuisance) {
+      d.nuisance_fit.depth_offset.push_back(nu[0]);
+      d.nuisance_fit.time_origin.push_back(nu[1]);
+    }
+  }
   d.gaps = map_gaps(d.problem, d.parameters, d.calibration, opt);
   d.screening = screen(model, d.problem, d.parameters, d.noise, d.calibration, d.gaps, predict, opt);
   d.refits = refit(d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
@@ -1475,6 +1582,21 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
   d.verdict = judge(d.problem, d.parameters, d.gaps, d.screening, d.refits, d.verification, d.nested, opt);
   if (d.verdict.verdict == "none" && opt.what_could_hide)
     d.sensitivity = sensitivity(model, d.problem, d.parameters, d.noise, d.calibration, d.gaps, d.screening, predict, opt);
+  if (opt.nuisance.any() && !d.verification.refits.empty() && !d.verdict.ranking.empty() && d.verdict.ranking[0].refitted) {
+    // the nuisance under the best entry, fitted with it (the baseline's has absorbed what it could of the gap)
+    const Refit& rf = d.verification.refits.front();
+    const Candidate& cand = d.screening.candidates[rf.k];
+    if (cand.name == d.verdict.ranking[0].effect) {
+      const Eval e = predict.evaluate("nuisance", {{concat(theta_sets(d.parameters, rf.theta), effect_sets(cand, rf.s_all)), {}}}, true).front();
+      if (e.refused.empty()) {
+        d.nuisance_best.effect = cand.name;
+        for (const auto& nu : e.nuisance) {
+          d.nuisance_best.depth_offset.push_back(nu[0]);
+          d.nuisance_best.time_origin.push_back(nu[1]);
+        }
+      }
+    }
+  }
   d.model_runs = predict.runs_done();
   d.sim_wall_s = predict.sim_wall_s();
   return d;
@@ -1512,6 +1634,7 @@ RowBasis row_basis(const Diagnosis& d) {
     B.phase.push_back(r.phase);
     B.band.push_back(r.band);
     B.t.push_back(r.t);
+    B.h.push_back(r.h);
     B.weight.push_back(d.noise.w(i));
   }
   for (long q = 0; q < Jw.cols(); ++q) B.J.emplace_back(Jw.col(q).data(), Jw.col(q).data() + N);
@@ -1594,7 +1717,8 @@ Detectability detectability(const RowBasis& B, const std::vector<std::vector<Tra
       const auto c = static_cast<std::size_t>(B.cond[static_cast<std::size_t>(i)]);
       const int obs = B.obs[static_cast<std::size_t>(i)];
       const double tq = B.t[static_cast<std::size_t>(i)];
-      d(i) += B.weight[static_cast<std::size_t>(i)] * (sample_obs(with[q].at(c), obs, tq) - sample_obs(without[q].at(c), obs, tq)) /
+      const double h = B.h.empty() ? 0.0 : B.h[static_cast<std::size_t>(i)];
+      d(i) += B.weight[static_cast<std::size_t>(i)] * (sample_obs(with[q].at(c), obs, tq, h) - sample_obs(without[q].at(c), obs, tq, h)) /
               static_cast<double>(with.size());
     }
   const double rn = std::sqrt(static_cast<double>(N));

@@ -30,6 +30,20 @@
 
 namespace molesim::diagnosis {
 
+// Nuisance parameters of the measurement (step 2b), per condition: a depth offset delta (the depth
+// gauge's zero; added to depth and stroke-depth rows) and a time origin tau (the data's t = 0 against
+// the model's release or first stroke; the model is read at t + tau).  Each has a Gaussian prior of
+// width sigma (0: not fitted).  They are profiled out (variable projection): every model prediction
+// is followed by the (delta, tau) of each condition that minimise
+// |w (z - y(t + tau) - delta)|^2 + delta^2 / sigma_delta^2 + tau^2 / sigma_tau^2 over that condition's
+// rows, so that every later stage (calibration, fingerprints, held-out gaps) sees predictions with the
+// nuisance already fitted.  A held-out condition's nuisance is fitted on its own rows: an offset of a
+// new run is not predictable from the others, and these two parameters per condition are the price.
+struct NuisanceSpec {
+  double depth_offset_sigma = 0.0;     // m
+  double time_origin_sigma = 0.0;      // s
+  bool any() const { return depth_offset_sigma > 0 || time_origin_sigma > 0; }
+};
 struct DiagnoseOptions {
   std::vector<std::string> effects;                                 // empty: every effect that acts on the data's command
   std::vector<std::string> calibrate = {"material.k", "material.mu"};
@@ -46,6 +60,7 @@ struct DiagnoseOptions {
   bool what_could_hide = true;                                      // a "none": each candidate's smallest detectable strength (step 7)
   bool extra_conditions = true;                                     // ... and which one extra condition would lower it most (runs)
   bool nested = true;                                               // the candidate choice repeated inside every held-out fold (step 5)
+  NuisanceSpec nuisance;                                            // per-condition depth offset and time origin (step 2b; off by default)
   double ambiguity_dchi2 = 2.0;                                     // runner-up within this held-out chi^2 (effective rows): ambiguous
   std::function<void(const std::string& stage, long done, long total)> progress;
 };
@@ -57,7 +72,7 @@ struct Series {           // one condition's curves on the data's time grid, for
 
 // ---- the stages of a diagnosis, in the order they run ----------------------------------------------
 
-enum Observable { kDepth = 0, kVelocity = 1, kStroke = 2 };
+enum Observable { kDepth = 0, kVelocity = 1, kStroke = 2, kAcceleration = 3 };
 
 // One compared sample: a measured value of one observable at one time (or stroke) of one condition.
 struct Row {
@@ -65,6 +80,10 @@ struct Row {
   double t = 0.0;        // s (stroke index for kStroke)
   double value = 0.0;    // measured, SI
   double sigma = 1.0;    // measurement noise (SI)
+  // acceleration: the model's value is the velocity's central difference over +-h, h half the data's
+  // sampling interval, (v(t + h) - v(t - h)) / 2h: what an accelerometer read once per sample sees of
+  // the casing's (spiky, grain by grain) acceleration, its mean over one sample
+  double h = 0.0;
 };
 
 // 1. data: the measured runs as compared rows, their phases and depth bands, and the
@@ -87,6 +106,11 @@ struct Problem {
   // every "held-out" number is an in-sample one (the fit to the data it is judged on); the report and
   // diagnosis.json say so (heldout_check = false), and a shrink there shows a fit, not a prediction.
   bool in_sample = false;
+};
+
+struct NuisanceFit {                   // per condition, at the calibrated baseline or under the best entry
+  std::string effect;                  // the best entry's effect (empty: the baseline)
+  std::vector<double> depth_offset, time_origin;
 };
 
 // The calibration parameters: fitted in log, within a factor calib_range of the model's values.
@@ -331,6 +355,9 @@ struct Diagnosis {
   NestedCheck nested;
   Verdict verdict;
   Sensitivity sensitivity;             // for a "none" verdict
+  NuisanceSpec nuisance;
+  NuisanceFit nuisance_fit;            // at the baseline; empty when no nuisance is fitted
+  NuisanceFit nuisance_best;           // under the best refitted entry (empty: none)
   long model_runs = 0;
   double sim_wall_s = 0.0;
 };
@@ -339,8 +366,9 @@ struct Diagnosis {
 // a given change of the trajectories stands out of the noise after recalibration (the self-check's
 // detectability of its hidden truth).
 struct RowBasis {
-  std::vector<int> cond, obs, phase, band;    // obs: 0 depth, 1 velocity, 2 stroke depth
+  std::vector<int> cond, obs, phase, band;    // obs: 0 depth, 1 velocity, 2 stroke depth, 3 acceleration
   std::vector<double> t;                      // s (stroke index for stroke depth)
+  std::vector<double> h;                      // acceleration rows: the half-window of Row::h
   std::vector<double> weight;                 // 1 / sigma_tot (measurement noise and bed-to-bed scatter)
   std::vector<std::vector<double>> J;         // weighted calibration directions w_i dy_i/dlog(theta_j), one per parameter
   double prior_sigma = 0.0;                   // the calibration's prior on log(theta) (0: none, a recalibration is free)

@@ -16,6 +16,11 @@ std::string num(double v, const char* f = "%.3g") {
   return b;
 }
 std::string mm(double v) { return num(1e3 * v, "%.2f"); }
+// a residual of an observable in its unit (depths in mm, velocity in mm/s, acceleration in m/s^2)
+std::string in_unit(int obs, double v) {
+  if (obs == kAcceleration) return num(v, "%.3g") + " m/s^2";
+  return mm(v) + (obs == kVelocity ? " mm/s" : " mm");
+}
 // named values in the order diagnosis.json lists them (by name; a repeated name: the last value)
 std::map<std::string, double> by_name(const std::vector<std::pair<std::string, double>>& values) {
   std::map<std::string, double> m;
@@ -169,11 +174,23 @@ json to_json(const Diagnosis& d) {
     cal["interval"][d.parameters.names[q]] = {std::exp(t - sd), std::exp(t + sd)};  // one standard deviation
   }
   j["calibration"] = cal;
+  // the measurement's nuisance (docs/diagnosis.md, step 2b): prior widths, and per condition the fit at the baseline
+  j["nuisance"] = {{"depth_offset_sigma_m", d.nuisance.depth_offset_sigma}, {"time_origin_sigma_s", d.nuisance.time_origin_sigma},
+                   {"bound_in_sigmas", 4.0}, {"best_entry_effect", d.nuisance_best.effect}};
   json conds = json::array();
-  for (std::size_t c = 0; c < P.cond_names.size(); ++c)
+  for (std::size_t c = 0; c < P.cond_names.size(); ++c) {
     conds.push_back({{"name", P.cond_names[c]}, {"set", P.cond_sets[c]},
                      {"noise_sigma_m", P.noise[c]}, {"noise_estimated", P.noise_estimated[c]},
                      {"phase_times_s", P.phase_times[c]}, {"heldout_gap_baseline", d.gaps.condition_gap[c]}});
+    if (c < d.nuisance_fit.depth_offset.size()) {
+      conds.back()["depth_offset_m"] = d.nuisance_fit.depth_offset[c];
+      conds.back()["time_origin_s"] = d.nuisance_fit.time_origin[c];
+    }
+    if (c < d.nuisance_best.depth_offset.size()) {
+      conds.back()["best_entry_depth_offset_m"] = d.nuisance_best.depth_offset[c];
+      conds.back()["best_entry_time_origin_s"] = d.nuisance_best.time_origin[c];
+    }
+  }
   j["conditions"] = conds;
   j["heldout_gap_baseline"] = d.gaps.base_gap;
   {
@@ -253,7 +270,7 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
       os << "strokes " << std::lround(g.t0) + 1 << "-" << std::lround(g.t1) + 1;
     else
       os << "t = " << num(g.t0, "%.4f") << "-" << num(g.t1, "%.4f") << " s";
-    os << ", depth band " << mm(band[0]) << "-" << mm(band[1]) << " mm: RMS residual " << mm(g.rms_si) << " mm = "
+    os << ", depth band " << mm(band[0]) << "-" << mm(band[1]) << " mm: RMS residual " << in_unit(g.obs, g.rms_si) << " = "
        << num(std::sqrt(g.chi2n), "%.2f") << " x noise (significance z = " << num(g.z, "%.1f") << ").\n\n";
     if ((v == "effect" || v == "ambiguous") && !ranking.empty()) {
       if (v == "ambiguous")
@@ -308,6 +325,21 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
   for (std::size_t q = 0; q < d.parameters.names.size(); ++q)
     fitted.emplace_back(d.parameters.names[q], std::exp(d.calibration.theta(static_cast<long>(q))));
   for (const auto& [k, x] : by_name(fitted)) os << "- `" << k << "` = " << num(x, "%.5g") << "\n";
+  if (!d.nuisance_fit.depth_offset.empty()) {
+    os << "\nNuisance of the measurement, fitted per condition with the baseline (priors: depth offset +-"
+       << mm(d.nuisance.depth_offset_sigma) << " mm, time origin +-" << num(1e3 * d.nuisance.time_origin_sigma, "%.3g")
+       << " ms, each bounded at 4 widths; docs/diagnosis.md, step 2b):\n\n| condition | depth offset (mm) | time origin (ms) |";
+    const bool best = !d.nuisance_best.depth_offset.empty();
+    if (best) os << " with " << d.nuisance_best.effect << ": depth offset (mm) | time origin (ms) |";
+    os << "\n|---|---|---|" << (best ? "---|---|" : "") << "\n";
+    for (std::size_t c = 0; c < P.cond_names.size(); ++c) {
+      os << "| " << P.cond_names[c] << " | " << mm(d.nuisance_fit.depth_offset[c]) << " | "
+         << num(1e3 * d.nuisance_fit.time_origin[c], "%.3f") << " |";
+      if (best) os << " " << mm(d.nuisance_best.depth_offset[c]) << " | " << num(1e3 * d.nuisance_best.time_origin[c], "%.3f") << " |";
+      os << "\n";
+    }
+    os << "\nA nuisance at its bound (4 widths) has absorbed part of the gap: the prior may be too wide, or the model lacks an effect.\n";
+  }
   os << "\n## Residual map (observable x phase x depth band)\n\n| observable | phase | depth band (mm) | samples | RMS/noise | z | significant |\n|---|---|---|---|---|---|---|\n";
   for (const auto& c : d.gaps.cells) {
     const std::array<double, 2> band = depth_band(P, c.band);

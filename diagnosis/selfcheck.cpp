@@ -65,9 +65,11 @@ std::vector<RunSpec> truth_specs(const std::vector<std::vector<std::string>>& co
 // The measured data of noise-free truth traces (one per condition): sampled every sample_every s,
 // Gaussian noise on depth.
 Dataset make_dataset(const std::vector<std::vector<std::string>>& conditions, const std::vector<Trace>& tr, double noise,
-                     unsigned seed, bool store_sigma, double sample_every, const std::string& command) {
+                     unsigned seed, bool store_sigma, double sample_every, const std::string& command, const Gauge& gauge = {}) {
   std::mt19937_64 rng(seed);
+  std::mt19937_64 rng_a(seed ^ 0x9e3779b97f4a7c15ULL);  // the accelerometer's own noise stream (depth noise unchanged by it)
   std::normal_distribution<double> gauss(0.0, 1.0);
+  const double h = 0.5 * sample_every;
   Dataset d;
   for (std::size_t c = 0; c < conditions.size(); ++c) {
     MeasuredRun r;
@@ -83,12 +85,18 @@ Dataset make_dataset(const std::vector<std::vector<std::string>>& conditions, co
     r.command = command;
     r.set = conditions[c];
     r.stroke_depth = tr[c].stroke_depth;
-    const double T = tr[c].t.back();
+    for (double& z : r.stroke_depth) z += gauge.depth_offset;
+    const double T = tr[c].t.back() - gauge.time_origin;
     for (double t = 0.0; t <= T + 1e-12; t += sample_every) {
+      const double tm = t + gauge.time_origin;  // the model's clock
       r.t.push_back(t);
-      r.depth.push_back(sample_at(tr[c].t, tr[c].depth, t) + noise * gauss(rng));
+      r.depth.push_back(sample_at(tr[c].t, tr[c].depth, tm) + gauge.depth_offset + noise * gauss(rng));
+      if (gauge.accel_noise >= 0)  // the mean acceleration over one sample, as an accelerometer read once per sample
+        r.acceleration.push_back((sample_at(tr[c].t, tr[c].velocity, tm + h) - sample_at(tr[c].t, tr[c].velocity, tm - h)) / (2.0 * h) +
+                                 gauge.accel_noise * gauss(rng_a));
     }
     if (store_sigma) r.noise_sigma = noise;
+    if (store_sigma && gauge.accel_noise >= 0) r.acceleration_noise_sigma = gauge.accel_noise;
     d.runs.push_back(r);
   }
   return d;
@@ -97,10 +105,10 @@ Dataset make_dataset(const std::vector<std::vector<std::string>>& conditions, co
 
 Dataset synthesize(const Scenario& model, const std::vector<std::vector<std::string>>& conditions,
                    const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
-                   int workers, double sample_every, const std::string& command) {
+                   int workers, double sample_every, const std::string& command, const Gauge& gauge) {
   ModelRunner runner(model, workers > 0 ? workers : omp_get_max_threads());
   const auto tr = runner.run(truth_specs(conditions, truth, command));
-  return make_dataset(conditions, tr, noise, seed, store_sigma, sample_every, command);
+  return make_dataset(conditions, tr, noise, seed, store_sigma, sample_every, command, gauge);
 }
 
 std::array<double, 2> wilson95(int k, int n) {

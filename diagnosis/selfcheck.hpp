@@ -20,12 +20,20 @@ namespace molesim::diagnosis {
 std::string selfcheck_model_toml();
 std::vector<std::vector<std::string>> selfcheck_conditions();
 
+// What the synthetic instrument adds to the model's trajectory: an accelerometer (accel_noise >= 0: an
+// acceleration column, each sample the mean over one sampling interval, (v(t + dt/2) - v(t - dt/2)) / dt,
+// with Gaussian noise of that size, m/s^2), a gauge zero error added to every depth (m), and a clock
+// that starts late: data sample t holds the model at t + time_origin (s).
+struct Gauge {
+  double accel_noise = -1.0, depth_offset = 0.0, time_origin = 0.0;
+};
+
 // Make measured data from the model: every condition run with `truth` overrides, sampled every
-// `sample_every` seconds, Gaussian noise of `noise` m added to depth (seeded), noise_sigma stored
-// when store_sigma.
+// `sample_every` seconds, Gaussian noise of `noise` m added to depth (seeded), noise_sigma (and
+// acceleration_noise_sigma) stored when store_sigma.
 Dataset synthesize(const scenarios::Scenario& model, const std::vector<std::vector<std::string>>& conditions,
                    const std::vector<std::string>& truth, double noise, unsigned seed, bool store_sigma,
-                   int workers, double sample_every = 5e-4, const std::string& command = "impact");
+                   int workers, double sample_every = 5e-4, const std::string& command = "impact", const Gauge& gauge = {});
 
 struct SelfcheckOptions {
   int cases = 10;

@@ -70,7 +70,22 @@ TEST_CASE("Measured data: HDF5 layout round trip keeps every dataset and attribu
   CHECK(back.runs[0].depth == r.depth);
   CHECK(back.runs[0].velocity == r.velocity);
   CHECK(back.runs[0].acceleration.empty());
+  CHECK(back.runs[0].acceleration_noise_sigma == -1.0);
   CHECK_FALSE(fs::exists(f + ".tmp-" + std::to_string(::getpid())));
+  // an accelerometer column with its own noise
+  ds.runs[0].acceleration.assign(r.t.size(), -9.5);
+  ds.runs[0].acceleration_noise_sigma = 0.7;
+  molesim::diagnosis::write_h5(f, ds);
+  const Dataset acc = molesim::diagnosis::read_h5(f);
+  CHECK(acc.runs[0].acceleration == ds.runs[0].acceleration);
+  CHECK(acc.runs[0].acceleration_noise_sigma == 0.7);
+  // a NaN acceleration or a sigma without the column: one line naming the run
+  ds.runs[0].acceleration[7] = std::nan("");
+  molesim::diagnosis::write_h5(f, ds);
+  CHECK(has(error_of([&] { molesim::diagnosis::read_h5(f); }), "acceleration of sample 7 is not finite"));
+  ds.runs[0].acceleration.clear();
+  molesim::diagnosis::write_h5(f, ds);
+  CHECK(has(error_of([&] { molesim::diagnosis::read_h5(f); }), "acceleration_noise_sigma without an acceleration column"));
 }
 
 TEST_CASE("Measured data: CSV with units converts to SI and bad files name the file and line", "[diagnosis]") {
@@ -486,4 +501,90 @@ TEST_CASE("diagnose: data of one condition get a diagnosis that says its numbers
   ss << rin.rdbuf();
   CHECK(has(ss.str(), "One condition only"));
   CHECK(has(ss.str(), "in sample (one condition)"));
+}
+
+namespace {
+// The small model of the diagnosis tests: the self-check model on 600 discs, 0.02 s.
+molesim::scenarios::Scenario small_model() {
+  return molesim::scenarios::Scenario::from_string(molesim::diagnosis::selfcheck_model_toml(),
+                                                   {"bed.particles=600", "bed.width=0.04", "run.duration=0.02"}, "<small model>");
+}
+}  // namespace
+
+TEST_CASE("diagnose: an accelerometer column is compared as the casing's mean acceleration over each sample", "[diagnosis]") {
+  // The exporter writes a_k = (v(t_k + dt/2) - v(t_k - dt/2)) / dt and the diagnosis reads the model the
+  // same way (Row::h = dt/2 from the data's own spacing): on the model's own bed, without noise, every
+  // acceleration residual is zero (a different window, e.g. the instantaneous v', would not be).
+  using namespace molesim::diagnosis;
+  const auto model = small_model();
+  const std::vector<std::vector<std::string>> conds = {{"penetrator.speed=2.0"}, {"penetrator.speed=4.0"}};
+  const Dataset data = synthesize(model, conds, {}, 0.0, 1, true, 2, 5e-4, "impact", Gauge{0.0, 0.0, 0.0});
+  REQUIRE(data.runs[0].acceleration.size() == data.runs[0].t.size());
+  // a 2 m/s disc stops within 0.02 s: its deceleration is many g
+  double amin = 0;
+  for (double a : data.runs[0].acceleration) amin = std::min(amin, a);
+  CHECK(amin < -5 * 9.81);
+  DiagnoseOptions opt;
+  opt.effects = {"tether_drag"};
+  opt.ensemble = 1;
+  opt.calib_iterations = 1;
+  opt.workers = 2;
+  opt.extra_conditions = false;
+  opt.what_could_hide = false;
+  const Diagnosis d = diagnose(model, data, opt);
+  long na = 0;
+  double worst = 0;
+  for (std::size_t i = 0; i < d.problem.rows.size(); ++i)
+    if (d.problem.rows[i].obs == kAcceleration) {
+      ++na;
+      CHECK(d.problem.rows[i].h == Approx(2.5e-4).epsilon(1e-9));
+      worst = std::max(worst, std::abs(d.calibration.r_si(static_cast<long>(i))));
+    }
+  CHECK(na == static_cast<long>(data.runs[0].t.size() + data.runs[1].t.size()));
+  CHECK(worst < 1e-9);
+  CHECK(d.verdict.verdict == "none");
+}
+
+TEST_CASE("diagnose: a depth offset and a late clock are fitted as nuisance, not called a gap", "[diagnosis]") {
+  // Data from the model with the gauge's zero 1 mm off and its clock 2 ms late.  Without the nuisance
+  // the shift (several mm against 0.1 mm of noise) is a gap; with it the data are explained.  During
+  // entry the disc moves at about v0, so depth(t + tau) + delta = depth(t) + v0 tau + delta: the data fix
+  // delta + v0 tau (the depth the data show at t = 0), and only the deceleration's shape splits the two.
+  // That combination must come back within the resolution of the comparison, three combined standard
+  // deviations (measurement noise and the model's bed-to-bed scatter of depth).
+  using namespace molesim::diagnosis;
+  const auto model = small_model();
+  const std::vector<std::vector<std::string>> conds = {{"penetrator.speed=2.0"}, {"penetrator.speed=4.0"}};
+  const double delta = 1e-3, tau = 2e-3;
+  const Dataset data = synthesize(model, conds, {}, 1e-4, 3, true, 2, 5e-4, "impact", Gauge{5.0, delta, tau});
+  DiagnoseOptions opt;
+  opt.effects = {"tether_drag"};
+  opt.ensemble = 2;
+  opt.calib_iterations = 3;
+  opt.workers = 2;
+  opt.extra_conditions = false;
+  opt.what_could_hide = false;
+  opt.nested = false;
+  const Diagnosis without = diagnose(model, data, opt);
+  CHECK(without.verdict.verdict != "none");
+  CHECK(without.gaps.worst >= 0);
+  CHECK(without.nuisance_fit.depth_offset.empty());
+  opt.nuisance.depth_offset_sigma = 2e-3;
+  opt.nuisance.time_origin_sigma = 3e-3;
+  const Diagnosis with = diagnose(model, data, opt);
+  CHECK(with.verdict.verdict == "none");
+  REQUIRE(with.nuisance_fit.depth_offset.size() == 2);
+  double sig_m = 0;
+  for (std::size_t i = 0; i < with.problem.rows.size(); ++i)
+    if (with.problem.rows[i].obs == kDepth) sig_m = std::max(sig_m, with.noise.sig_model(static_cast<long>(i)));
+  const double resolution = 3.0 * std::sqrt(1e-4 * 1e-4 + 1.5 * sig_m * sig_m);
+  for (std::size_t c = 0; c < 2; ++c) {
+    const double v0 = c == 0 ? 2.0 : 4.0;
+    const double seen = with.nuisance_fit.depth_offset[c] + v0 * with.nuisance_fit.time_origin[c];
+    INFO("condition " << c << ": delta " << with.nuisance_fit.depth_offset[c] << " m, tau " << with.nuisance_fit.time_origin[c]
+                      << " s, resolution " << resolution << " m");
+    CHECK(std::abs(seen - (delta + v0 * tau)) < resolution);
+    CHECK(std::abs(with.nuisance_fit.time_origin[c]) <= 4 * 3e-3 + 1e-12);
+  }
+  CHECK(with.gaps.base_gap < without.gaps.base_gap);
 }

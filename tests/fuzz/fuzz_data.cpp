@@ -10,7 +10,8 @@
 //   * accepted data is what the diagnosis may rely on: per run a time series (t strictly increasing,
 //     at least 3 samples, depth and any velocity/acceleration of t's length, all finite) or a stroke
 //     log (stroke_depth alone, at least 2 strokes, finite, command hammer); noise_sigma either not
-//     given (< 0, exactly the reader's -1) or a finite standard deviation in [0, 1] m.
+//     given (< 0, exactly the reader's -1) or a finite standard deviation in [0, 1] m; likewise
+//     acceleration_noise_sigma in [0, 1e6] m/s^2, and only for a run with an acceleration column.
 // The files live in one temporary directory per process, rewritten for every input, removed at exit.
 #include <unistd.h>
 
@@ -80,6 +81,9 @@ void check_run(const MeasuredRun& r) {
     if (!std::isfinite(x)) fail("accepted a non-finite stroke depth", r.name);
   if (!(r.noise_sigma == -1.0 || (std::isfinite(r.noise_sigma) && r.noise_sigma >= 0.0 && r.noise_sigma <= 1.0)))
     fail("accepted noise_sigma", std::to_string(r.noise_sigma));
+  const double a = r.acceleration_noise_sigma;
+  if (!(a == -1.0 || (std::isfinite(a) && a >= 0.0 && a <= 1e6 && !r.acceleration.empty())))
+    fail("accepted acceleration_noise_sigma", std::to_string(a));
 }
 
 void one(const std::string& manifest, const std::string& csv) {
