@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "granular/body_contact.hpp"
+#include "granular/effect_tether_drag.hpp"
 #include "granular/forces.hpp"
 
 #ifdef MOLESIM_HAVE_LAMMPS
@@ -35,10 +36,16 @@ std::string num(double v) {
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
+// a value as a user typed it, for messages (num() keeps every bit, for LAMMPS's commands)
+std::string shown(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 }  // namespace
 
 std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                               granular::Integrator integrator, int dimension) {
+                               granular::Integrator integrator, int dimension, const LammpsGrainLaw& law) {
   const std::string pre = "bed.engine = 'lammps': ";
 #ifdef MOLESIM_HAVE_LAMMPS
   // the styles the engine uses (pair gran/*, fix wall/gran) come with LAMMPS's GRANULAR package
@@ -58,8 +65,18 @@ std::string lammps_unsupported(const granular::BedModel& model, const std::vecto
     return pre + "material.damping = 'loading' has no LAMMPS gran style (their dashpot acts always, no theta(v_n)); allowed: 'always'";
   if (c.cap != granular::FrictionCap::Absolute)
     return pre + "material.friction_cap = 'compressive' is not LAMMPS's cap (mu |F_n|); allowed: 'absolute'";
-  if (c.spring() && c.frame != granular::SpringFrame::Projected)
+  if (c.spring() && !law.pair_granular && c.frame != granular::SpringFrame::Projected)
     return pre + "material.spring_frame = 'rotating' is not gran/hooke/history's rule (it projects the spring); allowed: 'projected'";
+  if (c.spring() && law.pair_granular && c.frame != granular::SpringFrame::Rotating)
+    return pre + "lammps.pair = 'granular' with material.spring_frame = 'projected': pair granular's linear_history rescales its spring to its length; allowed: 'rotating'";
+  if (law.pair_granular && !(c.eta_n > 0.0))
+    return pre + "lammps.pair = 'granular' with material.eta_n = 0: its tangential dashpot is x_gamma_t eta_n; allowed: eta_n > 0";
+  if (law.rolling_mu > 0.0 && !law.pair_granular)
+    return pre + "lammps.rolling_mu = " + shown(law.rolling_mu) + " needs pair granular's rolling sds; allowed: lammps.pair = 'granular' (or rolling_mu = 0)";
+  if (law.rolling_mu > 0.0 && !model.effects.rotation.enabled)
+    return pre + "lammps.rolling_mu = " + shown(law.rolling_mu) + " turns the grains, which do not rotate here; allowed: effects.rotation.enabled = true";
+  if (law.pair_granular && dimension == 3)
+    return "bed.dimension = 3: lammps.pair = 'granular' is built in 2D only so far; allowed: 'gran'";
   if (model.bottom.kind != granular::BottomKind::Standard)
     return pre + "bed.bottom = 'absorbing' (Eq. 10) is not a LAMMPS wall; allowed: 'standard' (fix wall/gran)";
   const granular::Effects& e = model.effects;
@@ -70,9 +87,10 @@ std::string lammps_unsupported(const granular::BedModel& model, const std::vecto
   if (e.rotation.enabled && e.rotation.inertia_factor != 0.5)
     return pre + "effects.rotation.inertia_factor = " + num(e.rotation.inertia_factor) +
            " is not fix nve/sphere's disc (I = m r^2 / 2); allowed: 0.5";
-  for (const auto& b : bodies)
-    if (b.drag_force > 0.0 && b.motion != granular::BodyMotion::Prescribed)
-      return pre + "effects.tether_drag on a free penetrator is not in the LAMMPS engine yet; allowed: off";
+  if (dimension == 3)
+    for (const auto& b : bodies)
+      if (b.drag_force > 0.0 && b.motion != granular::BodyMotion::Prescribed)
+        return "bed.dimension = 3: effects.tether_drag on a free penetrator is not built in 3D; allowed: off";
   return "";
 }
 
@@ -124,17 +142,17 @@ namespace {
 }  // namespace
 
 std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel&, const std::vector<granular::Body>&,
-                                     const granular::BedState&, double) {
+                                     const granular::BedState&, double, const LammpsGrainLaw&) {
   no_lammps();
 }
 Bed3DReport build_lammps_bed_3d(const granular::BedModel&, const Bed3DSpec&, const std::string&) { no_lammps(); }
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel&, const std::vector<granular::Body>&,
-                                        const std::string&, double, const Carve&) {
+                                        const std::string&, double, const Carve&, const LammpsGrainLaw&) {
   no_lammps();
 }
 std::unique_ptr<Bed> make_lammps_bed_from_restart(const granular::BedModel&, const std::vector<granular::Body>&,
                                                   const std::string&, const std::vector<double>&, double, int,
-                                                  const std::vector<std::uint32_t>&) {
+                                                  const std::vector<std::uint32_t>&, const LammpsGrainLaw&) {
   no_lammps();
 }
 
@@ -177,6 +195,7 @@ struct BodyDyn {  // the native engine's body block (granular/state.hpp) and its
   double fx = 0.0, fy = 0.0, tq = 0.0;  // grain load of the last force evaluation
   double power = 0.0;                  // its power on the body, F . v + tq W (at the evaluation's v)
   double mean_fx = 0.0, mean_fy = 0.0; // step average of the last step
+  double drag_x = 0.0, drag_y = 0.0;   // tether drag at the last force evaluation (free bodies)
   // body-frame box of the body's outline (m), for the contact test's quick rejection
   double bx0 = 0.0, bx1 = 0.0, by0 = 0.0, by1 = 0.0;
 };
@@ -184,11 +203,11 @@ struct BodyDyn {  // the native engine's body block (granular/state.hpp) and its
 class LammpsBed final : public Bed {
  public:
   LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-            const granular::BedState& bed, double dt);
+            const granular::BedState& bed, double dt, const LammpsGrainLaw& law);
   // 3D: the spheres of a LAMMPS data file (build_lammps_bed_3d); bodies are vertical bodies of
   // revolution about the vertical axis through (pose.x, bed.width / 2)
   LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies, const std::string& data_file,
-            double dt, const Carve& carve);
+            double dt, const Carve& carve, const LammpsGrainLaw& law);
   ~LammpsBed() override;
   LammpsBed(const LammpsBed&) = delete;
   LammpsBed& operator=(const LammpsBed&) = delete;
@@ -226,7 +245,7 @@ class LammpsBed final : public Bed {
   // A bed resumed from a restart file written at a restart point (make_lammps_bed_from_restart).
   struct FromRestart {};
   LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies, const std::string& restart_file,
-            double dt, int dim, FromRestart);
+            double dt, int dim, const LammpsGrainLaw& law, FromRestart);
 
  private:
   void finish_setup();  // fixes, the callback, the bodies' geometry
@@ -251,7 +270,12 @@ class LammpsBed final : public Bed {
   // v_half <- fac v_half + (fac - 1) dt/2 a, so that LAMMPS's kick then lands on fac (v_half + dt/2 a)
   void damp_grains(double fac);
 
+  // the tether drag of the free bodies at their velocity of the last force evaluation (as the native
+  // engine's Simulation::body_derivatives; granular/effect_tether_drag.hpp)
+  void update_drag();
+
   granular::BedModel model_;
+  LammpsGrainLaw law_;
   std::vector<granular::Body> bodies_;
   std::vector<std::vector<granular::EdgeGeom>> edges_;
   std::vector<BodyDyn> dyn_;
@@ -362,14 +386,36 @@ std::string gran_law(const granular::ContactLaw& c, double k) {
          num(c.mu) + " 1";
 }
 
+// The same law as LAMMPS's own pair granular model (LammpsGrainLaw), with its rolling resistance;
+// mean_r, mean_m: the grains' mean radius and mass (the rolling dashpot of the mean pair).
+std::string granular_pair(const granular::ContactLaw& c, const LammpsGrainLaw& law, double mean_r, double mean_m) {
+  std::ostringstream s;
+  const double xgt = c.eta_t / c.eta_n;
+  s << "pair_style granular\npair_coeff * * hooke " << num(c.k) << " " << num(c.eta_n) << " damping mass_velocity tangential ";
+  if (c.spring()) s << "linear_history " << num(c.kt_factor * c.k) << " " << num(xgt) << " " << num(c.mu);
+  else s << "linear_nohistory " << num(xgt) << " " << num(c.mu);
+  if (law.rolling_mu > 0.0) {
+    // the rolling mode of two mean grains: xi_r = R_eff theta, torque R_eff^2 k_roll theta on the relative
+    // inertia I_rel = (m r^2 / 2) / 2; critically damped at zeta = 1
+    const double k_roll = law.rolling_k_factor * c.k, r_eff = 0.5 * mean_r, i_rel = 0.25 * mean_m * mean_r * mean_r;
+    const double gamma_roll = 2.0 * law.rolling_damping * std::sqrt(k_roll * i_rel) / r_eff;
+    s << " rolling sds " << num(k_roll) << " " << num(gamma_roll) << " " << num(law.rolling_mu);
+  }
+  s << "\n";
+  return s.str();
+}
+
 // The interaction of the grains: the pair style, the wall, gravity, the integrator (dimension 2 or 3).
-std::string grain_commands(const granular::BedModel& model, double dt, int dim) {
+std::string grain_commands(const granular::BedModel& model, double dt, int dim, const LammpsGrainLaw& law = {},
+                           double mean_r = 0.0, double mean_m = 0.0) {
   const granular::ContactLaw& c = model.grain;
   const std::string style = gran_style(c);
   const bool rot = model.effects.rotation.enabled;
   std::ostringstream s;
-  s << "neighbor " << num(model.skin) << " bin\nneigh_modify delay 0 every 1 check yes\n"
-    << "pair_style gran/" << style << " " << gran_law(c, c.k) << "\npair_coeff * *\n"
+  s << "neighbor " << num(model.skin) << " bin\nneigh_modify delay 0 every 1 check yes\n";
+  if (law.pair_granular) s << granular_pair(c, law, mean_r, mean_m);
+  else s << "pair_style gran/" << style << " " << gran_law(c, c.k) << "\npair_coeff * *\n";
+  s
     << "timestep " << num(dt) << "\n"
     << "fix molesim_floor all wall/gran " << style << " " << gran_law(c, c.k * model.bottom.k_factor) << " yplane "
     << num(model.bottom.y) << " NULL\n";
@@ -389,8 +435,8 @@ std::string with_bodies(std::string cmds, const std::string& bodies) {
 }
 
 LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                     const granular::BedState& bed, double dt)
-    : model_(model), bodies_(bodies), dt_(dt), t_(bed.t) {
+                     const granular::BedState& bed, double dt, const LammpsGrainLaw& law)
+    : model_(model), law_(law), bodies_(bodies), dt_(dt), t_(bed.t) {
   const std::size_t n = bed.n;
   if (n == 0) throw std::runtime_error("bed.engine = 'lammps': the bed has no grains");
   h_ = open_lammps(log_, comm_);
@@ -444,8 +490,8 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
 }
 
 LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                     const std::string& data_file, double dt, const Carve& carve)
-    : model_(model), bodies_(bodies), dt_(dt), dim_(3) {
+                     const std::string& data_file, double dt, const Carve& carve, const LammpsGrainLaw& law)
+    : model_(model), law_(law), bodies_(bodies), dt_(dt), dim_(3) {
   h_ = open_lammps(log_, comm_);
   MPI_Comm_size(comm_, &nranks_);
   const std::string in = "units si\ndimension 3\natom_style sphere\natom_modify map array\nboundary p m p\n"
@@ -519,8 +565,8 @@ void align_history_instance(int want) {
 }
 
 LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                     const std::string& restart_file, double dt, int dim, FromRestart)
-    : model_(model), bodies_(bodies), dt_(dt), dim_(dim) {
+                     const std::string& restart_file, double dt, int dim, const LammpsGrainLaw& law, FromRestart)
+    : model_(model), law_(law), bodies_(bodies), dt_(dt), dim_(dim) {
   h_ = open_lammps(log_, comm_);
   MPI_Comm_size(comm_, &nranks_);
   // read_restart restores the box, the atoms with their per-atom data, the pair style with its
@@ -548,7 +594,21 @@ LammpsBed::LammpsBed(const granular::BedModel& model, const std::vector<granular
 
 void LammpsBed::finish_setup() {
   const std::string bodies = "fix molesim_bodies all external pf/callback 1 1\n";
-  std::string cmds = with_bodies(grain_commands(model_, dt_, dim_), bodies);
+  double mean_r = 0.0, mean_m = 0.0;  // the grains' mean radius and mass (pair granular's rolling dashpot)
+  if (law_.pair_granular) {
+    const int nlocal = *static_cast<int*>(lammps_extract_global(h_, "nlocal"));
+    const auto* radius = static_cast<double*>(lammps_extract_atom(h_, "radius"));
+    const auto* rmass = static_cast<double*>(lammps_extract_atom(h_, "rmass"));
+    double sum[3] = {0.0, 0.0, static_cast<double>(nlocal)};
+    for (int i = 0; i < nlocal; ++i) {
+      sum[0] += radius[i];
+      sum[1] += rmass[i];
+    }
+    MPI_Allreduce(MPI_IN_PLACE, sum, 3, MPI_DOUBLE, MPI_SUM, comm_);
+    mean_r = sum[0] / std::max(1.0, sum[2]);
+    mean_m = sum[1] / std::max(1.0, sum[2]);
+  }
+  std::string cmds = with_bodies(grain_commands(model_, dt_, dim_, law_, mean_r, mean_m), bodies);
   // the worker's run ends when molesim sets the fix's scalar to 1 (the destructor)
   cmds += "variable molesim_stop equal f_molesim_bodies\nfix molesim_halt all halt 1 v_molesim_stop > 0.5 error continue\n";
   if (model_.grain.spring() && !bodies_.empty()) {  // the body springs travel with their grains
@@ -601,6 +661,21 @@ void LammpsBed::start() {
     throw std::runtime_error("bed.engine = 'lammps': LAMMPS ended its run at the start");
   }
   started_ = true;
+  update_drag();  // at the bodies' velocities at t0
+}
+
+void LammpsBed::update_drag() {
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const granular::Body& body = bodies_[b];
+    BodyDyn& d = dyn_[b];
+    d.drag_x = d.drag_y = 0.0;
+    if (!(body.drag_force > 0.0) || body.motion == granular::BodyMotion::Prescribed) continue;
+    const double* q = d.q;
+    const granular::Vec2 f = granular::tether_drag(body.drag_force, body.drag_vreg,
+                                                   body.motion == granular::BodyMotion::Vertical ? 0.0 : q[BVX], q[BVY]);
+    d.drag_x = f.x;
+    d.drag_y = f.y;
+  }
 }
 
 void LammpsBed::run_worker() {
@@ -924,10 +999,10 @@ void LammpsBed::step() {
     const double gb = body.gravity ? g : 0.0;
     ax = ay = aw = 0.0;
     if (body.motion == granular::BodyMotion::Vertical) {
-      ay = d.fy / body.mass - gb;
+      ay = (d.fy + d.drag_y) / body.mass - gb;
     } else if (body.motion == granular::BodyMotion::Free) {
-      ax = d.fx / body.mass;
-      ay = d.fy / body.mass - gb;
+      ax = (d.fx + d.drag_x) / body.mass;
+      ay = (d.fy + d.drag_y) / body.mass - gb;
       aw = d.tq / body.inertia;
     }
   };
@@ -951,6 +1026,7 @@ void LammpsBed::step() {
     q[BY] += h * q[BVY];
   }
   resume_lammps();  // LAMMPS: the grains' step up to the force evaluation; the callback's body loads
+  update_drag();
   if (damping_ > 0.0) damp_grains(std::exp(-damping_ * dt_));
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     BodyDyn& d = dyn_[b];
@@ -1107,21 +1183,22 @@ BedFrame LammpsBed::frame(std::size_t body) const {
 }  // namespace
 
 std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                                     const granular::BedState& bed, double dt) {
-  return std::make_unique<LammpsBed>(model, bodies, bed, dt);
+                                     const granular::BedState& bed, double dt, const LammpsGrainLaw& law) {
+  return std::make_unique<LammpsBed>(model, bodies, bed, dt, law);
 }
 
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                                        const std::string& data_file, double dt, const Carve& carve) {
-  return std::make_unique<LammpsBed>(model, bodies, data_file, dt, carve);
+                                        const std::string& data_file, double dt, const Carve& carve, const LammpsGrainLaw& law) {
+  return std::make_unique<LammpsBed>(model, bodies, data_file, dt, carve, law);
 }
 
 std::unique_ptr<Bed> make_lammps_bed_from_restart(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                                   const std::string& restart_file, const std::vector<double>& engine_state,
-                                                  double dt, int dimension, const std::vector<std::uint32_t>& ids) {
+                                                  double dt, int dimension, const std::vector<std::uint32_t>& ids,
+                                                  const LammpsGrainLaw& law) {
   if (engine_state.size() < 4) throw std::runtime_error("bed.engine = 'lammps': a checkpoint without the engine's state");
   if (engine_state[2] >= 0.0) align_history_instance(static_cast<int>(engine_state[2]));
-  auto bed = std::make_unique<LammpsBed>(model, bodies, restart_file, dt, dimension, LammpsBed::FromRestart{});
+  auto bed = std::make_unique<LammpsBed>(model, bodies, restart_file, dt, dimension, law, LammpsBed::FromRestart{});
   bed->set_ids(ids);
   bed->set_engine_state(engine_state);
   return bed;

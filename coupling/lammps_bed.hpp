@@ -55,17 +55,39 @@ void lammps_grid(int ranks, int dimension, int& px, int& pz);
 // bed that small gains nothing from more ranks.)
 std::string lammps_domain_check(double width, double cutoff, int dimension, int ranks);
 
+// The grains' pair law on the LAMMPS engine (scenario keys lammps.*, docs/lammps.md "LAMMPS's own
+// contact models").  Default: LAMMPS's gran styles carrying molesim's Eq. 3/4 (or the spring law), the
+// native engine's law.  pair_granular: LAMMPS's `pair_style granular`, its own implementation of the same
+// law (pair_granular.cpp of 29 Sep 2021):
+//   normal     hooke k eta_n with damping mass_velocity:  F_n = k delta - eta_n m_eff v_n     (Eq. 3, always)
+//   tangential linear_nohistory x_gt mu, x_gt = eta_t / eta_n: F_t = min(mu |F_n|, m_eff eta_t |v_t|)  (Eq. 4)
+//              the spring law: linear_history kt_factor k, x_gt, mu (its spring is projected onto the
+//              tangent and rescaled to its length: molesim's spring_frame = "rotating")
+// plus what only LAMMPS has here:
+//   rolling_mu > 0: rolling sds k_roll gamma_roll mu_roll, a rolling spring-dashpot-slider on the rolling
+//     displacement xi_r (d xi_r / dt = R_eff (w_i - w_j) x n): torque R_eff n x (-k_roll xi_r - gamma_roll v_r),
+//     capped at R_eff mu_roll |F_n| (elastic-plastic rolling resistance; molesim's own effect is the
+//     cap alone, a torque mu_r r_eff F_n against the rolling).  k_roll = rolling_k_factor k;
+//     gamma_roll = 2 zeta sqrt(k_roll I_rel) / R_eff for the mean pair of grains (zeta = rolling_damping,
+//     I_rel = I/2 of the mean disc), so the rolling mode of two mean grains is damped at ratio zeta.
+struct LammpsGrainLaw {
+  bool pair_granular = false;
+  double rolling_mu = 0.0;          // 0: no rolling resistance
+  double rolling_k_factor = 1.0;    // k_roll / k
+  double rolling_damping = 1.0;     // zeta of the rolling mode
+};
+
 // "" when the LAMMPS engine can run this model and these bodies at this integrator; otherwise a
 // one-line reason naming the key, its value and what the engine allows.
 std::string lammps_unsupported(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                               granular::Integrator integrator, int dimension = 2);
+                               granular::Integrator integrator, int dimension = 2, const LammpsGrainLaw& law = {});
 
 // The bed `bed` (its discs and the bodies' blocks: pose, velocity) handed to LAMMPS.  Throws
 // std::runtime_error when LAMMPS is not built in or refuses the set-up (with LAMMPS's message).
 // Pair springs of the Spring law are not carried over (LAMMPS's history cannot be set from outside):
 // the grain contacts start unstretched, as a LAMMPS data file does.
 std::unique_ptr<Bed> make_lammps_bed(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                                     const granular::BedState& bed, double dt);
+                                     const granular::BedState& bed, double dt, const LammpsGrainLaw& law = {});
 
 // 3D (bed.dimension = 3): a bed of spheres built by LAMMPS itself and kept as a LAMMPS data file.
 // Deposition: the spheres on a cubic lattice of spacing a = W / floor(W / 2.1 r_large) (so that it is
@@ -105,7 +127,8 @@ Bed3DReport build_lammps_bed_3d(const granular::BedModel& model, const Bed3DSpec
 using GrainDrop = std::function<bool(double x, double y, double z, double r)>;
 using Carve = std::function<GrainDrop(const BedFrame&)>;
 std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
-                                        const std::string& data_file, double dt, const Carve& carve = {});
+                                        const std::string& data_file, double dt, const Carve& carve = {},
+                                        const LammpsGrainLaw& law = {});
 
 // Checkpoints (docs/checkpoints.md, "The LAMMPS engine").  The engine's restart points (Bed::restart_point,
 // at the hammer's stroke boundaries) end LAMMPS's run and start a new one, writing a LAMMPS restart file
@@ -115,6 +138,7 @@ std::unique_ptr<Bed> make_lammps_bed_3d(const granular::BedModel& model, const s
 // ids: the grains' original ids by tag (2D, the BedState the original run handed over); empty: tag - 1.
 std::unique_ptr<Bed> make_lammps_bed_from_restart(const granular::BedModel& model, const std::vector<granular::Body>& bodies,
                                                   const std::string& restart_file, const std::vector<double>& engine_state,
-                                                  double dt, int dimension, const std::vector<std::uint32_t>& ids = {});
+                                                  double dt, int dimension, const std::vector<std::uint32_t>& ids = {},
+                                                  const LammpsGrainLaw& law = {});
 
 }  // namespace molesim::coupling

@@ -164,7 +164,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
                      " MPI rank(s) sharing one LAMMPS bed, this is " + std::to_string(parallel::spread_size()) +
                      "; allowed: the same rank count (mpirun -np " + std::to_string(static_cast<int>(engine_in[3])) + ")");
   if (three_d && !restart_in.empty()) {
-    other = coupling::make_lammps_bed_from_restart(model, {casing}, restart_in, engine_in, hs.dt, 3);
+    other = coupling::make_lammps_bed_from_restart(model, {casing}, restart_in, engine_in, hs.dt, 3, {}, scenarios::lammps_law(sc));
     const coupling::BedFrame fr = other->frame(0);
     ngrains = fr.x.size();
     for (const double r : fr.r) {
@@ -213,9 +213,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       sim_.emplace(model, std::vector<granular::Body>{casing}, bed, hs.integrator, hs.dt, threads(sc));
       native_view.emplace(*sim_);
     } else if (!restart_in.empty()) {
-      other = coupling::make_lammps_bed_from_restart(model, {casing}, restart_in, engine_in, hs.dt, 2, bed.id);
+      other = coupling::make_lammps_bed_from_restart(model, {casing}, restart_in, engine_in, hs.dt, 2, bed.id, scenarios::lammps_law(sc));
     } else {
-      other = coupling::make_lammps_bed(model, {casing}, bed, hs.dt);
+      other = coupling::make_lammps_bed(model, {casing}, bed, hs.dt, scenarios::lammps_law(sc));
     }
     const granular::BedState& s0 = native ? sim_->state() : bed;
     ngrains = s0.n;

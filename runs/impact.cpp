@@ -79,7 +79,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
   if (three_d) {
     // spheres from the bed's LAMMPS data file (runs/bed.cpp, make_bed); the body placed by its first
     // touch with them (place_body_3d)
-    other = coupling::make_lammps_bed_3d(model, {body}, bed3d_file(sc), is.dt);
+    other = coupling::make_lammps_bed_3d(model, {body}, bed3d_file(sc), is.dt, {}, scenarios::lammps_law(sc));
     const coupling::BedFrame fr = other->frame(0);
     res.particles = fr.x.size();
     const coupling::BodyPose p0 = place_body_3d(fr, model, body, is.x_frac, is.gap, is.speed, &res.surface_y,
@@ -105,7 +105,7 @@ ImpactResult run_impact(const Scenario& sc, granular::BedState bed, const granul
       native_view.emplace(*sim_);
       if (model.bottom.kind == granular::BottomKind::Absorbing) sim_->freeze_wall_preload();
     } else {
-      other = coupling::make_lammps_bed(model, {body}, bed, is.dt);
+      other = coupling::make_lammps_bed(model, {body}, bed, is.dt, scenarios::lammps_law(sc));
     }
   }
   coupling::Bed& view = native ? static_cast<coupling::Bed&>(*native_view) : *other;

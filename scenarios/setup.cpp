@@ -1,6 +1,7 @@
 #include "scenarios/setup.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <string>
 
@@ -140,6 +141,23 @@ void preflight(const Scenario& sc) {
 
 BedEngine bed_engine(const Scenario& sc) { return sc.s("bed.engine") == "lammps" ? BedEngine::Lammps : BedEngine::Native; }
 
+namespace {
+std::string shown(double v) {  // a value as typed, for a message
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+}  // namespace
+
+coupling::LammpsGrainLaw lammps_law(const Scenario& sc) {
+  coupling::LammpsGrainLaw law;
+  law.pair_granular = sc.s("lammps.pair") == "granular";
+  law.rolling_mu = sc.f("lammps.rolling_mu");
+  law.rolling_k_factor = sc.f("lammps.rolling_k_factor");
+  law.rolling_damping = sc.f("lammps.rolling_damping");
+  return law;
+}
+
 void engine_preflight(const Scenario& sc, const std::string& command, int ranks) {
   const long dim = sc.i("bed.dimension");
   const bool lammps = bed_engine(sc) == BedEngine::Lammps;
@@ -153,7 +171,12 @@ void engine_preflight(const Scenario& sc, const std::string& command, int ranks)
                        " m is the bottom of the range and must be below bed.large_radius = " + std::to_string(sc.f("bed.large_radius")) +
                        " m; allowed: small_radius < large_radius");
   }
-  if (!lammps) return;
+  if (!lammps) {
+    if (sc.s("lammps.pair") != "gran" || sc.f("lammps.rolling_mu") > 0.0)
+      throw InputError(sc.s("lammps.pair") != "gran" ? "lammps.pair = '" + sc.s("lammps.pair") + "': LAMMPS's own contact models need bed.engine = 'lammps'; allowed on the native engine: 'gran'"
+                                                     : "lammps.rolling_mu = " + shown(sc.f("lammps.rolling_mu")) + ": LAMMPS's rolling resistance needs bed.engine = 'lammps'; allowed on the native engine: 0");
+    return;
+  }
   if (!coupling::lammps_available())
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
   if (!command.empty() && command != "impact" && command != "hammer" && command != "tips")
@@ -171,7 +194,7 @@ void engine_preflight(const Scenario& sc, const std::string& command, int ranks)
   // by the mole; `molesim check` (command "") does not know which it will be
   std::vector<granular::Body> bodies;
   if (command == "impact" || command == "tips") bodies.push_back(penetrator_body(sc));
-  const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc), static_cast<int>(dim));
+  const std::string why = coupling::lammps_unsupported(bed_model(sc), bodies, integrator(sc), static_cast<int>(dim), lammps_law(sc));
   if (!why.empty()) throw InputError(why);
   const std::string narrow = coupling::lammps_domain_check(
       sc.f("bed.width"), 2.0 * sc.f("bed.large_radius") + sc.f("bed.skin"), static_cast<int>(dim), ranks);

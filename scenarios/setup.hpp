@@ -3,6 +3,7 @@
 // checks of a scenario that need no bed).
 #include <string>
 
+#include "coupling/lammps_bed.hpp"
 #include "coupling/mole_coupler.hpp"
 #include "granular/deposition.hpp"
 #include "granular/model.hpp"
@@ -106,6 +107,8 @@ void preflight(const Scenario& sc);
 // (one line naming the key, its value and what is allowed).
 enum class BedEngine { Native, Lammps };
 BedEngine bed_engine(const Scenario& sc);
+// The grains' pair law on the LAMMPS engine (lammps.*: LAMMPS's gran styles or its own pair granular).
+coupling::LammpsGrainLaw lammps_law(const Scenario& sc);
 void engine_preflight(const Scenario& sc, const std::string& command, int ranks = 1);
 
 

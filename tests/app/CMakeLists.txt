@@ -56,6 +56,15 @@ add_test(NAME lammps_engine_equals_native_engine
                  ${CMAKE_CURRENT_BINARY_DIR}/engine_compare)
 set_tests_properties(lammps_engine_equals_native_engine PROPERTIES LABELS "lammps;engine" TIMEOUT 900 SKIP_RETURN_CODE 77
                      ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+# LAMMPS's own pair granular on the engine (tests/app/engine_pair_granular.py, docs/lammps.md "LAMMPS's own
+# contact models"): the same law as gran/hooke and the native engine to 1e-8 m over 20 ms (viscous and
+# spring), rolling sds making the bed stronger beyond the dt/3 sensitivity, the tether drag on a free
+# body equal to the native engine's, and the refusals.  ~10 s; skipped (exit 77) without LAMMPS.
+add_test(NAME lammps_pair_granular_same_law_and_rolling
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/engine_pair_granular.py $<TARGET_FILE:molesim>
+                 ${CMAKE_CURRENT_BINARY_DIR}/engine_pair_granular)
+set_tests_properties(lammps_pair_granular_same_law_and_rolling PROPERTIES LABELS "lammps;engine" TIMEOUT 300 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 # The 3D engine's body contact against LAMMPS's own (tests/app/engine3d_compare.py): a ball dropped on a
 # 1,200-sphere bed, molesim's body of revolution vs the same ball as a LAMMPS atom in plain lmp; the
 # ball's height agrees to 1e-9 m over 10 ms and 1e-6 m over 40 ms (measured 2e-16 m).  ~15 s; skipped
