@@ -102,6 +102,7 @@ struct DiagOpts {
   bool selfcheck = false, quiet = false, no_plot = false;
   int cases = 10, workers = 0, iterations = 5, ensemble = 4;
   std::string twin = "alternate";
+  std::string reality = "native";
   unsigned seed = 1;
   double noise = 1e-4;
   double ambiguity = 2.0;

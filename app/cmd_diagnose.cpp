@@ -78,7 +78,12 @@ int cmd_export_data(const DataOpts& o) {
 
 int cmd_diagnose(const DiagOpts& o) {
   namespace dg = molesim::diagnosis;
-  const Scenario model = load_model(o.model, o.sets);
+  std::vector<std::string> sets = o.sets;
+  if (o.selfcheck && o.reality == "lammps" && o.model.empty())
+    // the built-in model with the switches a LAMMPS reality shares (dg::SelfcheckOptions::reality)
+    sets.insert(sets.begin(), {"material.damping=always", "material.friction_cap=absolute", "bed.bottom=standard"});
+  if (o.reality != "native" && !o.selfcheck) throw InputError("--reality '" + o.reality + "': only with --selfcheck (it says where the self-check's data come from)");
+  const Scenario model = load_model(o.model, sets);
   dg::DiagnoseOptions dopt;
   dopt.effects = split_list(o.effects, ',');
   for (const auto& e : dopt.effects)
@@ -114,6 +119,7 @@ int cmd_diagnose(const DiagOpts& o) {
     so.workers = o.workers;
     so.noise = o.noise;
     so.twin = o.twin;
+    so.reality = o.reality;
     so.effects = dopt.effects;
     so.truths = split_list(o.truths, ',');
     for (const auto& e : so.truths)

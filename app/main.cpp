@@ -144,6 +144,9 @@ int main(int argc, char** argv) {
   diag->add_option("--seed", diag_o.seed, "self-check seed");
   diag->add_option("--twin", diag_o.twin, "self-check: reality differs from the model by another bed seed, another dt, or alternately")
       ->check(CLI::IsMember({"seed", "dt", "alternate"}));
+  diag->add_option("--reality", diag_o.reality,
+                   "self-check: where reality comes from: native (the model's engine: the twin) or lammps (LAMMPS's own pair granular, "
+                   "another packing and size mix, k and mu off; docs/diagnosis.md)")->check(CLI::IsMember({"native", "lammps"}));
   diag->add_option("--noise", diag_o.noise, "self-check noise on depth (m)")->check(CLI::Range(0.0, 1.0));
   diag->add_flag("--quiet,-q", diag_o.quiet, "no progress on stderr");
   diag->add_flag("--no-plot", diag_o.no_plot, "do not write PNG plots");

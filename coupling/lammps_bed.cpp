@@ -177,10 +177,19 @@ struct MpiForLammps {
   MpiForLammps() {
     int init = 0;
     MPI_Initialized(&init);
-    if (init) return;
-    int provided = 0;
-    MPI_Init_thread(nullptr, nullptr, MPI_THREAD_MULTIPLE, &provided);
-    ours = true;
+    if (!init) {
+      int provided = 0;
+      MPI_Init_thread(nullptr, nullptr, MPI_THREAD_MULTIPLE, &provided);
+      ours = true;
+    }
+    // OpenMPI opens its topology framework lazily, at the first MPI_Cart_create, and not thread-safely:
+    // two engines creating their boxes at once on two threads (the diagnosis's concurrent runs) crashed
+    // in mca_topo_base_lazy_init (1 run in 3).  Once here, before any engine exists (a function-local
+    // static: initialised once, thread-safely).
+    int dims[3] = {1, 1, 1}, periods[3] = {0, 0, 0};
+    MPI_Comm cart = MPI_COMM_NULL;
+    MPI_Cart_create(MPI_COMM_SELF, 3, dims, periods, 0, &cart);
+    if (cart != MPI_COMM_NULL) MPI_Comm_free(&cart);
   }
   ~MpiForLammps() {
     int fin = 0;

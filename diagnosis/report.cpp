@@ -354,7 +354,13 @@ std::string report_markdown(const Diagnosis& d, const std::string& data_origin, 
 std::string selfcheck_markdown(const json& s) {
   std::ostringstream os;
   auto f = [&](const char* k) { return s[k].is_null() ? std::string("-") : num(s[k].get<double>(), "%.2f"); };
-  os << "# Diagnosis self-check (withheld effects)\n\n| metric | value | target |\n|---|---|---|\n";
+  os << "# Diagnosis self-check (withheld effects)\n\n";
+  if (s.value("reality", std::string("native")) == "lammps")
+    os << "Reality: **LAMMPS** (pair granular on the LAMMPS engine, another packing with 0.7 x the large grains' fraction, "
+          "k and mu both off; hidden effects carried by LAMMPS where it has them; docs/diagnosis.md).\n\n";
+  else
+    os << "Reality: the model's own engine (another packing or time step: the twin).\n\n";
+  os << "| metric | value | target |\n|---|---|---|\n";
   os << "| top-1 accuracy (" << s["n_effect_cases"].get<int>() << " effect cases) | " << f("top1_accuracy") << " | (targets: clearly detectable) |\n";
   os << "| null false-alarm rate (" << s["n_null_cases"].get<int>() << " null cases) | " << f("null_false_alarm_rate") << " | <= 0.05 |\n";
   os << "| median held-out shrink | " << f("median_heldout_shrink") << " | |\n";

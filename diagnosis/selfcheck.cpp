@@ -162,6 +162,21 @@ std::vector<std::string> truth_sets(const scenarios::EffectInfo& e, std::mt19937
   return {"effects." + e.name + ".enabled=true", e.params.front() + "=" + fmt_float(s)};
 }
 
+// The LAMMPS reality (SelfcheckOptions::reality = "lammps"): the effects it can draw and how LAMMPS
+// carries each.  rolling_resistance: LAMMPS's own rolling sds (mu_roll = the drawn mu_r; at its cap the
+// torque R_eff mu_roll |F_n| is molesim's mu_r r_eff F_n, below it an elastic-plastic spring molesim's
+// effect does not have), with rotation; rotation: fix nve/sphere disc; tether_drag and hull_friction act
+// on the body, whose contacts are molesim's law on either engine.  Not drawn: cohesion and overburden
+// (LAMMPS's adhesive models are Hertzian: they would change the normal law too; docs/lammps.md).
+bool lammps_drawable(const std::string& name) {
+  return name == "rolling_resistance" || name == "rotation" || name == "tether_drag" || name == "hull_friction";
+}
+std::vector<std::string> lammps_truth_sets(const scenarios::EffectInfo& e, std::mt19937_64& rng, double* strength) {
+  std::vector<std::string> native = truth_sets(e, rng, strength);
+  if (e.name == "rolling_resistance") return {"effects.rotation.enabled=true", "lammps.rolling_mu=" + fmt_float(*strength)};
+  return native;
+}
+
 // A hidden difference is "clearly detectable" when its true fingerprint (averaged over packings), less
 // what the calibration within its prior and bounds can mimic, has an RMS of at least 3 sigma_tot over
 // all rows (diagnose.hpp: detectability).  Why 3: the held-out shrink is measured on the RMS over all
@@ -194,10 +209,27 @@ bool drawable(const std::string& name) {
 }  // namespace
 
 json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>>& conditions, const SelfcheckOptions& opt) {
+  const bool lammps = opt.reality == "lammps";
+  if (opt.reality != "native" && !lammps)
+    throw scenarios::InputError("--reality '" + opt.reality + "': allowed native, lammps");
+  if (lammps) {
+    // reality runs on LAMMPS: the model must share the switches LAMMPS can run (the laws' families), so
+    // that what differs is the engine, LAMMPS's own pair implementation, the packing and the values
+    const std::pair<const char*, const char*> need[] = {
+        {"material.damping", "always"}, {"material.friction_cap", "absolute"}, {"bed.bottom", "standard"}};
+    for (const auto& [key, v] : need)
+      if (model.s(key) != v)
+        throw scenarios::InputError(std::string("--reality lammps: the model's ") + key + " = '" + model.s(key) +
+                                    "' has no LAMMPS counterpart; allowed: '" + v + "' (--set " + key + "=" + v + ")");
+    if (model.s("material.tangential") == "spring" && model.s("material.spring_frame") != "rotating")
+      throw scenarios::InputError("--reality lammps: the model's material.spring_frame = '" + model.s("material.spring_frame") +
+                                  "' is not pair granular's; allowed: 'rotating'");
+  }
   std::mt19937_64 rng(opt.seed);
   std::vector<const scenarios::EffectInfo*> pool;
   for (const auto& e : scenarios::effects_catalog()) {
     if (!e.acts_on_impact || !drawable(e.name)) continue;
+    if (lammps && !lammps_drawable(e.name)) continue;
     const auto& names = opt.truths.empty() ? opt.effects : opt.truths;
     if (!names.empty() && std::find(names.begin(), names.end(), e.name) == names.end()) continue;
     pool.push_back(&e);
@@ -218,7 +250,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
       // effects in turn (from a seed-dependent start), so that a few cases already cover the library
       const auto* e = pool[static_cast<std::size_t>(opt.seed + n_eff) % pool.size()];
       double s = 0;
-      truth = truth_sets(*e, rng, &s);
+      truth = lammps ? lammps_truth_sets(*e, rng, &s) : truth_sets(*e, rng, &s);
       tj = {{"effect", e->name}, {"strength", s}, {"key", e->params.front()}};
     } else if (kind == "out_of_library") {
       // not in the library (cases 3, 27, ...: x3; 15, 39, ...: x4): a grain material whose tangential
@@ -233,6 +265,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     } else {
       tj = {{"effect", nullptr}};
     }
+    const std::size_t n_hidden = truth.size();  // sets of the hidden effect (0 for a null case); reality's own follow
     // the model is never identical to reality: other calibration values, and another bed seed or
     // time step
     const double kfac = 0.8 + 0.45 * u01(rng);
@@ -241,19 +274,35 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     ks << "material.k=" << model.f("material.k") * kfac;
     truth.push_back(ks.str());
     std::string twin;
-    // alternate: seed, dt, seed, dt, dt, seed, dt, seed, seed, dt, ... ((k + k/4) even), so that the
-    // null cases (1, 5, 9, ...) meet both kinds of twin and so do the effect cases
-    const bool other_bed = opt.twin == "seed" || (opt.twin == "alternate" && (k + k / 4) % 2 == 0);
-    if (other_bed) {
+    if (lammps) {
+      // LAMMPS's pair granular on another packing with fewer large grains, k and mu both off
+      const double mfac = 0.8 + 0.45 * u01(rng);
+      std::ostringstream ms, fs;
+      ms.precision(8);
+      fs.precision(8);
+      ms << "material.mu=" << model.f("material.mu") * mfac;
+      fs << "bed.large_fraction=" << model.f("bed.large_fraction") * 0.7;
+      truth.push_back(ms.str());
+      truth.push_back("bed.engine=lammps");
+      truth.push_back("lammps.pair=granular");
+      truth.push_back(fs.str());
       twin = "bed.seed=" + std::to_string(model.i("bed.seed") + 100 + k);
+      tj["material_mu_factor"] = mfac;
+      tj["reality"] = "lammps pair granular, " + fs.str() + ", " + ms.str();
     } else {
-      std::ostringstream ds;
-      ds.precision(8);
-      ds << "run.dt=" << model.f("run.dt") * 0.8;
-      twin = ds.str();
+      // alternate: seed, dt, seed, dt, dt, seed, dt, seed, seed, dt, ... ((k + k/4) even), so that the
+      // null cases (1, 5, 9, ...) meet both kinds of twin and so do the effect cases
+      const bool other_bed = opt.twin == "seed" || (opt.twin == "alternate" && (k + k / 4) % 2 == 0);
+      if (other_bed) {
+        twin = "bed.seed=" + std::to_string(model.i("bed.seed") + 100 + k);
+      } else {
+        std::ostringstream ds;
+        ds.precision(8);
+        ds << "run.dt=" << model.f("run.dt") * 0.8;
+        twin = ds.str();
+      }
     }
     truth.push_back(twin);
-    const std::size_t n_hidden = truth.size() - 2;  // sets of the hidden effect (0 for a null case)
     tj["material_k_factor"] = kfac;
     tj["twin_difference"] = twin;
     if (opt.progress) {
@@ -338,7 +387,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
                {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
     // Do the stated intervals cover the truth?  The strength: the true effect's refitted entry when it
     // was named first.  k and mu: the calibration of the answer (the named entry's, else the baseline's)
-    // against reality's (k x kfac, mu the model's: the cases perturb k only).
+    // against reality's (k x kfac; mu the model's, or x mfac on the LAMMPS reality).
     {
       json cov;
       if (kind == "effect" && !ranking.empty() && ranking[0].effect == tj["effect"] && ranking[0].refitted) {
@@ -494,7 +543,7 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
           {"detectable_z_threshold", kDetectableZ}, {"n_detectable", nd_eff},
           {"top1_accuracy_detectable", rate(nd_eff_ok, nd_eff)}, {"median_heldout_shrink_detectable", median_of(shrinks_d)},
           {"n_out_of_library_detectable", nd_ool}, {"unexplained_detection_rate_detectable", rate(nd_ool_ok, nd_ool)}, {"noise_sigma_m", opt.noise}, {"seed", opt.seed},
-          {"twin", opt.twin}, {"by_twin", by_twin},
+          {"twin", lammps ? "lammps" : opt.twin}, {"reality", opt.reality}, {"by_twin", by_twin},
           {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count()},
           {"targets", {{"top1_accuracy_detectable", ">= 0.85"}, {"null_false_alarm_rate", "<= 0.05"}, {"median_heldout_shrink_detectable", ">= 0.6"}}}};
 }

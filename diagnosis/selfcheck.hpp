@@ -43,6 +43,10 @@ struct SelfcheckOptions {
   std::vector<std::string> effects;    // library given to the diagnosis (empty: all)
   std::vector<std::string> truths;     // effects the cases draw from (empty: the library)
   std::string twin = "alternate";      // how reality differs from the model: seed | dt | alternate
+  // where reality comes from: native (the model's own engine, another packing or dt: the twin) or
+  // lammps (LAMMPS's own pair granular on the LAMMPS engine, another packing with 0.7 x the large grains'
+  // fraction, k and mu both off, hidden effects carried by LAMMPS where it has them: selfcheck.cpp)
+  std::string reality = "native";
   DiagnoseOptions diagnose;
   std::function<void(int k, int n, const std::string& what)> progress;
 };

@@ -373,6 +373,41 @@ TEST_CASE("diagnose --selfcheck: a hidden effect is named and a null case stays 
   CHECK(fs::exists(d.p / "selfcheck.md"));
 }
 
+TEST_CASE("diagnose --selfcheck --reality lammps: reality from LAMMPS's own pair granular, k and mu off", "[diagnosis][selfcheck][lammps]") {
+  // The self-check's reality is not the model's twin: the LAMMPS engine with pair granular, another packing
+  // with 0.7 x the large grains' fraction, k and mu both drawn off.  A hidden tether drag of 0.8-1.2 N on
+  // the penetrator (an effect on the body, applied by the LAMMPS engine's own body integrator) must still
+  // be named, and a null case must stay quiet; every case records how its reality was made.
+  TempDir d("self_lmp");
+  std::string err;
+  const int rc = run("diagnose --selfcheck --reality lammps --cases 2 --truths tether_drag --effects tether_drag,overburden --ensemble 2 --quiet --out '" +
+                     d.p.string() + "'", d.p, &err);
+  INFO(err);
+  if (rc == 2 && has(err, "built without LAMMPS")) return;  // no LAMMPS engine in this build
+  REQUIRE(rc == 0);
+  std::ifstream in(d.p / "selfcheck.json");
+  const auto j = nlohmann::json::parse(in);
+  INFO(j.dump(1).substr(0, 4000));
+  CHECK(j["reality"] == "lammps");
+  REQUIRE(j["cases"].size() == 2);
+  for (const auto& c : j["cases"]) {
+    REQUIRE_FALSE(c.contains("skipped"));
+    CHECK(has(c["truth"]["reality"].get<std::string>(), "lammps pair granular"));
+    CHECK(c["truth"].contains("material_mu_factor"));
+  }
+  CHECK(j["cases"][0]["kind"] == "effect");
+  CHECK(j["cases"][0]["verdict"] == "effect");
+  CHECK(j["cases"][0]["top"] == "tether_drag");
+  CHECK(j["cases"][1]["kind"] == "null");
+  CHECK(j["cases"][1]["verdict"] == "none");
+  // the model must share the switches LAMMPS has: a user model with the paper's loading-only damping is refused
+  std::ofstream(d.p / "m.toml") << molesim::diagnosis::selfcheck_model_toml();
+  CHECK(run("diagnose --selfcheck --reality lammps --model '" + (d.p / "m.toml").string() + "' --cases 1 -q --out '" + (d.p / "x").string() + "'", d.p, &err) == 2);
+  CHECK(has(err, "material.damping = 'loading'"));
+  CHECK(run("diagnose --reality lammps --data x.h5 -q --out '" + (d.p / "y").string() + "'", d.p, &err) == 2);
+  CHECK(has(err, "only with --selfcheck"));
+}
+
 // The Wilson interval inverts the score test: its bounds p solve |p_hat - p| = z sqrt(p (1 - p) / n)
 // (z = 1.96), and for k = 0 the upper bound is z^2 / (n + z^2) (0.161 for 0 of 20: the false-alarm
 // bound of a 20-null-case self-check).
