@@ -181,6 +181,8 @@ void engine_preflight(const Scenario& sc, const std::string& command, int ranks)
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
   if (!command.empty() && command != "impact" && command != "hammer" && command != "tips")
     throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`, `tips` and `hammer`); allowed: 'native'");
+  if (command == "hammer" && sc.s("lammps.pair") == "granular")
+    throw InputError("lammps.pair = 'granular': `molesim hammer` resumes through LAMMPS restart files, not yet checked with pair granular's contact history; allowed: 'gran' (pair granular runs `molesim impact` and `tips`)");
   if (command == "tips" && sc.b("tips.wall_contrast"))
     throw InputError("bed.engine = 'lammps': tips.wall_contrast = true needs the Fig. 7 probes, which read the native engine's discs; allowed: false");
   if (dim == 3 && sc.s("penetrator.mass_mode") == "density")
