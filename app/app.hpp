@@ -107,6 +107,7 @@ struct DiagOpts {
   double noise = 1e-4;
   double ambiguity = 2.0;
   bool no_extra_conditions = false;
+  bool bed_covariance = false;
   double depth_offset_sigma = 0.0, time_origin_sigma = 0.0;  // nuisance priors (0: not fitted)
 };
 int cmd_export_data(const DataOpts& o);        // cmd_diagnose.cpp

@@ -380,6 +380,41 @@ std::vector<GapCell> map_cells(const Problem& p, const VectorXd& rw, const Vecto
 
 }  // namespace
 
+// ---- the weights as a whitening (diagnose.hpp Noise) -------------------------------------------------
+
+VectorXd Noise::white(const VectorXd& x) const {
+  if (!covariance) return w.cwiseProduct(x);
+  VectorXd out(x.size());
+  for (std::size_t b = 0; b < blocks.size(); ++b) {
+    const auto& idx = blocks[b];
+    VectorXd xb(static_cast<long>(idx.size()));
+    for (std::size_t k = 0; k < idx.size(); ++k) xb(static_cast<long>(k)) = x(idx[k]);
+    chol[b].triangularView<Eigen::Lower>().solveInPlace(xb);
+    for (std::size_t k = 0; k < idx.size(); ++k) out(idx[k]) = xb(static_cast<long>(k));
+  }
+  return out;
+}
+
+MatrixXd Noise::white(const MatrixXd& x) const {
+  MatrixXd out(x.rows(), x.cols());
+  for (long j = 0; j < x.cols(); ++j) out.col(j) = white(VectorXd(x.col(j)));
+  return out;
+}
+
+VectorXd Noise::white_on(const std::vector<long>& rows, const VectorXd& x) const {
+  if (!covariance) {
+    VectorXd out(x.size());
+    for (std::size_t k = 0; k < rows.size(); ++k) out(static_cast<long>(k)) = w(rows[k]) * x(static_cast<long>(k));
+    return out;
+  }
+  VectorXd full = VectorXd::Zero(w.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) full(rows[k]) = x(static_cast<long>(k));
+  const VectorXd wf = white(full);  // blocks outside `rows` are zero in and out (block-diagonal)
+  VectorXd out(x.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) out(static_cast<long>(k)) = wf(rows[k]);
+  return out;
+}
+
 // ---- names of what the rows are grouped by ---------------------------------------------------------
 
 const char* observable_name(int obs) {
@@ -656,6 +691,7 @@ LmProblem lm_problem(const Problem& P, const Parameters& par, const Noise& nz, c
   LmProblem pb;
   pb.data = P.value;
   pb.weight = nz.w;
+  if (nz.covariance) pb.whiten = [&nz](const MatrixXd& x) { return nz.white(x); };
   pb.prior_centre = par.theta0;
   pb.prior_sigma = par.prior_sigma;
   pb.iterations = std::max(1, opt.calib_iterations);
@@ -712,7 +748,75 @@ std::vector<FitStep> fit_log(const LmResult& f, const std::function<std::vector<
 // sigma_model^2 = the sample variance over the beds, pooled over the rows of one observable x phase;
 // a residual (data - the mean of M realisations) then has the variance
 // sigma_noise^2 + (1 + 1/M) sigma_model^2 (reality is one more realisation about the same mean).
-Noise bed_to_bed_scatter(const Problem& P, const Parameters& par, Predictor& predict) {
+// The bed-to-bed covariance across rows (step 1, DiagnoseOptions::bed_covariance).  A packing moves a
+// whole trajectory, so the rows of one condition and observable move together.  K = max(M, 4) beds
+// cannot estimate a covariance of ~100 rows; a stationary correlation by lag can: per observable, the
+// standardised deviations u_qi = (y_qi - mean_i) / sigma_m,i of every block (condition x observable, rows
+// in time order) and bed give rho(l) = sum u_i u_{i+l} / sum u_i^2 (the biased estimator, positive
+// semi-definite as a Toeplitz matrix), tapered by the Bartlett window 1 - l / n_max (a Schur product of
+// positive semi-definite matrices stays so).  Then per block C_b = diag(sigma_n^2) + (1 + 1/M) S_b,
+// S_b(i, j) = sigma_m,i sigma_m,j rho(|i - j|), and its Cholesky factor (a block whose factorisation
+// fails keeps the diagonal weights).  Rows without bed-to-bed scatter (sigma_m = 0) add nothing.
+void bed_covariance(const Problem& P, const std::vector<VectorXd>& ys, const VectorXd& mean, Noise& nz) {
+  const long N = static_cast<long>(P.rows.size());
+  std::map<std::pair<int, int>, std::vector<long>> by;  // (cond, obs) -> rows in order
+  for (long i = 0; i < N; ++i) by[{P.rows[static_cast<std::size_t>(i)].cond, P.rows[static_cast<std::size_t>(i)].obs}].push_back(i);
+  std::map<int, std::vector<double>> num;
+  std::map<int, double> den;
+  std::map<int, std::size_t> nmax;
+  for (const auto& [key, idx] : by) {
+    auto& nu = num[key.second];
+    nmax[key.second] = std::max(nmax[key.second], idx.size());
+    if (nu.size() < idx.size()) nu.resize(idx.size(), 0.0);
+    for (const VectorXd& y : ys)
+      for (std::size_t a = 0; a < idx.size(); ++a) {
+        const double sa = nz.sig_model(idx[a]);
+        if (!(sa > 0)) continue;
+        const double ua = (y(idx[a]) - mean(idx[a])) / sa;
+        den[key.second] += ua * ua;
+        for (std::size_t b = a; b < idx.size(); ++b) {
+          const double sb = nz.sig_model(idx[b]);
+          if (sb > 0) nu[b - a] += ua * (y(idx[b]) - mean(idx[b])) / sb;
+        }
+      }
+  }
+  std::map<int, std::vector<double>> rho;
+  for (auto& [obs, nu] : num) {
+    std::vector<double> r(nu.size(), 0.0);
+    const double d = den[obs];
+    for (std::size_t l = 0; l < nu.size(); ++l)
+      r[l] = d > 0 ? nu[l] / d * (1.0 - static_cast<double>(l) / static_cast<double>(nmax[obs])) : (l == 0 ? 1.0 : 0.0);
+    if (d > 0) r[0] = 1.0;
+    rho[obs] = r;
+  }
+  nz.rho.assign(4, {});
+  for (const auto& [obs, r] : rho) nz.rho[static_cast<std::size_t>(obs)] = std::vector<double>(r.begin(), r.begin() + static_cast<long>(std::min<std::size_t>(r.size(), 20)));
+  const double f = 1.0 + 1.0 / nz.ensemble;
+  for (const auto& [key, idx] : by) {
+    const long n = static_cast<long>(idx.size());
+    const std::vector<double>& r = rho[key.second];
+    MatrixXd C(n, n);
+    for (long a = 0; a < n; ++a)
+      for (long b = 0; b < n; ++b) {
+        const long ia = idx[static_cast<std::size_t>(a)], ib = idx[static_cast<std::size_t>(b)];
+        C(a, b) = f * nz.sig_model(ia) * nz.sig_model(ib) * r[static_cast<std::size_t>(std::abs(a - b))];
+        if (a == b) C(a, b) += P.sigma(ia) * P.sigma(ia);
+      }
+    Eigen::LLT<MatrixXd> llt(C);
+    MatrixXd L;
+    if (llt.info() == Eigen::Success) {
+      L = llt.matrixL();
+    } else {  // keep this block's diagonal weights
+      L = MatrixXd::Zero(n, n);
+      for (long a = 0; a < n; ++a) L(a, a) = nz.sig_tot(idx[static_cast<std::size_t>(a)]);
+    }
+    nz.blocks.push_back(idx);
+    nz.chol.push_back(L);
+  }
+  nz.covariance = true;
+}
+
+Noise bed_to_bed_scatter(const Problem& P, const Parameters& par, Predictor& predict, bool covariance) {
   const long N = static_cast<long>(P.rows.size());
   Noise nz;
   nz.ensemble = predict.beds();
@@ -743,7 +847,8 @@ Noise bed_to_bed_scatter(const Problem& P, const Parameters& par, Predictor& pre
   nz.w = nz.sig_tot.cwiseInverse();
   VectorXd mean = VectorXd::Zero(N);
   for (const VectorXd& y : ys) mean += y / static_cast<double>(ys.size());
-  for (const VectorXd& y : ys) nz.dev.push_back(nz.w.cwiseProduct(y - mean));
+  if (covariance) bed_covariance(P, ys, mean, nz);
+  for (const VectorXd& y : ys) nz.dev.push_back(nz.white(VectorXd(y - mean)));
   return nz;
 }
 
@@ -766,8 +871,8 @@ Calibration calibrate(const Problem& P, const Parameters& par, const Noise& nz, 
   cal.J = f.J;
   cal.log = fit_log(f, [&par](const VectorXd& q) { return named(par, q); });
   cal.r_si = P.value - cal.y;
-  cal.r = nz.w.asDiagonal() * cal.r_si;
-  cal.Jw = nz.w.asDiagonal() * cal.J;
+  cal.r = nz.white(cal.r_si);
+  cal.Jw = nz.white(cal.J);
   // one standard deviation of each log parameter, as the refits' intervals are made (step 4):
   // Cov = s^2 (J_w^T J_w + I / sigma_p^2)^-1, s^2 = max(1, chi^2 / dof) (1 + rho) / (1 - rho)
   cal.theta_sd = VectorXd::Zero(np);
@@ -879,7 +984,7 @@ Screening screen(const Scenario& model, const Problem& P, const Parameters& par,
       continue;
     }
     sc.y = fev[k].y;
-    sc.fp = nz.w.asDiagonal() * (sc.y - cal.y);
+    sc.fp = nz.white(VectorXd(sc.y - cal.y));
     VectorXd fperp = sc.fp, rperp = r0;
     if (par.theta0.size() > 0) {
       fperp -= Jw * lsq(Jw, sc.fp);
@@ -927,7 +1032,6 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
   if (!s.ran) return out;
   const long N = static_cast<long>(P.rows.size());
   const int C = static_cast<int>(P.cond_names.size());
-  const VectorXd& w = nz.w;
   const MatrixXd& Jw = cal.Jw;
   const Prior prior = base_prior(par, cal);
   const int ntop = std::min<int>(opt.refit_top, static_cast<int>(s.order.size()));
@@ -981,8 +1085,8 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
       d.emplace_back(e.key, s_of(p(npl)));
       return d;
     });
-    const MatrixXd Jc = w.asDiagonal() * f.J;
-    const VectorXd rc = w.asDiagonal() * (P.value - f.y);
+    const MatrixXd Jc = nz.white(f.J);
+    const VectorXd rc = nz.white(VectorXd(P.value - f.y));
     Prior pc;
     pc.sigma = par.prior_sigma;
     pc.offset = rf.theta - par.theta0;
@@ -1068,7 +1172,6 @@ Verification verify(const Problem& P, const Parameters& par, const Noise& nz, co
   if (!s.ran) return v;
   const int C = static_cast<int>(P.cond_names.size());
   const std::size_t np = par.names.size();
-  const VectorXd& w = nz.w;
   const Prior prior = base_prior(par, cal);
   std::vector<Refit>& refits = v.refits;
   if (!refits.empty()) {
@@ -1094,8 +1197,8 @@ Verification verify(const Problem& P, const Parameters& par, const Noise& nz, co
     auto heldout_runs = [&](std::size_t from) {
       VectorXd e = cal.r;
       for (int c = 0; c < C; ++c) {
-        const VectorXd& y = vev[from + static_cast<std::size_t>(c)].y;
-        for (long i : P.test[static_cast<std::size_t>(c)]) e(i) = w(i) * (P.value(i) - y(i));
+        const VectorXd wr = nz.white(VectorXd(P.value - vev[from + static_cast<std::size_t>(c)].y));  // block-diagonal: c's rows are c's own
+        for (long i : P.test[static_cast<std::size_t>(c)]) e(i) = wr(i);
       }
       return e;
     };
@@ -1124,7 +1227,7 @@ Verification verify(const Problem& P, const Parameters& par, const Noise& nz, co
     const Candidate &a = s.candidates[refits[0].k], &b = s.candidates[refits[1].k];
     const Eval ep = predict.evaluate("pair", {{concat(concat(theta_sets(par, refits[0].theta), effect_sets(a, refits[0].s_all)), effect_sets(b, refits[1].s_all)), {}}}, true).front();
     if (ep.refused.empty()) {
-      const VectorXd e = heldout(P, cal.Jw, w.asDiagonal() * (P.value - ep.y), prior);
+      const VectorXd e = heldout(P, cal.Jw, nz.white(VectorXd(P.value - ep.y)), prior);
       const double gap = rms(e, P.every);
       Pair pr;
       pr.a = refits[0].k;
@@ -1249,7 +1352,8 @@ NestedCheck nested_check(const Problem& P, const Parameters& par, const Noise& n
         fc.effect += " (refused by the model: " + ev[q].refused + ")";
         continue;
       }
-      for (long i : P.rows_in[static_cast<std::size_t>(c)]) e(i) = nz.w(i) * (P.value(i) - ev[q].y(i));
+      const VectorXd wr = nz.white(VectorXd(P.value - ev[q].y));
+      for (long i : P.rows_in[static_cast<std::size_t>(c)]) e(i) = wr(i);
     }
   }
   out.after = rms(e, P.every);
@@ -1402,14 +1506,12 @@ void extra_conditions(const Scenario& model, const Problem& P, const Parameters&
     P2.noise_estimated = {P.noise_estimated[0]};
     P2.phase_times = {P.phase_times[0]};
     P2.rows_in.assign(1, {});
-    VectorXd w2(n_o);
     for (long k = 0; k < n_o; ++k) {
       Row r = P.rows[static_cast<std::size_t>(tmpl[static_cast<std::size_t>(k)])];
       r.cond = 0;
       P2.rows.push_back(r);
       P2.rows_in[0].push_back(k);
       P2.every.push_back(k);
-      w2(k) = nz.w(tmpl[static_cast<std::size_t>(k)]);
     }
     P2.value = VectorXd::Zero(n_o);
     P2.sigma = VectorXd::Ones(n_o);
@@ -1436,14 +1538,15 @@ void extra_conditions(const Scenario& model, const Problem& P, const Parameters&
     const VectorXd& y0 = ev.front().y;
     MatrixXd J(N + n_o, np);
     J.topRows(N) = cal.Jw;
-    for (long j = 0; j < np; ++j) J.block(N, j, n_o, 1) = w2.cwiseProduct(ev[static_cast<std::size_t>(1 + j)].y - y0) / hs(j);
+    // the new rows take the first condition's weights (its whitening, with the bed-to-bed covariance)
+    for (long j = 0; j < np; ++j) J.block(N, j, n_o, 1) = nz.white_on(tmpl, VectorXd(ev[static_cast<std::size_t>(1 + j)].y - y0)) / hs(j);
     for (std::size_t k = 0; k < cands.size(); ++k) {
       HiddenEffect& h = out.effects[k];
       const Eval& ek = ev[1 + static_cast<std::size_t>(np) + k];
       if (!h.refused.empty() || !ek.refused.empty()) continue;
       VectorXd d(N + n_o);
       d.head(N) = fps[k];
-      d.tail(n_o) = w2.cwiseProduct(ek.y - y0);
+      d.tail(n_o) = nz.white_on(tmpl, VectorXd(ek.y - y0));
       const VectorXd b = recal(J, d, pr);
       const VectorXd left = np > 0 ? VectorXd(d - J * b) : d;
       double f = std::numeric_limits<double>::infinity();
@@ -1495,7 +1598,7 @@ Sensitivity sensitivity(const Scenario& model, const Problem& P, const Parameter
     const std::vector<Eval> ev = predict.evaluate("detectability", pts, true);
     for (std::size_t k = 0; k < cands.size(); ++k) {
       refused.push_back(ev[k].refused);
-      fps.push_back(ev[k].refused.empty() ? VectorXd(nz.w.asDiagonal() * (ev[k].y - cal.y))
+      fps.push_back(ev[k].refused.empty() ? nz.white(VectorXd(ev[k].y - cal.y))
                                           : VectorXd::Zero(static_cast<long>(P.rows.size())));
     }
   }
@@ -1563,7 +1666,7 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
   d.problem = build_problem(data, opt.max_samples);
   Predictor predict(model, d.problem, opt);
   d.parameters = parameter_space(model, opt);
-  d.noise = bed_to_bed_scatter(d.problem, d.parameters, predict);
+  d.noise = bed_to_bed_scatter(d.problem, d.parameters, predict, opt.bed_covariance);
   predict.set_weights(d.noise.w);  // the nuisance (if any) is profiled with the same weights as everything else
   d.calibration = calibrate(d.problem, d.parameters, d.noise, predict, opt);
   d.nuisance = opt.nuisance;
@@ -1638,6 +1741,7 @@ RowBasis row_basis(const Diagnosis& d) {
     B.weight.push_back(d.noise.w(i));
   }
   for (long q = 0; q < Jw.cols(); ++q) B.J.emplace_back(Jw.col(q).data(), Jw.col(q).data() + N);
+  if (d.noise.covariance) B.whiten = [noise = d.noise](const VectorXd& x) { return noise.white(x); };
   B.prior_sigma = d.parameters.prior_sigma;
   for (long q = 0; q < d.parameters.theta0.size(); ++q) {
     B.lo.push_back(d.parameters.lo(q) - d.parameters.theta0(q));
@@ -1718,9 +1822,10 @@ Detectability detectability(const RowBasis& B, const std::vector<std::vector<Tra
       const int obs = B.obs[static_cast<std::size_t>(i)];
       const double tq = B.t[static_cast<std::size_t>(i)];
       const double h = B.h.empty() ? 0.0 : B.h[static_cast<std::size_t>(i)];
-      d(i) += B.weight[static_cast<std::size_t>(i)] * (sample_obs(with[q].at(c), obs, tq, h) - sample_obs(without[q].at(c), obs, tq, h)) /
-              static_cast<double>(with.size());
+      d(i) += (B.whiten ? 1.0 : B.weight[static_cast<std::size_t>(i)]) *
+              (sample_obs(with[q].at(c), obs, tq, h) - sample_obs(without[q].at(c), obs, tq, h)) / static_cast<double>(with.size());
     }
+  if (B.whiten) d = B.whiten(d);  // the diagnosis's whitening with the bed-to-bed covariance
   const double rn = std::sqrt(static_cast<double>(N));
   D.z_raw = d.norm() / rn;
   D.z_no_prior = D.z_raw;

@@ -60,6 +60,7 @@ struct DiagnoseOptions {
   bool what_could_hide = true;                                      // a "none": each candidate's smallest detectable strength (step 7)
   bool extra_conditions = true;                                     // ... and which one extra condition would lower it most (runs)
   bool nested = true;                                               // the candidate choice repeated inside every held-out fold (step 5)
+  bool bed_covariance = false;                                      // weights from the bed-to-bed covariance across rows, not its variance alone (step 1)
   NuisanceSpec nuisance;                                            // per-condition depth offset and time origin (step 2b; off by default)
   double ambiguity_dchi2 = 2.0;                                     // runner-up within this held-out chi^2 (effective rows): ambiguous
   std::function<void(const std::string& stage, long done, long total)> progress;
@@ -125,6 +126,19 @@ struct Parameters {
 struct Noise {
   int ensemble = 1;                    // M: beds every prediction is averaged over
   Eigen::VectorXd sig_model, sig_tot, w;
+  // The weights as a whitening of residuals (and of model differences, calibration directions), x -> W x
+  // with W^T W = C^-1.  Diagonal (the default): W = diag(w).  With the bed-to-bed covariance
+  // (DiagnoseOptions::bed_covariance, step 1): per block of rows (one condition x observable, in time
+  // order) C_b = diag(sigma_n^2) + (1 + 1/M) S_b, S_b(i, j) = sigma_m,i sigma_m,j rho(|i - j|), and
+  // W_b = L_b^-1 (C_b = L_b L_b^T): each whitened row is the row's innovation given the block's earlier rows.
+  bool covariance = false;
+  std::vector<std::vector<long>> blocks;   // rows of each block, in order
+  std::vector<Eigen::MatrixXd> chol;       // L_b
+  std::vector<std::vector<double>> rho;    // per observable: the pooled, tapered correlation by lag (rows)
+  Eigen::VectorXd white(const Eigen::VectorXd& x) const;
+  Eigen::MatrixXd white(const Eigen::MatrixXd& x) const;
+  // x given on the rows `rows` (a subset of whole blocks, e.g. one condition's), whitened as those rows
+  Eigen::VectorXd white_on(const std::vector<long>& rows, const Eigen::VectorXd& x) const;
   // Each scatter bed's weighted deviation from their mean, w (y_q - mean_q y): samples of the bed-to-bed
   // covariance across the rows (a packing moves a whole trajectory, not one row).  A fit's parameters
   // move by A^-1 J^T d_q when reality is bed q instead of the mean: the "chaos" part of every interval.
@@ -370,6 +384,7 @@ struct RowBasis {
   std::vector<double> t;                      // s (stroke index for stroke depth)
   std::vector<double> h;                      // acceleration rows: the half-window of Row::h
   std::vector<double> weight;                 // 1 / sigma_tot (measurement noise and bed-to-bed scatter)
+  std::function<Eigen::VectorXd(const Eigen::VectorXd&)> whiten;  // set: the diagnosis's full whitening (Noise::white) of an SI difference, used instead of weight
   std::vector<std::vector<double>> J;         // weighted calibration directions w_i dy_i/dlog(theta_j), one per parameter
   double prior_sigma = 0.0;                   // the calibration's prior on log(theta) (0: none, a recalibration is free)
   std::vector<double> lo, hi;                 // the calibration's bounds on log(theta / theta_model) (empty: none)

@@ -26,9 +26,9 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
   // a tiny ridge on the parameters without a prior (an effect's strength the rows barely see stays
   // bounded); capped at max_step
   auto step_from_best = [&]() {
-    const MatrixXd Jw = pb.weight.asDiagonal() * f.J;
+    const MatrixXd Jw = pb.whiten ? pb.whiten(f.J) : MatrixXd(pb.weight.asDiagonal() * f.J);
     MatrixXd A = Jw.transpose() * Jw;
-    VectorXd g = Jw.transpose() * (pb.weight.asDiagonal() * (pb.data - f.y));
+    VectorXd g = Jw.transpose() * (pb.whiten ? VectorXd(pb.whiten(pb.data - f.y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - f.y)));
     A.diagonal() += lambda * A.diagonal();
     const double ridge = 1e-12 * (1.0 + A.trace());
     for (long j = 0; j < n; ++j) {
@@ -69,7 +69,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
       continue;
     }
     const VectorXd& y = ev.y[0];
-    const double cost = (pb.weight.asDiagonal() * (pb.data - y)).squaredNorm() + prior(p);
+    const double cost = (pb.whiten ? VectorXd(pb.whiten(pb.data - y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - y))).squaredNorm() + prior(p);
     f.log.push_back({it + 1, p, cost, ""});
     if (cost < f.cost) {
       f.cost = cost;

@@ -26,6 +26,8 @@ struct LmEvaluation {
 
 struct LmProblem {
   Eigen::VectorXd data, weight;   // z and w of the cost (one per row)
+  // set: the cost's weighting as a whitening W (cost |W (z - y)|^2, J_w = W J) instead of diag(weight)
+  std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)> whiten;
   Eigen::VectorXd lo, hi;         // bounds of each parameter
   Eigen::VectorXd max_step;       // a step moves parameter j by at most max_step(j)
   Eigen::VectorXd tolerance;      // converged: the next step moves no parameter j by tolerance(j) or more

@@ -175,6 +175,12 @@ json to_json(const Diagnosis& d) {
   }
   j["calibration"] = cal;
   // the measurement's nuisance (docs/diagnosis.md, step 2b): prior widths, and per condition the fit at the baseline
+  {  // how the residuals are weighted (docs/diagnosis.md, step 1)
+    json rj = json::object();
+    for (std::size_t o = 0; o < d.noise.rho.size(); ++o)
+      if (!d.noise.rho[o].empty()) rj[observable_name(static_cast<int>(o))] = d.noise.rho[o];
+    j["weights"] = {{"bed_covariance", d.noise.covariance}, {"correlation_by_lag", rj}};
+  }
   j["nuisance"] = {{"depth_offset_sigma_m", d.nuisance.depth_offset_sigma}, {"time_origin_sigma_s", d.nuisance.time_origin_sigma},
                    {"bound_in_sigmas", 4.0}, {"best_entry_effect", d.nuisance_best.effect}};
   json conds = json::array();

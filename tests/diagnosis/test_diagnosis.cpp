@@ -623,3 +623,78 @@ TEST_CASE("diagnose: a depth offset and a late clock are fitted as nuisance, not
   }
   CHECK(with.gaps.base_gap < without.gaps.base_gap);
 }
+
+TEST_CASE("diagnose --bed-covariance: the rows of a trajectory move together, and the weights say so", "[diagnosis]") {
+  // Another packing moves a whole trajectory: the bed-to-bed deviations of neighbouring depth rows are
+  // strongly correlated (measured 0.95 at lag 1 on the 2,000-disc model), which diagonal weights ignore.
+  // With the covariance in the weights, residuals made of those beds' deviations and the measurement
+  // noise whiten into nearly uncorrelated innovations: their lag-1 correlation falls well below the raw one.  On data of
+  // the model's own kind (another bed, no effect) the verdict stays "none".
+  using namespace molesim::diagnosis;
+  const auto model = small_model();
+  const std::vector<std::vector<std::string>> conds = {{"penetrator.speed=2.0"}, {"penetrator.speed=4.0"}};
+  const Dataset data = synthesize(model, conds, {"bed.seed=40"}, 1e-4, 5, true, 2, 5e-4, "impact");
+  DiagnoseOptions opt;
+  opt.effects = {"tether_drag"};
+  opt.ensemble = 2;
+  opt.calib_iterations = 2;
+  opt.workers = 2;
+  opt.extra_conditions = false;
+  opt.what_could_hide = false;
+  opt.nested = false;
+  opt.bed_covariance = true;
+  const Diagnosis d = diagnose(model, data, opt);
+  REQUIRE(d.noise.covariance);
+  REQUIRE(d.noise.rho.size() > static_cast<std::size_t>(kDepth));
+  REQUIRE(d.noise.rho[kDepth].size() > 1);
+  CHECK(d.noise.rho[kDepth][0] == 1.0);
+  CHECK(d.noise.rho[kDepth][1] > 0.8);
+  // lag-1 correlation along each condition's depth rows, of the raw (diagonally weighted) and of the
+  // whitened deviations of the scatter beds
+  auto lag1 = [&](const std::vector<Eigen::VectorXd>& devs) {
+    double num = 0, den = 0;
+    for (const auto& v : devs)
+      for (const auto& rows : d.problem.rows_in) {
+        long prev = -1;
+        for (long i : rows) {
+          if (d.problem.rows[static_cast<std::size_t>(i)].obs != kDepth) continue;
+          den += v(i) * v(i);
+          if (prev >= 0) num += v(i) * v(prev);
+          prev = i;
+        }
+      }
+    return den > 0 ? num / den : 0.0;
+  };
+  std::vector<Eigen::VectorXd> raw;
+  for (const auto& v : d.noise.dev) {
+    // undo the whitening per block: x = L (W x)
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(v.size());
+    for (std::size_t b = 0; b < d.noise.blocks.size(); ++b) {
+      const auto& idx = d.noise.blocks[b];
+      Eigen::VectorXd wb(static_cast<long>(idx.size()));
+      for (std::size_t k = 0; k < idx.size(); ++k) wb(static_cast<long>(k)) = v(idx[k]);
+      const Eigen::VectorXd xb = d.noise.chol[b] * wb;
+      for (std::size_t k = 0; k < idx.size(); ++k) x(idx[k]) = xb(static_cast<long>(k));
+    }
+    raw.push_back(x);
+  }
+  // a residual of that kind: reality is one more packing about the mean of M (variance 1 + 1/M times a
+  // bed's deviation from the K beds' mean, K / (K - 1) of that) plus the measurement noise
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const double K = static_cast<double>(d.noise.dev.size()), M = d.noise.ensemble;
+  std::vector<Eigen::VectorXd> resid, white;
+  for (const auto& x : raw) {
+    Eigen::VectorXd e = x * std::sqrt((1.0 + 1.0 / M) * K / (K - 1.0));
+    for (long i = 0; i < e.size(); ++i) e(i) += d.problem.sigma(i) * g(rng);
+    resid.push_back(e);
+    white.push_back(d.noise.white(e));
+  }
+  const double r_raw = lag1(resid), r_white = lag1(white);
+  INFO("lag-1 correlation of residuals made of the scatter beds' depth deviations and noise: raw " << r_raw << ", whitened " << r_white);
+  // white innovations: a lag-1 correlation of n pairs scatters by 1/sqrt(n) about 0 (n ~ 300 here: 0.06);
+  // 0.15 is ~2.7 of that
+  CHECK(r_raw > 0.3);
+  CHECK(std::abs(r_white) < 0.15);
+  CHECK(d.verdict.verdict == "none");
+}
