@@ -62,13 +62,13 @@ std::vector<KeySpec> make_schema() {
       F("bed.skin", 0.5e-3, 1e-6, 0.1, "m", "Verlet skin of the neighbour list (0.4-0.6 mm is the throughput optimum of the impact benchmark, docs/performance.md)"),
       S("bed.engine", "native", {"native", "lammps"}, "the engine that runs the grains: molesim's own DEM (granular/), or LAMMPS as a library (liblammps, coupling/lammps_bed.cpp; `molesim impact`, `tips` and `hammer`, with the laws LAMMPS has: docs/lammps.md, \"The LAMMPS engine\")"),
       I("bed.dimension", 2, 2, 3, "", "2: discs in a slice (the paper's bed); 3: spheres in a periodic square box bed.width x bed.width, on bed.engine = \"lammps\" only, `molesim impact`, `tips` and `hammer` (masses from material.grain_density; the bed is built and settled by LAMMPS; docs/lammps.md, \"3D\")"),
+      S("bed.file", "", {}, "initial bed from a file instead of deposition: a LAMMPS data file (atom_style sphere, 2D) or a .csv (docs/interchange.md); \"\" = build by deposition. Its box width must equal bed.width; bed.particles, the species and the seed are then ignored"),
+      B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed.*, material.* and rotation key and the bed builder's version)"),
       // ---- LAMMPS's own contact models on bed.engine = "lammps" (coupling/lammps_bed.hpp LammpsGrainLaw; docs/lammps.md)
       S("lammps.pair", "gran", {"gran", "granular"}, "the grains' pair style on bed.engine = \"lammps\": gran (gran/hooke or gran/hooke/history carrying Eq. 3/4 or the spring law) or granular (LAMMPS's own pair granular implementation of the same law: hooke + mass_velocity damping, linear_nohistory or linear_history tangential; 2D)"),
       F("lammps.rolling_mu", 0.0, 0.0, 1.0, "", "lammps.pair = granular: rolling sds, LAMMPS's elastic-plastic rolling resistance, torque capped at R_eff mu_roll |F_n| (0 = off; needs effects.rotation.enabled)"),
       F("lammps.rolling_k_factor", 1.0, 1e-3, 100.0, "", "rolling sds: rolling stiffness k_roll / material.k"),
       F("lammps.rolling_damping", 1.0, 0.0, 10.0, "", "rolling sds: damping ratio of the rolling mode of two mean grains (gamma_roll = 2 zeta sqrt(k_roll I_rel) / R_eff)"),
-      S("bed.file", "", {}, "initial bed from a file instead of deposition: a LAMMPS data file (atom_style sphere, 2D) or a .csv (docs/interchange.md); \"\" = build by deposition. Its box width must equal bed.width; bed.particles, the species and the seed are then ignored"),
-      B("bed.cache", true, "reuse a relaxed bed from the cache (keyed by every bed.*, material.* and rotation key and the bed builder's version)"),
       // ---- grain contact law
       F("material.k", 1e3, 1e-3, 1e9, "N/m", "normal stiffness k of Eq. 3 (paper 1e3; the steel-ball drop on an ensemble of beds cannot tell it from 1.5e3, docs/calibration.md)"),
       F("material.eta_n", 1e4, 0.0, 1e8, "1/s", "normal damping eta_n of Eq. 3 (paper 1e4)"),
