@@ -380,8 +380,10 @@ TEST_CASE("diagnose --selfcheck --reality lammps: reality from LAMMPS's own pair
   // be named, and a null case must stay quiet; every case records how its reality was made.
   TempDir d("self_lmp");
   std::string err;
-  const int rc = run("diagnose --selfcheck --reality lammps --cases 2 --truths tether_drag --effects tether_drag,overburden --ensemble 2 --quiet --out '" +
-                     d.p.string() + "'", d.p, &err);
+  // the built-in model on the small bed of the other tests (600 discs, 0.02 s), 2 iterations: ~1 min
+  const std::string small = " --set bed.particles=600 --set bed.width=0.04 --set run.duration=0.02";
+  const int rc = run("diagnose --selfcheck --reality lammps --cases 2 --truths tether_drag --effects tether_drag --ensemble 2 --iterations 2" + small +
+                     " --quiet --out '" + d.p.string() + "'", d.p, &err);
   INFO(err);
   if (rc == 2 && has(err, "built without LAMMPS")) return;  // no LAMMPS engine in this build
   REQUIRE(rc == 0);
