@@ -118,6 +118,7 @@ json strokes_json(const io::HammerResult& r) {
   json a = json::array();
   const double f = r.slice_fraction > 0.0 ? r.slice_fraction : 1.0;
   const bool pinned = io::pinned(r);
+  const bool windowed = io::windowed(r);
   for (const auto& s : r.strokes) {
     a.push_back({{"index", s.index}, {"depth_m", s.depth}, {"progress_m", s.progress}, {"recoil_m", s.recoil},
                  {"casing_peak_velocity_mps", s.v_peak}, {"energy_closure", s.closure}, {"duration_s", s.duration},
@@ -134,6 +135,12 @@ json strokes_json(const io::HammerResult& r) {
       a.back()["lateral_offset_m"] = s.lateral_offset;
       a.back()["work_scoop_J"] = s.work_scoop;
       a.back()["3d"]["scoop_load_N"] = s.scoop_load / f;
+    }
+    if (windowed) {  // the bed followed the mole (hammer.window): added before this stroke, and its disc count
+      a.back()["window_shift_m"] = s.window_shift;
+      a.back()["window_added_discs"] = s.window_added;
+      a.back()["window_settle_m"] = s.window_settle;
+      a.back()["particles"] = s.particles;
     }
   }
   return a;
@@ -167,6 +174,18 @@ json hammer_json(const io::HammerResult& r) {
   if (r.slice_thickness <= 0.0)  // a 3D bed: no slice, the values are the 3D ones
     for (const char* k : {"slice_thickness_m", "slice_fraction", "slice"}) j[k] = nullptr;
   j["angle_deg"] = std::isnan(r.angle_deg) ? json(nullptr) : json(r.angle_deg);
+  if (io::windowed(r)) {  // the moving window over the whole run
+    long ext = 0, added = 0;
+    double lift = 0.0, settle_max = 0.0;
+    for (const auto& s : r.strokes) {
+      ext += s.window_shift != 0.0;
+      added += s.window_added;
+      lift += s.window_shift;
+      settle_max = std::max(settle_max, s.window_settle);
+    }
+    j["window"] = {{"strokes_after_an_extension", ext}, {"bed_added_m", lift}, {"discs_added", added},
+                   {"particles_final", r.strokes.back().particles}, {"max_settle_under_tip_m", settle_max}};
+  }
   // where the wall time went, per phase of a stroke (io/results.hpp PhaseTiming; this process only)
   const auto phase = [&r](const io::PhaseTiming& p) {
     return json{{"steps", p.steps}, {"neighbour_rebuilds", p.rebuilds}, {"wall_s", p.total}, {"bed_neighbour_s", p.neighbour}, {"bed_pairs_s", p.pairs},

@@ -88,6 +88,9 @@ class MoleCoupler {
   double bed_work() const;  // J, work of the grains on the casing so far (bed-side accumulator)
   double y_of(double z_c) const { return y_ref_ - z_c; }
   double y_ref() const { return y_ref_; }
+  // The bed's frame was lifted by dy (the moving window, granular/bed_extend.hpp): the casing, lifted
+  // with the grains, keeps its z_c.
+  void lift(double dy) { y_ref_ += dy; }
 
  private:
   Bed& bed_;

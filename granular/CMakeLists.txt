@@ -8,6 +8,7 @@ add_library(molesim_granular
   health.cpp
   simulation.cpp
   deposition.cpp
+  bed_extend.cpp
 )
 target_include_directories(molesim_granular PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(molesim_granular PUBLIC molesim_warnings Eigen3::Eigen Boost::headers OpenMP::OpenMP_CXX)

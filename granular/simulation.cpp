@@ -476,6 +476,47 @@ double Simulation::elastic_energy() {
   return granular::elastic_energy(model_, bodies_, s_, s_.q.data(), nl_, work_);
 }
 
+void Simulation::state_changed() {
+  ForceWork w;
+  w.threads = work_.threads;
+  w.body_xi = std::move(work_.body_xi);
+  w.id_count = work_.id_count;
+  w.evaluations = work_.evaluations;
+  w.times = work_.times;
+  work_ = std::move(w);
+  const std::size_t builds = nl_.builds;
+  nl_ = NeighborList{};
+  nl_.builds = builds;
+  acc_.clear();
+  surface_load_.clear();
+  need_rebuild_ = true;
+  primed_ = false;
+  springs_pending_ = model_.grain.spring();
+  speeds_checked_ = false;
+  r_min_ = s_.r.empty() ? 0.0 : *std::min_element(s_.r.begin(), s_.r.end());
+  r_max_ = s_.r.empty() ? 0.0 : *std::max_element(s_.r.begin(), s_.r.end());
+  // build now, while the state is the caller's: the pair and wall springs leave the state's record for
+  // the running list, so memory() (a checkpoint written before the next step) holds them
+  rebuild();
+}
+
+void Simulation::frame_moved_up(double dy) {
+  CohesionEffect& c = model_.effects.cohesion;
+  if (!std::isnan(c.surface_y)) c.surface_y += dy;
+}
+
+std::vector<double> Simulation::body_springs(std::size_t* id_count) const {
+  *id_count = work_.id_count;
+  return work_.body_xi;
+}
+
+void Simulation::set_body_springs(std::vector<double> xi, std::size_t id_count) {
+  if (xi.empty()) return;  // the viscous law keeps none
+  if (xi.size() != bodies_.size() * id_count) throw std::invalid_argument("set_body_springs: " + std::to_string(xi.size()) + " springs for " + std::to_string(bodies_.size()) + " bodies of " + std::to_string(id_count) + " ids");
+  work_.body_xi = std::move(xi);
+  work_.id_count = id_count;  // size_springs re-lays them out for a larger id count at the next build
+}
+
 Simulation::Memory Simulation::memory() const {
   Memory m{nl_, work_, acc_, last_mean_force_, surface_load_, need_rebuild_, primed_, steps_};
   m.work.buf.clear();

@@ -63,6 +63,20 @@ class Simulation {
   void store_springs();
   // Freeze the absorbing wall's static reaction: each disc's current standard-wall force k*delta.
   void freeze_wall_preload();
+  // The caller added or removed discs of the state between two steps (the hammer's moving window,
+  // granular/bed_extend.hpp).  Start again from the state as a new Simulation would (neighbour list,
+  // force work, Verlet's derivative of the last evaluation; the pair and wall springs from the state's
+  // id-keyed record, so call store_springs() before changing it), keeping what belongs to no disc
+  // index: the body springs by disc id, the counters and the stage timers.  The neighbour list is built
+  // at once (a checkpoint written before the next step then holds the running springs).
+  void state_changed();
+  // The bed's frame was lifted by dy since this Simulation's model was built (bed_extend.hpp): what the
+  // model holds in bed coordinates follows (the cohesive crust's free surface).
+  void frame_moved_up(double dy);
+  // The body springs by disc id (ForceWork::body_xi, body b at b * id_count) and that id count, to hand
+  // to another Simulation of the same bodies on the same state (set_body_springs).
+  std::vector<double> body_springs(std::size_t* id_count) const;
+  void set_body_springs(std::vector<double> xi, std::size_t id_count);
   // Energies of the current state (J): translational+rotational kinetic, gravity, elastic.
   double kinetic_energy() const;
   double potential_energy() const;

@@ -16,7 +16,7 @@
 // The one remaining guard against a member added to a struct but not to its list below.
 static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 296,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 232,
+static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 264,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 344 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
@@ -169,6 +169,10 @@ void fields(A& a, HammerResult& r) {
     e("wait_drift", s.wait_drift);
     e("second_blow_impulse", s.second_blow_impulse);
     e("hammer_blow_impulse", s.hammer_blow_impulse);
+    e("window_shift", s.window_shift);
+    e("window_settle", s.window_settle);
+    e("window_added", s.window_added);
+    e("particles", s.particles);
   });
   for (const auto& [name, v] : std::initializer_list<std::pair<const char*, std::vector<double>*>>{
            {"t", &r.t}, {"z_h", &r.z_h}, {"z_c", &r.z_c}, {"z_s", &r.z_s}, {"v_h", &r.v_h}, {"v_c", &r.v_c},

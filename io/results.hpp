@@ -75,6 +75,11 @@ struct StrokeRecord {
   double wait_drift = 0.0;         // m, casing displacement during hammer.wait after the rest (+ = deeper)
   double second_blow_impulse = 0.0;  // N s (slice), impulse of the suppressor's first return impact on the casing
   double hammer_blow_impulse = 0.0;  // N s (slice), impulse of the first hammer-anvil impact on the casing
+  // the moving window (hammer.window, granular/bed_extend.hpp) before this stroke: the bed added below
+  // (m, 0 when it did not move), the discs added, and how far the grains under the tip settled while the
+  // casing was held (m, + = down); the bed's disc count during the stroke
+  double window_shift = 0.0, window_settle = 0.0;
+  long window_added = 0, particles = 0;
 };
 
 // Where the wall time of a hammer run went, per phase of a stroke (docs/performance.md): "blow" from
@@ -120,6 +125,13 @@ struct HammerResult {
 inline bool pinned(const HammerResult& r) {
   for (const auto& s : r.strokes)
     if (s.lateral_offset != 0.0 || s.scoop_load != 0.0) return true;
+  return false;
+}
+
+// A run whose bed followed the mole (hammer.window): some stroke started after an extension.
+inline bool windowed(const HammerResult& r) {
+  for (const auto& s : r.strokes)
+    if (s.window_shift != 0.0) return true;
   return false;
 }
 

@@ -102,6 +102,12 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
     h5::write(sg, "scoop_load_N", col([](const StrokeRecord& s) { return s.scoop_load; }));
     h5::write(sg, "work_scoop_J", col([](const StrokeRecord& s) { return s.work_scoop; }));
   }
+  if (windowed(r)) {  // the moving window (hammer.window)
+    h5::write(sg, "window_shift_m", col([](const StrokeRecord& s) { return s.window_shift; }));
+    h5::write(sg, "window_settle_m", col([](const StrokeRecord& s) { return s.window_settle; }));
+    h5::write(sg, "window_added_discs", col([](const StrokeRecord& s) { return double(s.window_added); }));
+    h5::write(sg, "particles", col([](const StrokeRecord& s) { return double(s.particles); }));
+  }
   H5::Group lg = h5::group(g, "ledger");
   h5::attr(lg, "units", "J in the 2D slice (divide by slice_fraction for the whole mole)");
   h5::write(lg, "released", col([](const StrokeRecord& s) { return s.released; }));

@@ -1,5 +1,6 @@
 #include "runs/hammer.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include "coupling/lammps_bed.hpp"
 #include "coupling/mole_coupler.hpp"
 #include "coupling/native_bed.hpp"
+#include "granular/bed_extend.hpp"
 #include "granular/body_contact.hpp"
 #include "granular/deposition.hpp"
 #include "granular/effect_tether_drag.hpp"
@@ -227,12 +229,15 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   granular::BedState& s = native ? sim_->state() : bed;  // native only (checkpoints, messages)
   mm /= static_cast<double>(ngrains);
   mr /= static_cast<double>(ngrains);
-  const double ke_rest = hs.rest_tolerance * mm * model.gravity * mr * static_cast<double>(ngrains);
+  double ke_rest = hs.rest_tolerance * mm * model.gravity * mr * static_cast<double>(ngrains);
   // Checkpoint at a stroke boundary: bed, simulation memory, mole state and the results so far.
   mole::MoleState ms;
   double depth_prev = hs.initial_depth;
   long step_count = 0, st_next = 1;
   double y_ref = bed_view.pose(b).y;  // z_c = 0 (the casing is held fixed while the grains settle)
+  double window_lift = 0.0;           // m, the bed's frame lifted by the moving window so far (hammer.window)
+  double win_shift = 0.0, win_settle = 0.0;  // m, the window before the current stroke: bed added, settling under the tip
+  long win_added = 0;                        // discs added before the current stroke
   std::string restart_file;  // the LAMMPS engine: the restart file of the last checkpoint
   auto state_io = [&](Archive& a) {
     if (native) {
@@ -251,6 +256,10 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     a("step_count", step_count);
     a("next_stroke", st_next);
     a("y_ref", y_ref);
+    a("window_lift", window_lift);
+    a("window_shift", win_shift);
+    a("window_settle", win_settle);
+    a("window_added", win_added);
     double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     a("wall_s", wall);
     if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
@@ -277,6 +286,18 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     }
     y_ref = bed_view.pose(b).y;
   }
+  // the rest criterion's energy scale over the bed's discs now (a windowed run resumed: more of them)
+  const auto rescale_rest = [&] {
+    mm = mr = 0.0;
+    for (std::size_t i = 0; i < s.n; ++i) { mm += s.m[i]; mr += s.r[i]; }
+    mm /= static_cast<double>(s.n);
+    mr /= static_cast<double>(s.n);
+    ke_rest = hs.rest_tolerance * mm * model.gravity * mr * static_cast<double>(s.n);
+  };
+  if (resumed && window_lift != 0.0) {  // the model's bed coordinates (the crust's surface) follow the frame
+    sim_->frame_moved_up(window_lift);
+    rescale_rest();
+  }
 
   mole::MoleIntegrator mole(ps);
   coupling::MoleCoupler coupler(bed_view, b, mole, y_ref);
@@ -294,7 +315,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   const double m_mole = ps.m_hammer + ps.m_casing + ps.m_suppressor;  // kg (slice)
   // the run stops (incomplete, the strokes so far kept) once the tip is within 1 cm of the bottom (the
   // insertion's own limit): below that the absorbing wall, not the bed, would be resisting
-  const double z_bottom_guard = (y_ref - L) - (model.bottom.y + 0.01);
+  double z_bottom_guard = (y_ref - L) - (model.bottom.y + 0.01);
   const double drag_f = casing.drag_force * frac;
   const double drag_v = casing.drag_vreg;
   if (drag_on && granular::tether_drag_rate(dt, drag_f, ps.m_casing, drag_v) >= 2.0)
@@ -357,7 +378,81 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   };
   const long snap_every = hs.snapshot_every;
   if (snap_every > 0 && !resumed) res.snapshots.push_back(take_snapshot(bed_view, b));
+  // The moving window (hammer.window; granular/bed_extend.hpp, docs/coupling.md): before a stroke whose
+  // tip starts less than window_margin above the bottom, the bed grows below by window_shift (its bottom
+  // slab mirrored about the wall, the frame lifted), the grains settle around the held casing on a
+  // standard wall, the absorbing wall's static reaction is frozen again, and the run goes on in the
+  // lifted frame (z_c and every depth keep their meaning).  At a stroke boundary the bed is at rest, as
+  // where a checkpoint is written; the checkpoint of that boundary holds the extended bed.
+  const double r_big = s.r.empty() ? 0.0 : *std::max_element(s.r.begin(), s.r.end());
+  const auto extend_window = [&] {
+    const double Lw = hs.window_shift;
+    sim_->store_springs();
+    std::size_t idc = 0;
+    std::vector<double> bxi = sim_->body_springs(&idc);
+    // the grains under the tip (within its half width of the axis, 3 cm below it), by id: how far the
+    // bed under the mole settles while it is held
+    const double xc = bed_view.pose(b).x, tip_y = coupler.y_of(ms.z_c) - L;
+    std::vector<std::pair<std::uint32_t, double>> under;
+    for (std::size_t i = 0; i < s.n; ++i)
+      if (std::abs(granular::wrap_dx(s.x()[i] - xc, model.width)) < 0.5 * tip.base_width && s.y()[i] < tip_y && s.y()[i] > tip_y - 0.03)
+        under.emplace_back(s.id[i], s.y()[i] + Lw);
+    const std::size_t added = granular::extend_below(s, model.bottom.y, Lw);
+    double* bq = s.body(b);
+    bq[granular::BVX] = bq[granular::BVY] = bq[granular::BW] = 0.0;  // held while the grains settle
+    coupler.lift(Lw);
+    y_ref += Lw;
+    window_lift += Lw;
+    sim_->frame_moved_up(Lw);
+    rescale_rest();
+    {
+      granular::BedModel standard = sim_->model();
+      standard.bottom.kind = granular::BottomKind::Standard;
+      granular::Simulation settle(standard, sim_->bodies(), s, hs.integrator, dt, threads(sc));
+      settle.set_body_springs(std::move(bxi), idc);
+      const long nset = std::lround(hs.window_settle / dt);
+      double quiet = 0.0;
+      for (long k = 0; k < nset; ++k) {
+        settle.step();
+        if (k % 20 == 0) {
+          quiet = settle.kinetic_energy() < ke_rest ? quiet + 20 * dt : 0.0;
+          if (quiet > hs.rest_window) break;
+        }
+      }
+      if (model.bottom.kind == granular::BottomKind::Absorbing) settle.freeze_wall_preload();
+      bxi = settle.body_springs(&idc);
+    }  // its springs go into the state
+    sim_->set_body_springs(std::move(bxi), idc);
+    sim_->state_changed();
+    rescale_rest();  // over the discs in their order now, as a resumed run computes it from the checkpoint
+    std::vector<double> y_of_id(granular::id_count(s), 0.0);
+    for (std::size_t i = 0; i < s.n; ++i) y_of_id[s.id[i]] = s.y()[i];
+    double drop = 0.0;
+    for (const auto& [id, y0] : under) drop += y0 - y_of_id[id];
+    win_shift += Lw;
+    win_settle += under.empty() ? 0.0 : drop / static_cast<double>(under.size());
+    win_added += static_cast<long>(added);
+    z_bottom_guard = (y_ref - L) - (model.bottom.y + 0.01);
+  };
   for (long st = st_next; st <= nstrokes; ++st) {
+    if (st != st_resumed) win_shift = win_settle = 0.0, win_added = 0;  // a resumed stroke keeps its checkpoint's
+    if (hs.window && native) {
+      try {
+        for (;;) {
+          const double tip_h = coupler.y_of(ms.z_c) - L - model.bottom.y;  // the tip's height above the bottom
+          if (tip_h >= hs.window_margin) break;
+          if (tip_h < hs.window_shift + 2.0 * r_big) {
+            res.incomplete = "stroke " + std::to_string(st) + ": the tip starts " + std::to_string(tip_h) + " m above the bottom, inside the slab hammer.window_shift = " +
+                             std::to_string(hs.window_shift) + " m the window would mirror; use a larger hammer.window_margin (one stroke went deeper than window_margin - window_shift)";
+            break;
+          }
+          extend_window();
+        }
+      } catch (const granular::BlowUp& e) {
+        res.incomplete = std::string("while the bed settled after the window's extension: ") + e.what();
+      }
+      if (!res.incomplete.empty()) break;
+    }
     if (native) {
       if (ck && ck->due()) {
         st_next = st;
@@ -389,6 +484,10 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     const double bed_w0 = coupler.bed_work();
     StrokeRecord rec;
     rec.index = static_cast<int>(st);
+    rec.particles = static_cast<long>(native ? s.n : ngrains);
+    rec.window_shift = win_shift;
+    rec.window_settle = win_settle;
+    rec.window_added = win_added;
     // long runs keep the time series of every series_every-th stroke (and the first) only: the memory
     // per stroke is then the stroke record plus a fixed share of one stroke's series
     const bool keep_series = st == 1 || st % hs.series_every == 0;

@@ -156,6 +156,10 @@ std::vector<KeySpec> make_schema() {
       F("hammer.wait", 0.0, 0.0, 10.0, "s", "after each stroke's rest, the bed and the mole evolve undamped for this long before the next blow (HP3: 3.7 s between blows); the casing's drift is stored per stroke"),
       F("hammer.sample_every", 1e-4, 1e-7, 1.0, "s", "interval of the stored time series"),
       I("hammer.series_every", 1, 1, 1000000, "", "store the time series of the first stroke and of every this many strokes (long runs: memory per stroke stays the stroke record)"),
+      B("hammer.window", false, "long runs: the bed follows the mole.  Before a stroke that would start with the tip less than hammer.window_margin above the bed's bottom, the bed is extended below by hammer.window_shift (its bottom slab mirrored about the bottom wall, everything lifted; the grains resettle around the held casing and the absorbing wall's static reaction is frozen again: granular/bed_extend.hpp, docs/coupling.md).  Native engine, 2D"),
+      F("hammer.window_margin", 0.06, 0.02, 10.0, "m", "hammer.window: extend the bed when the tip is less than this above its bottom (at least hammer.window_shift + 1 cm: the mirrored slab must lie below the tip)"),
+      F("hammer.window_shift", 0.04, 1e-3, 10.0, "m", "hammer.window: thickness of bed added below at each extension (at least 8 large-grain radii, at most half the bed's depth)"),
+      F("hammer.window_settle", 0.2, 0.0, 10.0, "s", "hammer.window: after an extension the grains settle around the held casing on a standard wall for at most this long (until the rest criterion of mole.settle_time holds)"),
       I("hammer.snapshot_every", 1, 0, 1000000, "", "bed snapshot (for plots and ParaView) after settling and at the end of every this many strokes (0 = none)"),
       B("hammer.compare_tips", false, "run the tip set of [tips] (cones and ogive), each from the same initial bed"),
   };

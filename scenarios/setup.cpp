@@ -126,7 +126,20 @@ mole::MoleParams mole_params(const Scenario& sc) {
   return p;
 }
 
+namespace {
+std::string shown(double v);
+}
+
 void preflight(const Scenario& sc) {
+  if (sc.b("hammer.window")) {  // the moving window (granular/bed_extend.hpp)
+    const double margin = sc.f("hammer.window_margin"), shift = sc.f("hammer.window_shift");
+    if (margin < shift + 0.01)
+      throw InputError("hammer.window_margin = " + shown(margin) + " m: the mirrored slab (hammer.window_shift = " + shown(shift) +
+                       " m) must lie below the tip with 1 cm to spare; allowed: window_margin >= " + shown(shift + 0.01) + " m");
+    if (shift < 8.0 * sc.f("bed.large_radius"))
+      throw InputError("hammer.window_shift = " + shown(shift) + " m: a slab thinner than 8 large-grain radii (bed.large_radius = " +
+                       shown(sc.f("bed.large_radius")) + " m) is no packing; allowed: window_shift >= " + shown(8.0 * sc.f("bed.large_radius")) + " m");
+  }
   if (sc.s("material.tangential") == "spring" && sc.s("run.integrator") != "verlet")
     throw InputError("material.tangential = 'spring' needs run.integrator = 'verlet' (got '" + sc.s("run.integrator") +
                      "'): its springs advance once per step");
@@ -181,6 +194,8 @@ void engine_preflight(const Scenario& sc, const std::string& command, int ranks)
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
   if (!command.empty() && command != "impact" && command != "hammer" && command != "tips")
     throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`, `tips` and `hammer`); allowed: 'native'");
+  if (command == "hammer" && sc.b("hammer.window"))
+    throw InputError("hammer.window = true: the moving window edits the native engine's discs; allowed on bed.engine = 'lammps': false (a bed deep enough from the start)");
   if (command == "hammer" && sc.s("lammps.pair") == "granular")
     throw InputError("lammps.pair = 'granular': `molesim hammer` resumes through LAMMPS restart files, not yet checked with pair granular's contact history; allowed: 'gran' (pair granular runs `molesim impact` and `tips`)");
   if (command == "tips" && sc.b("tips.wall_contrast"))
@@ -297,6 +312,10 @@ HammerSpec hammer_spec(const Scenario& sc) {
   s.rest_damping = sc.f("hammer.rest_damping");
   s.wait = sc.f("hammer.wait");
   s.series_every = sc.i("hammer.series_every");
+  s.window = sc.b("hammer.window");
+  s.window_margin = sc.f("hammer.window_margin");
+  s.window_shift = sc.f("hammer.window_shift");
+  s.window_settle = sc.f("hammer.window_settle");
   s.rest_speed = sc.f("hammer.rest_speed");
   s.rest_window = sc.f("hammer.rest_window");
   s.rest_tolerance = sc.f("hammer.rest_tolerance");

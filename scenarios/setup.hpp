@@ -86,6 +86,8 @@ struct HammerSpec {
   double rest_speed = 0.0, rest_window = 0.0, rest_tolerance = 0.0;  // hammer.rest_speed (m/s), .rest_window (s), .rest_tolerance
   double rest_damping = 0.0, wait = 0.0;                        // hammer.rest_damping (1/s), hammer.wait (s)
   long series_every = 1;                                       // hammer.series_every
+  bool window = false;                                         // hammer.window (the bed follows the mole)
+  double window_margin = 0.0, window_shift = 0.0, window_settle = 0.0;  // hammer.window_margin, _shift (m), _settle (s)
   // pinning (coupling/lateral_load.hpp): mole.lateral_load (N, 3D), .lateral_load_height (m, informational),
   // .lateral_load_mu, .lateral_load_vreg (m/s), .lateral_load_stiffness (N/m, 3D)
   double lateral_load = 0.0, lateral_load_height = 0.0, lateral_load_mu = 0.0, lateral_load_vreg = 0.0;

@@ -225,6 +225,35 @@ stroke_max_time = 0.06
   kill_resume_compare("hammer", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; });
 }
 
+TEST_CASE("resume: a SIGKILLed hammer run whose bed followed the mole resumes after the extension to byte-identical results", "[resume][cli][window]") {
+  // tests/runs/test_window.cpp's bed and mole: the window extends the bed before stroke 2 (hammer.window,
+  // granular/bed_extend.hpp), and the checkpoint at that boundary holds the extended bed, the lifted
+  // frame and stroke 2's window record; kill once it is written, so strokes 2 and 3 run resumed.
+  const std::string toml = R"(
+[run]
+dt = 2e-5
+integrator = "verlet"
+threads = 1
+plot = false
+[bed]
+width = 0.06
+particles = 2500
+relax_max_time = 1.0
+[material]
+tangential = "spring"
+[mole]
+initial_depth = 0.03
+[hammer]
+strokes = 3
+stroke_max_time = 1.0
+rest_damping = 60.0
+window = true
+window_margin = 0.05
+window_shift = 0.02
+)";
+  kill_resume_compare("window", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; });
+}
+
 TEST_CASE("resume: a finished run, a directory without checkpoint and a missing directory give one line and exit 2", "[resume][cli]") {
   TempDir d("errors");
   const fs::path scen = d.p / "s.toml", done = d.p / "done", empty = d.p / "empty";

@@ -7,3 +7,4 @@ molesim_test(test_tip_trend SOURCES test_tip_trend.cpp LINK molesim_runs LABEL r
 molesim_test(test_mapping SOURCES test_mapping.cpp LINK molesim_runs LABEL runs)
 molesim_test(test_insertion SOURCES test_insertion.cpp LINK molesim_runs LABEL runs)
 molesim_test(test_pinning SOURCES test_pinning.cpp LINK molesim_runs LABEL coupled)
+molesim_test(test_window SOURCES test_window.cpp LINK molesim_runs LABEL coupled)
