@@ -97,7 +97,7 @@ struct DataOpts {
   int workers = 0;
 };
 struct DiagOpts {
-  std::string model, data, out, effects, truths, calibrate = "material.k,material.mu";
+  std::string model, data, out, effects, truths, case_kinds, calibrate = "material.k,material.mu";
   std::vector<std::string> sets;
   bool selfcheck = false, quiet = false, no_plot = false;
   int cases = 10, workers = 0, iterations = 5, ensemble = 4;

@@ -113,8 +113,15 @@ int cmd_diagnose(const DiagOpts& o) {
     };
   if (o.selfcheck) {
     if (!o.data.empty()) throw InputError("--selfcheck makes its own data: drop --data '" + o.data + "'");
-    if (root) prepare_out(o.out);
     dg::SelfcheckOptions so;
+    so.truths = split_list(o.truths, ',');
+    for (const auto& e : so.truths)
+      if (!find_effect(e)) throw InputError("--truths '" + e + "': unknown effect");
+    so.kinds = split_list(o.case_kinds, ',');
+    for (const auto& k : so.kinds)
+      if (k != "null" && k != "effect" && k != "out_of_library")
+        throw InputError("--case-kinds '" + k + "': unknown case kind; allowed: null, effect, out_of_library");
+    if (root) prepare_out(o.out);
     so.cases = o.cases;
     so.seed = o.seed;
     so.workers = o.workers;
@@ -122,9 +129,6 @@ int cmd_diagnose(const DiagOpts& o) {
     so.twin = o.twin;
     so.reality = o.reality;
     so.effects = dopt.effects;
-    so.truths = split_list(o.truths, ',');
-    for (const auto& e : so.truths)
-      if (!find_effect(e)) throw InputError("--truths '" + e + "': unknown effect");
     so.diagnose = dopt;
     if (root && !o.quiet) so.progress = [t0](int k, int n, const std::string& what) { std::fprintf(stderr, "case %d / %d: %s  (%.0f s)\n", k + 1, n, what.c_str(), seconds_since(t0)); };
     const json s = dg::selfcheck(model, dg::selfcheck_conditions(), so);

@@ -143,6 +143,9 @@ int main(int argc, char** argv) {
   diag->add_flag("--selfcheck", diag_o.selfcheck, "prove the diagnosis on synthetic data with withheld effects");
   diag->add_option("--truths", diag_o.truths, "self-check: effects the hidden truths are drawn from, comma separated (default: the library)");
   diag->add_option("--cases", diag_o.cases, "self-check cases")->check(CLI::Range(1, 10000));
+  diag->add_option("--case-kinds", diag_o.case_kinds,
+                   "self-check: run only cases of these kinds, comma separated: null, effect, out_of_library (default: the mix; "
+                   "case k keeps the truth it has in the mix)");
   diag->add_option("--seed", diag_o.seed, "self-check seed");
   diag->add_option("--twin", diag_o.twin, "self-check: reality differs from the model by another bed seed, another dt, or alternately")
       ->check(CLI::IsMember({"seed", "dt", "alternate"}));

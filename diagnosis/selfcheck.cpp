@@ -240,7 +240,10 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
   std::vector<double> shrinks;
   const auto wall0 = std::chrono::steady_clock::now();
   std::uniform_real_distribution<double> u01(0.0, 1.0);
-  for (int k = 0; k < opt.cases; ++k) {
+  const auto selected = [&](const std::string& kind) {
+    return opt.kinds.empty() || std::find(opt.kinds.begin(), opt.kinds.end(), kind) != opt.kinds.end();
+  };
+  for (int k = 0, n_run = 0; n_run < opt.cases; ++k) {
     // case mix: cases 1, 5, 9, ... null; 3, 9, 15, ... (if not null) out of the library; the rest a
     // hidden effect (so that two cases already hold one effect and one null case)
     std::string kind = (k % 4 == 1) ? "null" : (k % 6 == 3) ? "out_of_library" : "effect";
@@ -305,13 +308,15 @@ json selfcheck(const Scenario& model, const std::vector<std::vector<std::string>
     truth.push_back(twin);
     tj["material_k_factor"] = kfac;
     tj["twin_difference"] = twin;
+    if (!selected(kind)) continue;  // its random numbers are drawn: the next case is the mix's
+    ++n_run;
     if (opt.progress) {
       std::string what = kind;
       if (tj["effect"].is_string()) {
         what.push_back(' ');
         what.append(tj["effect"].get_ref<const std::string&>());
       }
-      opt.progress(k, opt.cases, what);
+      opt.progress(n_run - 1, opt.cases, what + " (case " + std::to_string(k) + ")");
     }
     const bool store_sigma = k % 3 != 2;
     const auto t0 = std::chrono::steady_clock::now();

@@ -47,6 +47,10 @@ struct SelfcheckOptions {
   // lammps (LAMMPS's own pair granular on the LAMMPS engine, another packing with 0.7 x the large grains'
   // fraction, k and mu both off, hidden effects carried by LAMMPS where it has them: selfcheck.cpp)
   std::string reality = "native";
+  // the kinds of case run (null, effect, out_of_library; empty: the mix).  The mix decides each case's
+  // kind and truth by its index, and the cases of other kinds still draw their random numbers, so case
+  // k here is case k of the mix; `cases` counts the cases run.
+  std::vector<std::string> kinds;
   DiagnoseOptions diagnose;
   std::function<void(int k, int n, const std::string& what)> progress;
 };

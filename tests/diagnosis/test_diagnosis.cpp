@@ -252,6 +252,10 @@ TEST_CASE("diagnose: bad input is one line and exit code 2", "[diagnosis][cli]")
   CHECK(run("diagnose --selfcheck --effects cohesion,magic --out '" + (d.p / "o").string() + "'", d.p, &err) == 2);
   INFO(err);
   CHECK(has(err, "'magic'"));
+  CHECK(run("diagnose --selfcheck --case-kinds null,nul --out '" + (d.p / "k").string() + "'", d.p, &err) == 2);
+  CHECK(has(err, "'nul'"));
+  CHECK(has(err, "allowed: null, effect, out_of_library"));
+  CHECK_FALSE(fs::exists(d.p / "k"));  // refused before the output directory is made
   CHECK(run("export-data --condition 'penetrator.sped=2' --out '" + (d.p / "x.h5").string() + "'", d.p, &err) == 2);
   CHECK(has(err, "penetrator.speed"));
 }
@@ -413,6 +417,35 @@ TEST_CASE("diagnose --selfcheck --reality lammps: reality from LAMMPS's own pair
 // The Wilson interval inverts the score test: its bounds p solve |p_hat - p| = z sqrt(p (1 - p) / n)
 // (z = 1.96), and for k = 0 the upper bound is z^2 / (n + z^2) (0.161 for 0 of 20: the false-alarm
 // bound of a 20-null-case self-check).
+TEST_CASE("selfcheck --case-kinds: the first case of one kind is the mix's first case of that kind", "[diagnosis][selfcheck]") {
+  // The progress callback reports a case before anything of it runs; it stops the self-check there, so
+  // no model runs.  The mix (selfcheck.cpp): 1, 5, 9, ... null; 3, 15, 27, ... out of the library; the
+  // rest effects.  A case of another kind is skipped after its random draws, so case 3 here draws what
+  // case 3 of the mix draws (its eta_t factor x3, case 15's x4: the mix's rule by index).
+  struct Stop {};
+  const auto model = molesim::scenarios::Scenario::from_string(molesim::diagnosis::selfcheck_model_toml(), {}, "t");
+  const auto first = [&](std::vector<std::string> kinds) {
+    molesim::diagnosis::SelfcheckOptions o;
+    o.cases = 10;
+    o.kinds = std::move(kinds);
+    std::string seen;
+    o.progress = [&](int, int, const std::string& what) {
+      seen = what;
+      throw Stop{};
+    };
+    try {
+      molesim::diagnosis::selfcheck(model, molesim::diagnosis::selfcheck_conditions(), o);
+    } catch (const Stop&) {
+    }
+    return seen;
+  };
+  CHECK(first({"null"}) == "null (case 1)");
+  CHECK(first({"out_of_library"}) == "out_of_library material.eta_t=3180.0 (case 3)");  // 1060 x 3
+  CHECK(first({"null", "out_of_library"}) == "null (case 1)");
+  CHECK(first({"effect"}).rfind("effect ", 0) == 0);
+  CHECK(has(first({"effect"}), "(case 0)"));
+}
+
 TEST_CASE("wilson95: the bounds solve the score equation", "[diagnosis]") {
   const double z = 1.96;
   for (auto [k, n] : std::vector<std::pair<int, int>>{{0, 20}, {1, 20}, {12, 32}, {4, 4}, {7, 16}}) {
