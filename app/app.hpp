@@ -108,6 +108,7 @@ struct DiagOpts {
   double ambiguity = 2.0;
   bool no_extra_conditions = false;
   bool bed_covariance = false;
+  std::string jacobian = "finite-difference";
   double depth_offset_sigma = 0.0, time_origin_sigma = 0.0;  // nuisance priors (0: not fitted)
 };
 int cmd_export_data(const DataOpts& o);        // cmd_diagnose.cpp

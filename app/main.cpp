@@ -135,6 +135,10 @@ int main(int argc, char** argv) {
                  "a 'none' verdict: do not run the extra conditions that say which one would break a degeneracy (docs/diagnosis.md, step 7)");
   diag->add_flag("--bed-covariance", diag_o.bed_covariance,
                  "weigh residuals with the bed-to-bed covariance across rows (a pooled correlation by lag), not its variance alone (docs/diagnosis.md, step 1)");
+  diag->add_option("--jacobian", diag_o.jacobian,
+                   "Jacobians of the calibration and the refits: finite-difference (every iteration) or broyden (finite differences "
+                   "once, the refits from the runs already made, secant updates: fewer runs; docs/diagnosis.md \"Cost\")")
+      ->check(CLI::IsMember({"finite-difference", "broyden"}));
   diag->add_option("--depth-offset-sigma", diag_o.depth_offset_sigma,
                    "fit a depth offset per condition with a Gaussian prior of this width (m; 0: none; docs/diagnosis.md, step 2b)")->check(CLI::Range(0.0, 1.0));
   diag->add_option("--time-origin-sigma", diag_o.time_origin_sigma,

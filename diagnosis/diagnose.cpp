@@ -480,6 +480,8 @@ class Predictor {
 
   int beds() const { return M_; }
   long runs_done() const { return runner_.runs_done(); }
+  // runs per stage, the iteration suffix " i/n" of a fit's batches dropped ("refit cohesion 2/5" -> "refit cohesion")
+  const std::vector<std::pair<std::string, long>>& runs_by_stage() const { return by_stage_; }
   double sim_wall_s() const { return runner_.sim_wall_s(); }
 
   // The model at every point (`members` beds each, default M), as one batch of runs named `name`.
@@ -504,6 +506,7 @@ class Predictor {
     stage_ = name;
     stage_base_ = runner_.runs_done();
     const std::vector<Trace> tr = runner_.run(specs, tolerate);
+    tally(name, runner_.runs_done() - stage_base_);
     std::vector<Eval> out(pts.size());
     std::size_t k = 0;
     for (std::size_t p = 0; p < pts.size(); ++p) {
@@ -535,6 +538,17 @@ class Predictor {
   }
 
  private:
+  void tally(std::string name, long runs) {
+    const auto sp = name.rfind(' ');
+    if (sp != std::string::npos && name.find('/', sp) != std::string::npos) name.resize(sp);
+    for (auto& [k, v] : by_stage_)
+      if (k == name) {
+        v += runs;
+        return;
+      }
+    by_stage_.emplace_back(name, runs);
+  }
+  std::vector<std::pair<std::string, long>> by_stage_;
   // one condition with extra sets
   RunSpec specs_for(const std::vector<std::string>& extra, int c) const {
     RunSpec r;
@@ -695,6 +709,7 @@ LmProblem lm_problem(const Problem& P, const Parameters& par, const Noise& nz, c
   pb.prior_centre = par.theta0;
   pb.prior_sigma = par.prior_sigma;
   pb.iterations = std::max(1, opt.calib_iterations);
+  pb.broyden = opt.broyden;
   pb.max_step = max_step;
   // converged: the next step moves no parameter by 1/70 of its cap (1 % in log theta)
   pb.tolerance.resize(max_step.size());
@@ -1070,6 +1085,16 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
     };
     pb.model = lm_model(predict, "refit " + e.name, pb.iterations,
                         [&](const VectorXd& p) { return concat(theta_sets(par, p.head(npl)), effect_sets(e, s_of(p(npl)))); }, true);
+    if (pb.broyden) {
+      // what is already run: the calibrated point (u = 0: the effect at its null, or off) and the
+      // fingerprint (u = 1, the default strength), so dy/dp = [the calibration's J | y_def - y_cal]
+      pb.J0.resize(N, npl + 1);
+      pb.J0 << cal.J, VectorXd(sc.y - cal.y);
+      VectorXd at0(npl + 1), at1(npl + 1);
+      at0 << cal.theta, 0.0;
+      at1 << cal.theta, 1.0;
+      pb.known = {{at0, cal.y}, {at1, sc.y}};
+    }
     const LmResult f = lm_fit(pb, p0);
     if (!f.refused.empty()) {
       out.refused[sc.k] = f.refused;
@@ -1701,6 +1726,8 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
     }
   }
   d.model_runs = predict.runs_done();
+  d.runs_by_stage = predict.runs_by_stage();
+  d.broyden = opt.broyden;
   d.sim_wall_s = predict.sim_wall_s();
   return d;
 }

@@ -63,6 +63,10 @@ struct DiagnoseOptions {
   bool bed_covariance = false;                                      // weights from the bed-to-bed covariance across rows, not its variance alone (step 1)
   NuisanceSpec nuisance;                                            // per-condition depth offset and time origin (step 2b; off by default)
   double ambiguity_dchi2 = 2.0;                                     // runner-up within this held-out chi^2 (effective rows): ambiguous
+  // Jacobians of the calibration and the refits: finite differences at every iteration (false) or
+  // finite differences once, the refits starting from the calibration's directions and the
+  // fingerprint already run, and Broyden's secant update after each batch (true; lm.hpp, docs/diagnosis.md "Cost")
+  bool broyden = false;
   std::function<void(const std::string& stage, long done, long total)> progress;
 };
 
@@ -373,6 +377,8 @@ struct Diagnosis {
   NuisanceFit nuisance_fit;            // at the baseline; empty when no nuisance is fitted
   NuisanceFit nuisance_best;           // under the best refitted entry (empty: none)
   long model_runs = 0;
+  std::vector<std::pair<std::string, long>> runs_by_stage;  // model runs per stage, in the order the stages ran
+  bool broyden = false;                                     // DiagnoseOptions::broyden
   double sim_wall_s = 0.0;
 };
 

@@ -44,14 +44,33 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     return d;
   };
   const int iters = std::max(1, pb.iterations);
+  const bool have_j0 = pb.broyden && pb.J0.rows() == rows && pb.J0.cols() == n;
+  // the norm of the secant update: D = diag(1 / h_j^2), h the finite-difference steps at the start
+  VectorXd dscale = VectorXd::Ones(n);
+  if (pb.broyden && n > 0) {
+    const VectorXd h0 = pb.fd_step(p);
+    for (long j = 0; j < n; ++j)
+      if (h0(j) != 0.0) dscale(j) = 1.0 / (h0(j) * h0(j));
+  }
+  auto secant = [&](const VectorXd& s, const VectorXd& dy) {
+    const VectorXd Ds = dscale.cwiseProduct(s);
+    const double sDs = s.dot(Ds);
+    if (sDs > 0.0) f.J += (dy - f.J * s) * Ds.transpose() / sDs;
+  };
+  if (have_j0) f.J = pb.J0;
+  bool need_fd = !have_j0;
+  int fails = 0;  // trial points in a row that did not lower the cost
   for (int it = 0; it < iters; ++it) {
-    const VectorXd hs = pb.fd_step(p);
+    const bool fd = !pb.broyden || need_fd;
+    const VectorXd hs = fd ? pb.fd_step(p) : VectorXd();
     std::vector<VectorXd> pts = {p};
-    for (long j = 0; j < n; ++j) {
+    for (long j = 0; fd && j < n; ++j) {
       VectorXd q = p;
       q(j) += hs(j);
       pts.push_back(q);
     }
+    f.points += static_cast<int>(pts.size());
+    if (fd) ++f.fd_batches;
     const LmEvaluation ev = pb.model(it, pts);
     if (!ev.refused.empty()) {
       if (it == 0) {
@@ -71,14 +90,38 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     const VectorXd& y = ev.y[0];
     const double cost = (pb.whiten ? VectorXd(pb.whiten(pb.data - y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - y))).squaredNorm() + prior(p);
     f.log.push_back({it + 1, p, cost, ""});
-    if (cost < f.cost) {
+    const bool better = cost < f.cost;
+    if (fd) {
+      // without broyden the derivatives are kept only at an accepted point (as the step is made from
+      // the best); with it, fresh derivatives at a trial point near the best beat a secant that failed twice
+      if (better || pb.broyden)
+        for (long j = 0; j < n; ++j) f.J.col(j) = (ev.y[static_cast<std::size_t>(j) + 1] - y) / hs(j);
+      need_fd = false;
+    } else if (f.cost < 1e299) {
+      secant(p - f.p, y - f.y);  // from the best point so far, whether this one is accepted or not
+    } else if (!pb.known.empty()) {
+      // the first batch on J0: the secant from the nearest point already run
+      std::size_t best_k = 0;
+      double best_d = 1e300;
+      for (std::size_t k = 0; k < pb.known.size(); ++k) {
+        const VectorXd s = p - pb.known[k].first;
+        const double d = s.dot(dscale.cwiseProduct(s));
+        if (d < best_d) {
+          best_d = d;
+          best_k = k;
+        }
+      }
+      secant(p - pb.known[best_k].first, y - pb.known[best_k].second);
+    }
+    if (better) {
       f.cost = cost;
       f.p = p;
       f.y = y;
-      for (long j = 0; j < n; ++j) f.J.col(j) = (ev.y[static_cast<std::size_t>(j) + 1] - y) / hs(j);
       lambda *= 0.3;
+      fails = 0;
     } else {
       lambda *= 10.0;
+      if (++fails >= 2 && pb.broyden) need_fd = true;
     }
     if (n == 0 || it + 1 == iters) break;
     const VectorXd d = step_from_best();

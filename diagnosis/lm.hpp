@@ -11,6 +11,17 @@
 // contact stiffer than the time step can carry) rejects the step instead of ending the fit.  The
 // finite-difference steps are signed by the caller (backwards at an upper bound, where a forward step
 // would be clamped away); each step is capped per parameter and clamped into [lo, hi].
+//
+// The Jacobian (docs/diagnosis.md, "Cost"): by default finite differences at every iteration, n + 1
+// points per batch.  With `broyden`, finite differences once (or the caller's J0, e.g. the
+// calibration's directions and an effect's fingerprint, already run) and afterwards Broyden's
+// rank-one secant update from every trial point, one point per batch:
+//   J <- J + (dy - J s) (D s)^T / (s^T D s),   s = p_trial - p_best, dy = y_trial - y_best,
+// the least change of J in the norm scaled by D = diag(1 / h_j^2) (h the finite-difference steps at the
+// start: log stiffness and an effect's strength are in different units) that makes J s = dy exact
+// (Broyden 1965; Dennis & Schnabel 1996, ch. 8).  A secant over a whole step is a derivative of a
+// chaotic ensemble mean over a larger interval than a 10 % finite difference, so it is no noisier.  After
+// two steps in a row that did not lower the cost, the next batch takes finite differences again.
 #include <Eigen/Core>
 #include <functional>
 #include <string>
@@ -40,6 +51,12 @@ struct LmProblem {
   // y at every point (iteration: 0-based index of the batch, for progress and for telling a refused
   // start from a refused trial step)
   std::function<LmEvaluation(int iteration, const std::vector<Eigen::VectorXd>& points)> model;
+  // Broyden updates instead of finite differences after the first batch (above)
+  bool broyden = false;
+  // with broyden: dy/dp known at the start (rows x n, unweighted): no finite differences in batch 1
+  Eigen::MatrixXd J0;
+  // with J0: points whose y is known (already run); the one nearest the start (norm D) gives the first secant
+  std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> known;
 };
 
 // One batch of the fit: the point tried and its cost, or why the model refused it.
@@ -56,6 +73,8 @@ struct LmResult {
   double cost = 1e300;
   std::vector<LmStep> log;
   std::string refused;            // non-empty: the model refused the start point (nothing fitted)
+  int points = 0;                 // parameter points asked of the model (each is one ensemble of runs per condition)
+  int fd_batches = 0;             // batches that took finite differences
 };
 
 LmResult lm_fit(const LmProblem& problem, Eigen::VectorXd start);

@@ -215,6 +215,9 @@ json to_json(const Diagnosis& d) {
   j["gap_units"] = "gaps are RMS residuals in units of the combined noise (measurement noise and the model's bed-to-bed scatter); 1 = at the noise level";
   j["command"] = P.command;
   j["model_runs"] = d.model_runs;
+  j["model_runs_by_stage"] = json::array();  // in the order the stages ran
+  for (const auto& [k, v] : d.runs_by_stage) j["model_runs_by_stage"].push_back({{"stage", k}, {"runs", v}});
+  j["jacobian"] = d.broyden ? "broyden" : "finite-difference";
   j["ensemble_beds"] = d.noise.ensemble;
   j["sim_wall_s"] = d.sim_wall_s;
   j["candidates"] = json::array();

@@ -178,3 +178,58 @@ TEST_CASE("lm_fit: a refused point rejects the step, a refused start ends the fi
   CHECK(g.log.empty());
   CHECK(g.p.size() == 0);
 }
+
+TEST_CASE("lm_fit with Broyden updates: the same minimum from fewer model points", "[diagnosis][lm]") {
+  // the exponential of the first test: finite differences at every batch (3 points each) against
+  // finite differences once and secant updates (1 point per batch)
+  const VectorXd t = grid(25);
+  auto y = [](const VectorXd& p, double x) { return p(0) * std::exp(p(1) * x); };
+  VectorXd data(t.size());
+  for (long i = 0; i < t.size(); ++i) data(i) = 2.0 * std::exp(-1.5 * t(i));
+  LmProblem pb = problem(t, data, 2, y);
+  pb.tolerance = VectorXd::Constant(2, 1e-9);
+  const LmResult fd = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
+  pb.broyden = true;
+  const LmResult br = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
+  REQUIRE(br.refused.empty());
+  CHECK(br.p(0) == Approx(2.0).margin(1e-6));
+  CHECK(br.p(1) == Approx(-1.5).margin(1e-6));
+  CHECK(fd.points == 3 * static_cast<int>(fd.log.size()));
+  CHECK(fd.fd_batches == static_cast<int>(fd.log.size()));
+  // one batch of finite differences at the start, refreshed only after two failed steps in a row
+  CHECK(br.fd_batches >= 1);
+  CHECK(br.points == static_cast<int>(br.log.size()) + 2 * br.fd_batches);
+  CHECK(br.points < fd.points);
+  // (a secant Jacobian need not converge to the true one, Dennis & Schnabel 1996 sec. 8.2: J is not
+  // asserted; what the diagnosis uses from it is the step, and the minimum above)
+  WARN("finite differences: " << fd.points << " points in " << fd.log.size() << " batches; Broyden: " << br.points << " in "
+                              << br.log.size() << " (" << br.fd_batches << " with finite differences)");
+}
+
+TEST_CASE("lm_fit with Broyden updates and a known Jacobian: no finite differences, the secant corrects J0", "[diagnosis][lm]") {
+  // y = a + b t on data 1 - 2 t.  J0 has the right first column and half the true second one (as a
+  // fingerprint taken at another point would); the known point (0, 0) with y = 0 gives the first
+  // secant, which makes J exact along the step (J s = dy); the fit must end at (1, -2) without a
+  // single batch of finite differences.
+  const VectorXd t = grid(9);
+  auto y = [](const VectorXd& p, double x) { return p(0) + p(1) * x; };
+  const VectorXd data = (1.0 - 2.0 * t.array()).matrix();
+  LmProblem pb = problem(t, data, 2, y);
+  pb.broyden = true;
+  pb.iterations = 30;
+  pb.tolerance = VectorXd::Constant(2, 1e-10);
+  pb.J0.resize(t.size(), 2);
+  pb.J0.col(0).setOnes();
+  pb.J0.col(1) = 0.5 * t;
+  pb.known.push_back({VectorXd::Zero(2), VectorXd::Zero(t.size())});
+  const VectorXd start = (VectorXd(2) << 0.2, 0.3).finished();
+  const LmResult f = molesim::diagnosis::lm_fit(pb, start);
+  REQUIRE(f.refused.empty());
+  CHECK(f.fd_batches == 0);
+  CHECK(f.points == static_cast<int>(f.log.size()));
+  CHECK(f.p(0) == Approx(1.0).margin(1e-6));
+  CHECK(f.p(1) == Approx(-2.0).margin(1e-6));
+  // J0 left uncorrected would have stepped b twice as far as the truth calls for each time: more
+  // batches; the secant's J reproduces the model's change along the last step
+  CHECK(static_cast<int>(f.log.size()) < 30);
+}
