@@ -1086,14 +1086,15 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
     pb.model = lm_model(predict, "refit " + e.name, pb.iterations,
                         [&](const VectorXd& p) { return concat(theta_sets(par, p.head(npl)), effect_sets(e, s_of(p(npl)))); }, true);
     if (pb.broyden) {
-      // what is already run: the calibrated point (u = 0: the effect at its null, or off) and the
+      // what is already run: the calibrated point (u = 0: the effect at its null) and the
       // fingerprint (u = 1, the default strength), so dy/dp = [the calibration's J | y_def - y_cal]
       pb.J0.resize(N, npl + 1);
       pb.J0 << cal.J, VectorXd(sc.y - cal.y);
       VectorXd at0(npl + 1), at1(npl + 1);
       at0 << cal.theta, 0.0;
       at1 << cal.theta, 1.0;
-      pb.known = {{at0, cal.y}, {at1, sc.y}};
+      pb.known = {{at1, sc.y}};
+      if (!sw) pb.known.push_back({at0, cal.y});  // a switch's u = 0 is its weakest setting, not "off" (cal.y)
     }
     const LmResult f = lm_fit(pb, p0);
     if (!f.refused.empty()) {

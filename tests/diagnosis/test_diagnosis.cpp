@@ -733,3 +733,53 @@ TEST_CASE("diagnose --bed-covariance: the rows of a trajectory move together, an
   CHECK(std::abs(r_white) < 0.15);
   CHECK(d.verdict.verdict == "none");
 }
+
+TEST_CASE("diagnose --jacobian broyden: the same drag named from fewer model runs", "[diagnosis][cli]") {
+  // Data with a hidden 0.5 N tether drag (about 3x its smallest detectable strength on this model,
+  // 0.175 N: the 'what could hide' test) at three speeds, diagnosed twice: finite-difference Jacobians
+  // at every Levenberg-Marquardt iteration, and Broyden's (finite differences once in the calibration,
+  // the refits starting from the calibration's J and the fingerprint already run, secant updates).
+  // Both must rank the drag first and agree on its strength within three of their combined standard
+  // deviations; the refits must take at most half the runs (1 point per batch instead of 1 + 3).  The
+  // verdicts are not asserted equal: on this packing (seed 5, 5 iterations) the finite-difference run
+  // said `unexplained`, Broyden's `effect`, both with the drag first (2026-12-24).
+  TempDir d("broyden");
+  const std::string small = " --set bed.particles=600 --set bed.width=0.04 --set run.duration=0.02";
+  const std::string diag = " --effects tether_drag,overburden --iterations 3 --ensemble 2 --workers 2 -q --no-plot";
+  std::string err;
+  REQUIRE(run("export-data" + small + " --set bed.seed=5 --set effects.tether_drag.enabled=true --set effects.tether_drag.force=0.5 --workers 2 --out '" +
+                  (d.p / "drag.h5").string() + "'", d.p, &err) == 0);
+  const auto diagnose = [&](const std::string& jac) {
+    INFO(err);
+    REQUIRE(run("diagnose --data '" + (d.p / "drag.h5").string() + "'" + small + diag + " --jacobian " + jac + " --out '" + (d.p / jac).string() + "'",
+                d.p, &err) == 0);
+    std::ifstream in(d.p / jac / "diagnosis.json");
+    return nlohmann::json::parse(in);
+  };
+  const auto fd = diagnose("finite-difference"), br = diagnose("broyden");
+  const auto runs_of = [](const nlohmann::json& j, const std::string& prefix) {
+    long n = 0;
+    for (const auto& s : j["model_runs_by_stage"])
+      if (s["stage"].get<std::string>().rfind(prefix, 0) == 0) n += s["runs"].get<long>();
+    return n;
+  };
+  INFO("finite differences: " << fd["verdict"] << ", " << fd["model_runs"] << " runs " << fd["model_runs_by_stage"].dump());
+  INFO("broyden: " << br["verdict"] << ", " << br["model_runs"] << " runs " << br["model_runs_by_stage"].dump());
+  CHECK(fd["jacobian"] == "finite-difference");
+  CHECK(br["jacobian"] == "broyden");
+  for (const auto* j : {&fd, &br}) {
+    CHECK((*j)["verdict"] != "none");  // the drag is seen
+    CHECK((*j)["ranking"][0]["effect"] == "tether_drag");
+    long total = 0;
+    for (const auto& s : (*j)["model_runs_by_stage"]) total += s["runs"].get<long>();
+    CHECK(total == (*j)["model_runs"].get<long>());  // every run is counted in one stage
+  }
+  const auto strength = [](const nlohmann::json& j) { return j["ranking"][0]["params"]["force"].get<double>(); };
+  const auto sd = [](const nlohmann::json& j) {
+    return 0.5 * (j["ranking"][0]["interval"]["force"][1].get<double>() - j["ranking"][0]["interval"]["force"][0].get<double>());
+  };
+  CHECK(std::abs(strength(fd) - strength(br)) < 3.0 * std::hypot(sd(fd), sd(br)));
+  CHECK(runs_of(br, "refit") <= runs_of(fd, "refit") / 2);
+  CHECK(runs_of(br, "calibration") < runs_of(fd, "calibration"));
+  CHECK(br["model_runs"].get<long>() < fd["model_runs"].get<long>());
+}
