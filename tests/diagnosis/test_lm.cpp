@@ -52,20 +52,24 @@ LmProblem problem(const VectorXd& t, const VectorXd& data, long n, const std::fu
   };
   return pb;
 }
+
+// y = a exp(b t) on noiseless data of a = 2, b = -1.5
+LmProblem exponential_problem(const VectorXd& t) {
+  VectorXd data(t.size());
+  for (long i = 0; i < t.size(); ++i) data(i) = 2.0 * std::exp(-1.5 * t(i));
+  return problem(t, data, 2, [](const VectorXd& p, double x) { return p(0) * std::exp(p(1) * x); });
+}
 }  // namespace
 
 TEST_CASE("lm_fit: an exponential model is recovered from noiseless data", "[diagnosis][lm]") {
   const VectorXd t = grid(25);
-  auto y = [](const VectorXd& p, double x) { return p(0) * std::exp(p(1) * x); };
-  VectorXd data(t.size());
-  for (long i = 0; i < t.size(); ++i) data(i) = 2.0 * std::exp(-1.5 * t(i));
-  LmProblem pb = problem(t, data, 2, y);
+  LmProblem pb = exponential_problem(t);
   const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
   REQUIRE(f.refused.empty());
   CHECK(f.p(0) == Approx(2.0).margin(1e-8));
   CHECK(f.p(1) == Approx(-1.5).margin(1e-8));
   CHECK(f.cost < 1e-14);
-  CHECK(f.y(3) == Approx(data(3)).margin(1e-9));
+  CHECK(f.y(3) == Approx(pb.data(3)).margin(1e-9));
   // the Jacobian at the solution: dy/da = exp(b t), dy/db = a t exp(b t)
   CHECK(f.J(10, 0) == Approx(std::exp(-1.5 * t(10))).epsilon(1e-5));
   CHECK(f.J(10, 1) == Approx(2.0 * t(10) * std::exp(-1.5 * t(10))).epsilon(1e-5));
@@ -183,10 +187,7 @@ TEST_CASE("lm_fit with Broyden updates: the same minimum from fewer model points
   // the exponential of the first test: finite differences at every batch (3 points each) against
   // finite differences once and secant updates (1 point per batch)
   const VectorXd t = grid(25);
-  auto y = [](const VectorXd& p, double x) { return p(0) * std::exp(p(1) * x); };
-  VectorXd data(t.size());
-  for (long i = 0; i < t.size(); ++i) data(i) = 2.0 * std::exp(-1.5 * t(i));
-  LmProblem pb = problem(t, data, 2, y);
+  LmProblem pb = exponential_problem(t);
   pb.tolerance = VectorXd::Constant(2, 1e-9);
   const LmResult fd = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
   pb.broyden = true;
