@@ -56,6 +56,10 @@ class Bed {
   // From the next step on, the grains' velocities (and spins) decay as v exp(-gamma dt) per step, applied
   // after the step's second half kick (the hammer's rest phase, docs/coupling.md); 0 = off.
   virtual void set_velocity_damping(double gamma) = 0;
+  // From the next step on, the MD quench of granular::Simulation::set_velocity_quench (the hammer's rest
+  // phase with hammer.rest_solver = "quench").  Returns false when the engine has none (LAMMPS: the
+  // scenario check refuses the combination first).
+  virtual bool set_velocity_quench(bool on) { return !on; }
   virtual BedFrame frame(std::size_t body) const = 0;
   // Wall time spent so far, cumulative (s), by stage.  Native engine: its force stages (neighbour list,
   // grain pairs, walls + bodies) and whole steps.  LAMMPS engine: neighbour = 0, pairs = LAMMPS's own

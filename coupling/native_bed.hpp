@@ -16,6 +16,7 @@ class NativeBed final : public Bed {
   BodyLoad load(std::size_t body) const override;
   double grain_kinetic_energy() const override { return sim_.kinetic_energy(); }
   void set_velocity_damping(double gamma) override { sim_.set_velocity_damping(gamma); }
+  bool set_velocity_quench(bool on) override { sim_.set_velocity_quench(on); return true; }
   BedFrame frame(std::size_t body) const override;
   granular::StageTimes stage_times() const override { return sim_.forces().times; }
 

@@ -401,6 +401,7 @@ void Simulation::step() {
     if (model_.effects.rotation.enabled)
       for (std::size_t i = 5 * n; i < 6 * n; ++i) q[i] *= fac;
   }
+  if (quench_ && integ_ == Integrator::Verlet) quench_if_climbing();
   for (std::size_t b = 0; b < bodies_.size(); ++b)
     last_mean_force_[b] = {(s_.body(b)[BIX] - imp0_[2 * b]) / dt_, (s_.body(b)[BIY] - imp0_[2 * b + 1]) / dt_};
   ++steps_;
@@ -412,6 +413,26 @@ void Simulation::step() {
       check_health(false);
   }
   work_.times.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Simulation::quench_if_climbing() {
+  // acc_ holds the derivative at the step's end (step_verlet's second half kick), velocities are v_{n+1}
+  const std::size_t n = s_.n;
+  double* q = s_.q.data();
+  const double* a = acc_.data();
+  const double* m = s_.m.data();
+  const bool rot = model_.effects.rotation.enabled;
+  double p = 0.0;
+  for (std::size_t i = 0; i < n; ++i) p += m[i] * (a[2 * n + i] * q[2 * n + i] + a[3 * n + i] * q[3 * n + i]);
+  if (rot) {
+    const double* iI = s_.inv_I.data();
+    for (std::size_t i = 0; i < n; ++i)
+      if (iI[i] > 0.0) p += a[5 * n + i] * q[5 * n + i] / iI[i];
+  }
+  if (!(p < 0.0)) return;
+  std::fill(q + 2 * n, q + 4 * n, 0.0);
+  if (rot) std::fill(q + 5 * n, q + 6 * n, 0.0);
+  ++quenches_;
 }
 
 void Simulation::check_health(bool pairs) const {

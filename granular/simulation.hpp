@@ -33,6 +33,15 @@ class Simulation {
   // of dv/dt = -gamma v split off the step.  0 (the default) = off, and the step is unchanged.
   void set_velocity_damping(double gamma) { damping_ = gamma; }
   double velocity_damping() const { return damping_; }
+  // The MD quench (FIRE with alpha = 0, Bitzek et al. 2006, PRL 97 170201; the hammering runner's rest
+  // phase with hammer.rest_solver = "quench"): after every Verlet step, if the power of the forces on the
+  // discs P = sum_i m_i a_i.v_i + I_i alpha_i omega_i (gravity included; a and v both at the step's end) is
+  // negative, every disc velocity and spin is set to zero.  The discs then move undamped down the energy
+  // and stop where they would start to climb, reaching a static state faster than a viscous decay where
+  // the bed creeps.  The sum runs serially in index order, so the decision does not depend on the thread
+  // count.  Verlet only (RK4 keeps no end-of-step forces); off by default.
+  void set_velocity_quench(bool on) { quench_ = on; }
+  long quenches() const { return quenches_; }  // quench events so far
 
   // Step-averaged grain force on body b over the last step (from the impulse accumulators).
   Vec2 body_mean_force(std::size_t b) const { return last_mean_force_[b]; }
@@ -132,6 +141,9 @@ class Simulation {
   long steps_ = 0;
   int health_every_ = 10;
   double damping_ = 0.0;  // 1/s, set_velocity_damping
+  bool quench_ = false;   // set_velocity_quench
+  long quenches_ = 0;
+  void quench_if_climbing();
   bool damped_in_kick_ = false;  // step_verlet applied damping_ in its last kick
   HealthLimits health_;
   double r_min_ = 0.0;  // smallest disc radius (the per-step speed limit is max_step_travel r_min / dt)

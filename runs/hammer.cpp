@@ -523,6 +523,16 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       }
       drag_work += f_drag * (ms.z_c - z_prev);
       damp_work += f_damp * (ms.z_c - z_prev);
+      if (resting && hs.rest_quench && mole.casing_acceleration(ms, f + f_drag + f_damp + f_scoop) * ms.v_c < 0.0) {
+        // the mole's quench (hammer.rest_solver = "quench"): its forces' power F.v_c turned negative, so the
+        // mole (one body in the rest phase) stops; the kinetic energy taken is booked as the rest phase's
+        // work on the casing, so the ledger still closes
+        const double ke = mole::kinetic_energy(ps, ms);
+        ms.v_h = ms.v_c = ms.v_s = 0.0;
+        const double taken = ke - mole::kinetic_energy(ps, ms);
+        ms.w_external -= taken;
+        damp_work -= taken;
+      }
       // the impulses of the first hammer blow and of the first return (second) blow on the casing
       for (const auto& lg = mole.impact_log(); log_seen < lg.size(); ++log_seen) {
         const mole::ImpactEvent& e = lg[log_seen];
@@ -567,13 +577,15 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         res.f_bed.push_back(f);
         res.stroke.push_back(static_cast<double>(st));
       }
-      if (!resting && hs.rest_damping > 0.0 && t_st >= t_min && ms.hammer_on_anvil &&
+      if (!resting && (hs.rest_damping > 0.0 || hs.rest_quench) && t_st >= t_min && ms.hammer_on_anvil &&
           std::abs(ms.v_h - ms.v_c) < v_rest && std::abs(ms.v_s - ms.v_c) < v_rest &&
           (ps.brake_preload <= 0.0 || ms.suppressor_on_stop)) {
         resting = true;
         rec.rest_phase_start = t_st;
         bed_view.set_velocity_damping(hs.rest_damping);
         coupler.set_lateral_damping(hs.rest_damping);
+        if (hs.rest_quench && !bed_view.set_velocity_quench(true))
+          throw std::invalid_argument("hammer.rest_solver = 'quench': this bed engine has no quench");
       }
       if (k % 10 == 0) {
         const bool still = std::abs(ms.v_c) < v_rest && std::abs(ms.v_h - ms.v_c) < v_rest &&
@@ -586,6 +598,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     close_step();
     bed_view.set_velocity_damping(0.0);
     coupler.set_lateral_damping(0.0);
+    bed_view.set_velocity_quench(false);
     // the wait between blows: bed and mole evolve undamped (the casing's drift is the measurement)
     if (res.incomplete.empty() && hs.wait > 0.0) {
       const double zw = ms.z_c;

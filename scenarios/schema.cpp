@@ -153,6 +153,7 @@ std::vector<KeySpec> make_schema() {
       F("hammer.rest_window", 5e-3, 0.0, 10.0, "s", "... continuously for this long"),
       F("hammer.min_stroke_time", 0.01, 0.0, 10.0, "s", "no stroke ends before this"),
       F("hammer.rest_damping", 0.0, 0.0, 1e4, "1/s", "rest phase: once the mechanism is at rest (hammer on the anvil, suppressor still relative to the casing), the grains' and the mole's velocities decay at this rate until the rest criterion holds (the quasi-static wait between blows, docs/coupling.md); 0 = off"),
+      S("hammer.rest_solver", "damping", {"damping", "quench"}, "rest phase: damping = the velocities decay at hammer.rest_damping; quench = the motion is undamped (but for hammer.rest_damping, may be 0) and every velocity is zeroed whenever its forces' power turns negative: the grains' sum of F.v + T.omega over the bed, the mole's F.v_c (the MD quench, FIRE with alpha = 0: Bitzek et al. 2006).  It reaches the static state faster where the bed creeps (docs/coupling.md, \"Rest solvers\").  Native engine, run.integrator = verlet"),
       F("hammer.wait", 0.0, 0.0, 10.0, "s", "after each stroke's rest, the bed and the mole evolve undamped for this long before the next blow (HP3: 3.7 s between blows); the casing's drift is stored per stroke"),
       F("hammer.sample_every", 1e-4, 1e-7, 1.0, "s", "interval of the stored time series"),
       I("hammer.series_every", 1, 1, 1000000, "", "store the time series of the first stroke and of every this many strokes (long runs: memory per stroke stays the stroke record)"),

@@ -140,6 +140,12 @@ void preflight(const Scenario& sc) {
       throw InputError("hammer.window_shift = " + shown(shift) + " m: a slab thinner than 8 large-grain radii (bed.large_radius = " +
                        shown(sc.f("bed.large_radius")) + " m) is no packing; allowed: window_shift >= " + shown(8.0 * sc.f("bed.large_radius")) + " m");
   }
+  if (sc.s("hammer.rest_solver") == "quench" && sc.f("mole.lateral_load") > 0.0 && !(sc.f("hammer.rest_damping") > 0.0))
+    throw InputError("hammer.rest_damping = 0 with hammer.rest_solver = 'quench' and mole.lateral_load = " + shown(sc.f("mole.lateral_load")) +
+                     " N: the quench stops the axial motion only, the casing's sideways motion needs the damping; allowed: rest_damping > 0");
+  if (sc.s("hammer.rest_solver") == "quench" && sc.s("run.integrator") != "verlet")
+    throw InputError("hammer.rest_solver = 'quench' needs run.integrator = 'verlet' (got '" + sc.s("run.integrator") +
+                     "'): the quench reads the forces at the step's end, which only Verlet keeps; allowed: 'damping'");
   if (sc.s("material.tangential") == "spring" && sc.s("run.integrator") != "verlet")
     throw InputError("material.tangential = 'spring' needs run.integrator = 'verlet' (got '" + sc.s("run.integrator") +
                      "'): its springs advance once per step");
@@ -194,6 +200,8 @@ void engine_preflight(const Scenario& sc, const std::string& command, int ranks)
     throw InputError("bed.engine = 'lammps': this molesim was built without LAMMPS (CMake did not find liblammps-dev); allowed: 'native'");
   if (!command.empty() && command != "impact" && command != "hammer" && command != "tips")
     throw InputError("bed.engine = 'lammps': `molesim " + command + "` runs on the native engine only so far (the LAMMPS engine runs `molesim impact`, `tips` and `hammer`); allowed: 'native'");
+  if (command == "hammer" && sc.s("hammer.rest_solver") == "quench")
+    throw InputError("hammer.rest_solver = 'quench': the quench edits the native engine's velocities; allowed on bed.engine = 'lammps': 'damping'");
   if (command == "hammer" && sc.b("hammer.window"))
     throw InputError("hammer.window = true: the moving window edits the native engine's discs; allowed on bed.engine = 'lammps': false (a bed deep enough from the start)");
   if (command == "hammer" && sc.s("lammps.pair") == "granular")
@@ -310,6 +318,7 @@ HammerSpec hammer_spec(const Scenario& sc) {
   s.stroke_max_time = sc.f("hammer.stroke_max_time");
   s.min_stroke_time = sc.f("hammer.min_stroke_time");
   s.rest_damping = sc.f("hammer.rest_damping");
+  s.rest_quench = sc.s("hammer.rest_solver") == "quench";
   s.wait = sc.f("hammer.wait");
   s.series_every = sc.i("hammer.series_every");
   s.window = sc.b("hammer.window");

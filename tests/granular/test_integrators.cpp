@@ -314,3 +314,50 @@ TEST_CASE("dt check: just above dt_max the linear oscillator grows, just below i
     CHECK(g_below < 10.0);
   }
 }
+
+TEST_CASE("Quench: a column dropped onto the wall stops at the static overlaps of the Hookean chain",
+          "[granular][integrator][quench]") {
+  // hammer.rest_solver = "quench" (Simulation::set_velocity_quench): every disc velocity is zeroed when
+  // the power of the forces sum_i m_i a_i.v_i turns negative.  With no dashpot and no friction the only
+  // dissipation is the quench, and the one state it cannot leave is the static one: contact i/(i+1)
+  // carries (N-1-i) m g and the wall N m g, overlaps of those loads / k.  N = 5 small discs start just
+  // touching (every overlap zero), so each disc starts sum_{j<=i} F_j / k from its static height: the
+  // bottom disc 5 mg/k = 0.11 um, the top one 15 mg/k.
+  const int N = 5;
+  BedModel m;
+  m.width = 0.02;
+  m.grain = conservative_law();
+  m.bottom.kind = BottomKind::Standard;
+  const double r = kSmall.radius, mg = kSmall.mass * m.gravity, k = m.grain.k;
+  std::vector<DiscInit> d;
+  for (int i = 0; i < N; ++i) d.push_back({kSmall, 0.01, r + 2.0 * r * i, 0.0, 0.0});
+  std::vector<double> y_static(N);
+  double y = r - N * mg / k;
+  for (int i = 0; i < N; ++i) {
+    y_static[i] = y;
+    y += 2.0 * r - (N - 1 - i) * mg / k;
+  }
+  const double scale = N * (N + 1) / 2.0 * mg / k;  // the top disc's initial distance from its static height
+  // contact period of the stiffest mode ~ 2 pi sqrt(m/k) = 0.3 ms; dt = 1 us resolves it 300x; 20 ms is
+  // ~70 periods of the chain's slowest mode (a chain of 5 with its top free: ~ 5x the single period)
+  auto max_error = [&](bool quench, long& quenches) {
+    BedState s = make_state(d);
+    Simulation sim(m, {}, s, Integrator::Verlet, 1e-6);
+    sim.set_velocity_quench(quench);
+    sim.advance(0.02);
+    quenches = sim.quenches();
+    double e = 0.0;
+    for (int i = 0; i < N; ++i) e = std::max(e, std::abs(s.y()[idx(s, i)] - y_static[i]));
+    return e;
+  };
+  long nq = 0, nq_off = 0;
+  const double e_on = max_error(true, nq), e_off = max_error(false, nq_off);
+  std::printf("[quench] column of %d: largest distance from the static heights %.3e m quenched (%ld quenches), "
+              "%.3e m free; initial %.3e m\n", N, e_on, nq, e_off, scale);
+  // converged: three orders below the starting distance; without the quench the conservative chain keeps
+  // its energy and rings with an amplitude of the order of that distance (it cannot pass this test)
+  CHECK(nq > 0);
+  CHECK(nq_off == 0);
+  CHECK(e_on < 1e-3 * scale);
+  CHECK(e_off > 0.1 * scale);
+}

@@ -239,6 +239,29 @@ TEST_CASE("coupled: stepped penetration of the held mole", "[coupled][hammer]") 
 }
 
 
+TEST_CASE("coupled: the quench rest solver ends every stroke at rest and its ledger closes", "[coupled][hammer]") {
+  // hammer.rest_solver = "quench" with no damping at all: after the blow the grains and the mole move
+  // undamped and are stopped whenever their forces' power turns negative (docs/coupling.md, "Rest
+  // solvers").  A stroke then ends at rest only on a static state that holds for hammer.rest_window
+  // (5 ms of undamped motion after the last quench), so at_rest is the check that the quench found one.
+  // The kinetic energy the mole's quench takes is booked as the rest phase's work on the casing: without
+  // that booking the closure would be that energy over the released one.  The test asks that energy to
+  // exceed 1e-4 of the released one, so a missing booking would fail the ledger's 1e-6 (the CVODE
+  // tolerance of the ledger test above) by two orders.
+  const HammerResult r = hammer(scenario({"hammer.strokes=3", "material.tangential=spring", "hammer.stroke_max_time=0.8",
+                                          "hammer.rest_damping=0", "hammer.rest_solver=quench"}), "quench");
+  REQUIRE(r.strokes.size() == 3);
+  for (const auto& s : r.strokes) {
+    INFO("stroke " << s.index);
+    CHECK(s.at_rest);
+    CHECK(s.closure < 1e-6);
+    std::printf("  stroke %d: the quench took %.3e J of the mole's kinetic energy (%.2e of the released)\n", s.index,
+                -s.work_rest_damping, -s.work_rest_damping / s.released);
+    CHECK(-s.work_rest_damping > 1e-4 * s.released);
+    CHECK(s.progress > 0.0);
+  }
+}
+
 TEST_CASE("coupled: Mars ratchet: the free HP3 mole in Mars gravity with a hull gap gains less per stroke than in Earth gravity held by the grains", "[coupled][hammer][mars]") {
   // HP3 preset (the schema defaults): ~6 N residual recoil (3D) against a weight of 8.4 N on Earth but
   // 3.2 N on Mars.  On Earth the weight alone holds the casing through the recoil; on Mars, with the
