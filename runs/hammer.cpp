@@ -579,7 +579,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       }
       if (!resting && (hs.rest_damping > 0.0 || hs.rest_quench) && t_st >= t_min && ms.hammer_on_anvil &&
           std::abs(ms.v_h - ms.v_c) < v_rest && std::abs(ms.v_s - ms.v_c) < v_rest &&
-          (ps.brake_preload <= 0.0 || ms.suppressor_on_stop)) {
+          (ps.brake_preload <= 0.0 || ms.suppressor_on_stop) && (!hs.rest_start_casing || std::abs(ms.v_c) < v_rest)) {
         resting = true;
         rec.rest_phase_start = t_st;
         bed_view.set_velocity_damping(hs.rest_damping);

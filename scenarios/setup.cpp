@@ -319,6 +319,7 @@ HammerSpec hammer_spec(const Scenario& sc) {
   s.min_stroke_time = sc.f("hammer.min_stroke_time");
   s.rest_damping = sc.f("hammer.rest_damping");
   s.rest_quench = sc.s("hammer.rest_solver") == "quench";
+  s.rest_start_casing = sc.s("hammer.rest_start") == "casing";
   s.wait = sc.f("hammer.wait");
   s.series_every = sc.i("hammer.series_every");
   s.window = sc.b("hammer.window");

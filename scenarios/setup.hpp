@@ -86,6 +86,7 @@ struct HammerSpec {
   double rest_speed = 0.0, rest_window = 0.0, rest_tolerance = 0.0;  // hammer.rest_speed (m/s), .rest_window (s), .rest_tolerance
   double rest_damping = 0.0, wait = 0.0;                        // hammer.rest_damping (1/s), hammer.wait (s)
   bool rest_quench = false;                                    // hammer.rest_solver = "quench"
+  bool rest_start_casing = false;                              // hammer.rest_start = "casing"
   long series_every = 1;                                       // hammer.series_every
   bool window = false;                                         // hammer.window (the bed follows the mole)
   double window_margin = 0.0, window_shift = 0.0, window_settle = 0.0;  // hammer.window_margin, _shift (m), _settle (s)

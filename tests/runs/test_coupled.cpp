@@ -262,6 +262,25 @@ TEST_CASE("coupled: the quench rest solver ends every stroke at rest and its led
   }
 }
 
+TEST_CASE("coupled: rest_start casing begins the rest phase at the casing's first stop, never before the mechanism's rest", "[coupled][hammer]") {
+  // Both runs are the same trajectory, bit for bit, until the mechanism comes to rest (same bed, same
+  // steps); "casing" only adds the condition |v_c| < rest_speed, so its rest phase cannot begin earlier
+  // (and it does begin: the casing stops within the stroke)
+  const std::vector<std::string> base = {"hammer.strokes=1", "material.tangential=spring", "hammer.stroke_max_time=0.8",
+                                         "hammer.rest_damping=60"};
+  std::vector<std::string> cas = base;
+  cas.push_back("hammer.rest_start=casing");
+  const HammerResult m = hammer(scenario(base), "rest at the mechanism");
+  const HammerResult c = hammer(scenario(cas), "rest at the casing");
+  REQUIRE(m.strokes.size() == 1);
+  REQUIRE(c.strokes.size() == 1);
+  const double tm = m.strokes[0].rest_phase_start, tc = c.strokes[0].rest_phase_start;
+  std::printf("  rest phase from %.4f s (mechanism) and %.4f s (casing)\n", tm, tc);
+  CHECK(tm > 0.0);
+  CHECK(tc >= tm);
+  CHECK(c.strokes[0].at_rest);
+}
+
 TEST_CASE("coupled: Mars ratchet: the free HP3 mole in Mars gravity with a hull gap gains less per stroke than in Earth gravity held by the grains", "[coupled][hammer][mars]") {
   // HP3 preset (the schema defaults): ~6 N residual recoil (3D) against a weight of 8.4 N on Earth but
   // 3.2 N on Mars.  On Earth the weight alone holds the casing through the recoil; on Mars, with the
