@@ -710,6 +710,7 @@ LmProblem lm_problem(const Problem& P, const Parameters& par, const Noise& nz, c
   pb.prior_sigma = par.prior_sigma;
   pb.iterations = std::max(1, opt.calib_iterations);
   pb.broyden = opt.broyden;
+  pb.final_fd = opt.broyden;  // the intervals from finite differences at the end point (lm.hpp)
   pb.max_step = max_step;
   // converged: the next step moves no parameter by 1/70 of its cap (1 % in log theta)
   pb.tolerance.resize(max_step.size());

@@ -131,6 +131,22 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     if (small) break;
     p = clamp_p(f.p + d);
   }
+  if (pb.broyden && pb.final_fd && n > 0 && f.cost < 1e299) {
+    // the intervals' Jacobian at the best point: its neighbours only (y there is known); a refused
+    // neighbour (the model's own limit) keeps the secant
+    const VectorXd hs = pb.fd_step(f.p);
+    std::vector<VectorXd> pts;
+    for (long j = 0; j < n; ++j) {
+      VectorXd q = f.p;
+      q(j) += hs(j);
+      pts.push_back(q);
+    }
+    f.points += static_cast<int>(pts.size());
+    ++f.fd_batches;
+    const LmEvaluation ev = pb.model(iters, pts);
+    if (ev.refused.empty())
+      for (long j = 0; j < n; ++j) f.J.col(j) = (ev.y[static_cast<std::size_t>(j)] - f.y) / hs(j);
+  }
   return f;
 }
 

@@ -57,6 +57,10 @@ struct LmProblem {
   Eigen::MatrixXd J0;
   // with J0: points whose y is known (already run); the one nearest the start (norm D) gives the first secant
   std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> known;
+  // with broyden: one more batch at the end, the n finite-difference neighbours of the best point, so the
+  // J returned (which the intervals are built from) is the model's local one, not the secant's (the
+  // secant steers the steps well but does not converge to the Jacobian: docs/diagnosis.md, "Cost")
+  bool final_fd = false;
 };
 
 // One batch of the fit: the point tried and its cost, or why the model refused it.
@@ -69,7 +73,7 @@ struct LmStep {
 
 struct LmResult {
   Eigen::VectorXd p, y;           // best point and its prediction
-  Eigen::MatrixXd J;              // dy/dp there (unweighted, by the finite differences)
+  Eigen::MatrixXd J;              // dy/dp there (unweighted; by finite differences, or with broyden the secant's unless final_fd)
   double cost = 1e300;
   std::vector<LmStep> log;
   std::string refused;            // non-empty: the model refused the start point (nothing fitted)

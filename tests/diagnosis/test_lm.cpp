@@ -234,3 +234,35 @@ TEST_CASE("lm_fit with Broyden updates and a known Jacobian: no finite differenc
   // batches; the secant's J reproduces the model's change along the last step
   CHECK(static_cast<int>(f.log.size()) < 30);
 }
+
+TEST_CASE("lm_fit with Broyden updates and final_fd: the Jacobian returned is the model's local one", "[diagnosis][lm]") {
+  // The exponential again.  At the minimum (a, b) = (2, -1.5) the true Jacobian is dy/da = exp(b t),
+  // dy/db = a t exp(b t).  The secant's J need not be it (0.80 against 0.54 in one entry, measured);
+  // with final_fd one more batch of the n = 2 neighbours of the best point replaces it by forward
+  // differences of step h = 1e-7, whose error is h/2 |d2y/dp2| <= 1e-7 (|d2y/db2| = a t^2 exp(b t) <= 2):
+  // tolerance 1e-6 per entry, plus the distance of the best point from the minimum (< 1e-6) times the
+  // mixed derivative (<= 2 t exp(bt) < 1): 3e-6 in all.
+  const VectorXd t = grid(25);
+  LmProblem pb = exponential_problem(t);
+  pb.tolerance = VectorXd::Constant(2, 1e-9);
+  pb.broyden = true;
+  const LmResult sec = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
+  pb.final_fd = true;
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Constant(2, 0.5));
+  REQUIRE(f.refused.empty());
+  CHECK(f.p(0) == Approx(2.0).margin(1e-6));
+  CHECK(f.p(1) == Approx(-1.5).margin(1e-6));
+  double err = 0.0, err_sec = 0.0;
+  for (long i = 0; i < t.size(); ++i) {
+    const double e = std::exp(f.p(1) * t(i));
+    err = std::max({err, std::abs(f.J(i, 0) - e), std::abs(f.J(i, 1) - f.p(0) * t(i) * e)});
+    err_sec = std::max({err_sec, std::abs(sec.J(i, 0) - e), std::abs(sec.J(i, 1) - f.p(0) * t(i) * e)});
+  }
+  WARN("largest Jacobian error: secant " << err_sec << ", with final_fd " << err);
+  CHECK(err < 3e-6);
+  CHECK(err_sec > 100.0 * err);  // the secant's is not (else the test would not tell them apart)
+  // the same steps as without final_fd, plus one batch of n points
+  CHECK(f.log.size() == sec.log.size());
+  CHECK(f.points == sec.points + 2);
+  CHECK(f.fd_batches == sec.fd_batches + 1);
+}
