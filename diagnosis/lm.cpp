@@ -57,6 +57,14 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     const double sDs = s.dot(Ds);
     if (sDs > 0.0) f.J += (dy - f.J * s) * Ds.transpose() / sDs;
   };
+  // the finite-difference neighbours p + h_j e_j of p
+  auto neighbours = [&](const VectorXd& q0, const VectorXd& hs, std::vector<VectorXd>& pts) {
+    for (long j = 0; j < n; ++j) {
+      VectorXd q = q0;
+      q(j) += hs(j);
+      pts.push_back(q);
+    }
+  };
   if (have_j0) f.J = pb.J0;
   bool need_fd = !have_j0;
   int fails = 0;  // trial points in a row that did not lower the cost
@@ -64,11 +72,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     const bool fd = !pb.broyden || need_fd;
     const VectorXd hs = fd ? pb.fd_step(p) : VectorXd();
     std::vector<VectorXd> pts = {p};
-    for (long j = 0; fd && j < n; ++j) {
-      VectorXd q = p;
-      q(j) += hs(j);
-      pts.push_back(q);
-    }
+    if (fd) neighbours(p, hs, pts);
     f.points += static_cast<int>(pts.size());
     if (fd) ++f.fd_batches;
     const LmEvaluation ev = pb.model(it, pts);
@@ -136,11 +140,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     // neighbour (the model's own limit) keeps the secant
     const VectorXd hs = pb.fd_step(f.p);
     std::vector<VectorXd> pts;
-    for (long j = 0; j < n; ++j) {
-      VectorXd q = f.p;
-      q(j) += hs(j);
-      pts.push_back(q);
-    }
+    neighbours(f.p, hs, pts);
     f.points += static_cast<int>(pts.size());
     ++f.fd_batches;
     const LmEvaluation ev = pb.model(iters, pts);
