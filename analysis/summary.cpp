@@ -135,6 +135,10 @@ json strokes_json(const io::HammerResult& r) {
       a.back()["lateral_offset_m"] = s.lateral_offset;
       a.back()["work_scoop_J"] = s.work_scoop;
       a.back()["3d"]["scoop_load_N"] = s.scoop_load / f;
+      a.back()["repressed"] = s.repressed;
+      a.back()["repress_drift_m"] = s.repress_drift;
+      a.back()["repress_shift_m"] = s.repress_shift;
+      a.back()["3d"]["scoop_load_start_N"] = s.scoop_load_start / f;
     }
     if (windowed) {  // the bed followed the mole (hammer.window): added before this stroke, and its disc count
       a.back()["window_shift_m"] = s.window_shift;

@@ -76,6 +76,10 @@ class MoleCoupler {
   // checkpointed value).  Without it (or with load.force = 0) x stays where it is, as before.
   void set_lateral_load(const LateralLoad& load);
   double lateral_velocity() const { return vx_; }
+  // The arm re-pressed (mole.lateral_load_repress): its contact point moves to the casing's present x,
+  // so it presses with F_L from here (lateral_load.hpp: F_scoop(x) = max(0, F_L - k_s (x - x_wall))).
+  void repress_at_casing() { lat_.x_wall = bed_.pose(casing_).x; }
+  double scoop_x_wall() const { return lat_.x_wall; }
   // N (slice): the scoop's present load on the hull, F_scoop(x) of lateral_load.hpp (0 when not pinned)
   double scoop_load() const;
   // The runner's rest phase (docs/coupling.md): the lateral velocity decays as the grains' do,

@@ -16,7 +16,7 @@
 // The one remaining guard against a member added to a struct but not to its list below.
 static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 296,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 264,
+static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 296,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 344 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
@@ -173,6 +173,10 @@ void fields(A& a, HammerResult& r) {
     e("window_settle", s.window_settle);
     e("window_added", s.window_added);
     e("particles", s.particles);
+    e("repressed", s.repressed);
+    e("repress_drift", s.repress_drift);
+    e("repress_shift", s.repress_shift);
+    e("scoop_load_start", s.scoop_load_start);
   });
   for (const auto& [name, v] : std::initializer_list<std::pair<const char*, std::vector<double>*>>{
            {"t", &r.t}, {"z_h", &r.z_h}, {"z_c", &r.z_c}, {"z_s", &r.z_s}, {"v_h", &r.v_h}, {"v_c", &r.v_c},

@@ -80,6 +80,11 @@ struct StrokeRecord {
   // casing was held (m, + = down); the bed's disc count during the stroke
   double window_shift = 0.0, window_settle = 0.0;
   long window_added = 0, particles = 0;
+  // the pinning arm re-pressed before this stroke (mole.lateral_load_repress), the casing's axial move
+  // (m, + = deeper) and sideways move (m, + = into the wall) while the bed settled under it, and the
+  // scoop's load when the stroke starts (N, slice)
+  bool repressed = false;
+  double repress_drift = 0.0, repress_shift = 0.0, scoop_load_start = 0.0;
 };
 
 // Where the wall time of a hammer run went, per phase of a stroke (docs/performance.md): "blow" from

@@ -101,6 +101,10 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
     h5::write(sg, "lateral_offset_m", col([](const StrokeRecord& s) { return s.lateral_offset; }));
     h5::write(sg, "scoop_load_N", col([](const StrokeRecord& s) { return s.scoop_load; }));
     h5::write(sg, "work_scoop_J", col([](const StrokeRecord& s) { return s.work_scoop; }));
+    h5::write(sg, "repressed", col([](const StrokeRecord& s) { return s.repressed ? 1.0 : 0.0; }));
+    h5::write(sg, "repress_drift_m", col([](const StrokeRecord& s) { return s.repress_drift; }));
+    h5::write(sg, "repress_shift_m", col([](const StrokeRecord& s) { return s.repress_shift; }));
+    h5::write(sg, "scoop_load_start_N", col([](const StrokeRecord& s) { return s.scoop_load_start; }));
   }
   if (windowed(r)) {  // the moving window (hammer.window)
     h5::write(sg, "window_shift_m", col([](const StrokeRecord& s) { return s.window_shift; }));

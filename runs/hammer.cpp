@@ -239,6 +239,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   double win_shift = 0.0, win_settle = 0.0;  // m, the window before the current stroke: bed added, settling under the tip
   long win_added = 0;                        // discs added before the current stroke
   std::string restart_file;  // the LAMMPS engine: the restart file of the last checkpoint
+  // the pinning arm's contact point (coupling/lateral_load.hpp x_wall): where the hull touches the hole's
+  // +x wall at the insertion, moved to the casing by each re-press (mole.lateral_load_repress)
+  double scoop_x_wall = 0.5 * model.width + hs.clearance;
   auto state_io = [&](Archive& a) {
     if (native) {
       archive_running_bed(a, s, *sim_);
@@ -260,6 +263,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     a("window_shift", win_shift);
     a("window_settle", win_settle);
     a("window_added", win_added);
+    a("scoop_x_wall", scoop_x_wall);
     double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     a("wall_s", wall);
     if (!a.saving()) wall0 = std::chrono::steady_clock::now() - std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall));
@@ -331,7 +335,7 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
   pin.mu = hs.lateral_load_mu;
   pin.v_reg = hs.lateral_load_vreg;
   pin.stiffness = hs.lateral_load_stiffness * frac;  // the arm's k_s scales with the slice as its load
-  pin.x_wall = 0.5 * model.width + hs.clearance;     // x_0 (the insertion's axis) + the gap beside the hull
+  pin.x_wall = scoop_x_wall;  // x_0 (the insertion's axis) + the gap beside the hull, or the last re-press
   pin.width = model.width;
   const bool pin_fric = pin.on() && pin.mu > 0.0;
   if (pin_fric && granular::tether_drag_rate(dt, pin.mu * pin.force, ps.m_casing, pin.v_reg) >= 2.0)
@@ -477,6 +481,52 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
         if (!prev.empty() && prev != file) std::filesystem::remove(prev, ec);  // the checkpoint no longer names it
       }
     }
+    // The arm re-pressed (mole.lateral_load_repress = N, as InSight's team did between hammering
+    // sessions): before strokes 1 + N, 1 + 2N, ... the arm's contact point moves to the casing's present
+    // x, so it presses with F_L again (a mole that gave way into the wall had unloaded it), and the bed
+    // and the mole settle under the load as in the rest phase: velocities damped at hammer.rest_damping,
+    // the mole (its mechanism at rest: one body) free along its axis under gravity, the grains, the
+    // tether drag and the scoop's friction, until the rest criterion holds or hammer.window_settle has
+    // passed.  This is before the stroke's release, so its work is in no stroke's ledger; its axial move
+    // is the stroke's repress_drift (and part of its progress).  After the checkpoint of this boundary:
+    // a resumed run redoes it from the same state.
+    double repress_drift = 0.0, repress_shift = 0.0;
+    bool repressed = false;
+    if (hs.lateral_load_repress > 0 && pin.on() && st > 1 && (st - 1) % hs.lateral_load_repress == 0 && res.incomplete.empty()) {
+      coupler.repress_at_casing();
+      scoop_x_wall = coupler.scoop_x_wall();
+      repressed = true;
+      const double zr = ms.z_c, xr = bed_view.pose(b).x;
+      bed_view.set_velocity_damping(hs.rest_damping);
+      coupler.set_lateral_damping(hs.rest_damping);
+      const long nrep = std::lround(hs.window_settle / dt);
+      double quiet_r = 0.0;
+      try {
+        for (long kr = 0; kr < nrep; ++kr) {
+          open_step(res.timing.wait);
+          const double fd = drag_on ? -granular::tether_drag_magnitude(drag_f, drag_v, ms.v_c) : 0.0;
+          const double fs = pin_fric ? pin.scoop_friction(ms.v_c, coupler.scoop_load()) : 0.0;
+          coupler.step(ms, fd + fs - hs.rest_damping * m_mole * ms.v_c);
+          t_cs = clk::now();
+          ++step_count;
+          close_step();
+          if (kr % 10 == 0) {
+            const bool still = std::abs(ms.v_c) < v_rest && std::abs(coupler.lateral_velocity()) < v_rest &&
+                               bed_view.grain_kinetic_energy() < ke_rest;
+            quiet_r = still ? quiet_r + 10 * dt : 0.0;
+            if (quiet_r >= w_rest) break;
+          }
+        }
+      } catch (const granular::BlowUp& e) {
+        res.incomplete = std::string("while the bed settled under the re-pressed arm before stroke ") + std::to_string(st) + ": " + e.what();
+      }
+      ph = nullptr;
+      bed_view.set_velocity_damping(0.0);
+      coupler.set_lateral_damping(0.0);
+      repress_drift = ms.z_c - zr;
+      repress_shift = granular::wrap_dx(bed_view.pose(b).x - xr, model.width);
+      if (!res.incomplete.empty()) break;
+    }
     ms.t = 0.0;
     mole.start_stroke(ms);
     coupler.sync(ms);
@@ -488,6 +538,10 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     rec.window_shift = win_shift;
     rec.window_settle = win_settle;
     rec.window_added = win_added;
+    rec.repressed = repressed;
+    rec.repress_drift = repress_drift;
+    rec.repress_shift = repress_shift;
+    rec.scoop_load_start = coupler.scoop_load();
     // long runs keep the time series of every series_every-th stroke (and the first) only: the memory
     // per stroke is then the stroke record plus a fixed share of one stroke's series
     const bool keep_series = st == 1 || st % hs.series_every == 0;

@@ -143,6 +143,8 @@ std::vector<KeySpec> make_schema() {
         "friction coefficient at the scoop's own contact: an axial force -mu x load x tanh(v_c / lateral_load_vreg) on the casing (0 = none)"),
       F("mole.lateral_load_stiffness", 0.0, 0.0, 1e7, "N/m",
         "pinning: the arm's stiffness k_s (3D; the slice gets f of it): the scoop presses with max(0, lateral_load - k_s (x - x_wall)), x_wall where the hull touches the hole's +x wall (mole.clearance beside it), so the mole is held between scoop and wall (0 = a constant load that follows the casing)"),
+      I("mole.lateral_load_repress", 0, 0, 1000000, "strokes",
+        "pinning by an arm: every this many strokes the arm is re-pressed before the stroke (its contact point moved to the casing's present x, so it presses with lateral_load again) and the bed and the mole settle under it with hammer.rest_damping until at rest (at most hammer.window_settle); InSight re-pressed between hammering sessions of 20-150 strokes (0 = never: the arm stays where it was set at the insertion)"),
       F("mole.lateral_load_vreg", 1e-3, 1e-6, 1.0, "m/s",
         "smoothing speed of the scoop's friction (as effects.tether_drag.v_reg; stable while dt mu load f / (m_casing v_reg) < 2)"),
       // ---- hammering runs

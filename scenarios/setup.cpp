@@ -140,6 +140,14 @@ void preflight(const Scenario& sc) {
       throw InputError("hammer.window_shift = " + shown(shift) + " m: a slab thinner than 8 large-grain radii (bed.large_radius = " +
                        shown(sc.f("bed.large_radius")) + " m) is no packing; allowed: window_shift >= " + shown(8.0 * sc.f("bed.large_radius")) + " m");
   }
+  if (sc.i("mole.lateral_load_repress") > 0) {
+    const std::string rp = "mole.lateral_load_repress = " + std::to_string(sc.i("mole.lateral_load_repress"));
+    if (!(sc.f("mole.lateral_load") > 0.0 && sc.f("mole.lateral_load_stiffness") > 0.0))
+      throw InputError(rp + ": re-pressing needs an arm, mole.lateral_load > 0 and mole.lateral_load_stiffness > 0 (got " + shown(sc.f("mole.lateral_load")) +
+                       " N, " + shown(sc.f("mole.lateral_load_stiffness")) + " N/m); allowed: 0 without them");
+    if (!(sc.f("hammer.rest_damping") > 0.0))
+      throw InputError(rp + ": the bed and the mole settle under the re-pressed arm with hammer.rest_damping, which is 0; allowed: rest_damping > 0, or lateral_load_repress = 0");
+  }
   if (sc.s("hammer.rest_solver") == "quench" && sc.f("mole.lateral_load") > 0.0 && !(sc.f("hammer.rest_damping") > 0.0))
     throw InputError("hammer.rest_damping = 0 with hammer.rest_solver = 'quench' and mole.lateral_load = " + shown(sc.f("mole.lateral_load")) +
                      " N: the quench stops the axial motion only, the casing's sideways motion needs the damping; allowed: rest_damping > 0");
@@ -334,6 +342,7 @@ HammerSpec hammer_spec(const Scenario& sc) {
   s.lateral_load_mu = sc.f("mole.lateral_load_mu");
   s.lateral_load_vreg = sc.f("mole.lateral_load_vreg");
   s.lateral_load_stiffness = sc.f("mole.lateral_load_stiffness");
+  s.lateral_load_repress = sc.i("mole.lateral_load_repress");
   return s;
 }
 

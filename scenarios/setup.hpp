@@ -94,6 +94,7 @@ struct HammerSpec {
   // .lateral_load_mu, .lateral_load_vreg (m/s), .lateral_load_stiffness (N/m, 3D)
   double lateral_load = 0.0, lateral_load_height = 0.0, lateral_load_mu = 0.0, lateral_load_vreg = 0.0;
   double lateral_load_stiffness = 0.0;
+  long lateral_load_repress = 0;  // mole.lateral_load_repress: strokes between the arm's re-presses (0 = never)
 };
 HammerSpec hammer_spec(const Scenario& sc);
 // The mole's tip: mole.tip, mole.tip_angle_deg, base width mole.diameter, the [penetrator] ogive keys.

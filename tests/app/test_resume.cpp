@@ -254,6 +254,39 @@ window_shift = 0.02
   kill_resume_compare("window", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; });
 }
 
+TEST_CASE("resume: a SIGKILLed pinned run resumes after the arm's re-press to byte-identical results", "[resume][cli][pinning]") {
+  // the arm re-pressed every 2 strokes (mole.lateral_load_repress): before stroke 3 its contact point
+  // moves to the casing, and stroke 4 presses from there; kill once the checkpoint before stroke 4 is
+  // written, so the resumed process must take the re-pressed contact point from the checkpoint.
+  const std::string toml = R"(
+[run]
+dt = 2e-5
+integrator = "verlet"
+threads = 2
+plot = false
+[bed]
+width = 0.1
+particles = 4000
+relax_max_time = 1.0
+[material]
+k = 1.5e3
+tangential = "spring"
+[mole]
+length = 0.12
+initial_depth = 0.05
+settle_time = 0.03
+lateral_load = 2.0
+lateral_load_stiffness = 2e3
+lateral_load_repress = 2
+[hammer]
+strokes = 4
+stroke_max_time = 0.06
+rest_damping = 60.0
+window_settle = 0.02
+)";
+  kill_resume_compare("repress", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 4; });
+}
+
 TEST_CASE("resume: a finished run, a directory without checkpoint and a missing directory give one line and exit 2", "[resume][cli]") {
   TempDir d("errors");
   const fs::path scen = d.p / "s.toml", done = d.p / "done", empty = d.p / "empty";

@@ -263,3 +263,43 @@ TEST_CASE("pinning in a hammering run: the casing moves sideways under the load,
   CHECK(io::pinned(r));  // so its results carry lateral_offset_m, scoop_load_N, work_scoop_J ...
   CHECK_FALSE(io::pinned(r0));  // ... and the unpinned run's are unchanged
 }
+
+TEST_CASE("pinning: the re-pressed arm presses with its load again at each re-press, stroke 1 untouched, the ledger closes",
+          "[coupled][pinning]") {
+  // An arm (k_s = 2e3 N/m, 3D: it lets go F_L / k_s = 1 mm into the wall) with F_L = 2 N, re-pressed
+  // before every stroke after the first (mole.lateral_load_repress = 1), against the same arm never
+  // re-pressed.  The law F_scoop(x) = max(0, F_L - k_s (x - x_wall)) with x_wall moved to the casing at
+  // the re-press gives the load when the stroke starts from the settle's sideways move alone:
+  // F_L - k_s shift (while the arm still touches); never re-pressed, nothing moves between strokes, so a
+  // stroke starts with the load the one before ended with.
+  const std::vector<std::string> arm = {"mole.lateral_load=2", "mole.lateral_load_stiffness=2e3", "hammer.strokes=3",
+                                        "hammer.rest_damping=60", "hammer.stroke_max_time=0.15", "hammer.window_settle=0.05"};
+  std::vector<std::string> rep = arm;
+  rep.push_back("mole.lateral_load_repress=1");
+  const Scenario sc0 = scenario(arm), sc1 = scenario(rep);
+  const io::HammerResult r0 = runs::run_hammer(sc0, shared_bed(), mole_tip(sc0));
+  const io::HammerResult r1 = runs::run_hammer(sc1, shared_bed(), mole_tip(sc1));
+  REQUIRE(r0.strokes.size() == 3);
+  REQUIRE(r1.strokes.size() == 3);
+  const double f = r1.slice_fraction, F_L = 2.0 * f, k_s = 2e3 * f;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const auto &a = r0.strokes[k], &s = r1.strokes[k];
+    std::printf("[pinning re-press] stroke %d: re-pressed %d, drift %+.4f mm, shift %+.4f mm, load at start %.4f N (never re-pressed %.4f), "
+                "at end %.4f (%.4f), offset %.3f mm (%.3f), progress %+.3f mm (%+.3f), closure %.2e\n",
+                s.index, int(s.repressed), 1e3 * s.repress_drift, 1e3 * s.repress_shift, s.scoop_load_start, a.scoop_load_start,
+                s.scoop_load, a.scoop_load, 1e3 * s.lateral_offset, 1e3 * a.lateral_offset, 1e3 * s.progress, 1e3 * a.progress, s.closure);
+    CHECK(s.repressed == (k > 0));
+    CHECK_FALSE(a.repressed);
+    CHECK(s.closure < 1e-6);  // the settle under the arm is before the release: in no stroke's ledger
+    if (k > 0) {
+      CHECK(a.scoop_load_start == r0.strokes[k - 1].scoop_load);  // never re-pressed: the load carries over
+      CHECK(s.scoop_load_start > 0.0);                              // re-pressed: the arm touches again
+      CHECK(s.scoop_load_start == Approx(std::max(0.0, F_L - k_s * s.repress_shift)).epsilon(1e-9));
+      CHECK(s.repress_shift > -1e-5);  // more load never moves the casing away from the wall (1e-5 m: ringing at rest)
+    }
+  }
+  // before stroke 2 the two runs are one: stroke 1 bit for bit
+  CHECK(r1.strokes[0].depth == r0.strokes[0].depth);
+  CHECK(r1.strokes[0].lateral_offset == r0.strokes[0].lateral_offset);
+  CHECK(r1.strokes[0].scoop_load == r0.strokes[0].scoop_load);
+}
