@@ -23,6 +23,9 @@ struct Stroke {
   double momentum = 0.0;      // kg m/s, total at the end
   double closure = 0.0;       // J, energy ledger closure
   double rest_time = -1.0;    // s, mechanism at rest (hammer on anvil, suppressor on its stop)
+  double zc_min = 0.0, zc_max = 0.0;  // m, the casing's excursion from its start (+ = forward, into the soil)
+  double supp_travel = 0.0;   // m, the suppressor's largest travel back from its stop relative to the casing
+  double com_drift = 0.0;     // m, largest |change| of the centre of mass (internal forces: 0)
 };
 
 Stroke free_stroke(MoleParams p, double T = 0.6) {
@@ -32,11 +35,18 @@ Stroke free_stroke(MoleParams p, double T = 0.6) {
   mi.start_stroke(s);
   Stroke r;
   r.peak_drive = drive_force(p, s);  // at release: k_d (p + d)
+  const double M = p.m_hammer + p.m_casing + p.m_suppressor;
+  const auto com = [&] { return (p.m_hammer * s.z_h + p.m_casing * s.z_c + p.m_suppressor * s.z_s) / M; };
+  const double com0 = com(), zc0 = s.z_c, rs0 = s.z_s - s.z_c;  // the suppressor starts on its stop
   const double dt = 2e-5;
   for (double t = 0.0; t < T; t += dt) {
     mi.advance(s, dt, 0.0);
     r.peak_drive = std::max(r.peak_drive, drive_force(p, s));
     r.peak_recoil = std::max(r.peak_recoil, brake_force(p, s));
+    r.zc_min = std::min(r.zc_min, s.z_c - zc0);
+    r.zc_max = std::max(r.zc_max, s.z_c - zc0);
+    r.supp_travel = std::max(r.supp_travel, rs0 - (s.z_s - s.z_c));
+    r.com_drift = std::max(r.com_drift, std::abs(com() - com0));
     // at rest inside: the suppressor pressed onto its stop, the hammer (free of any force in free space
     // once the push-only spring is at its free length) still relative to the casing
     const bool still = s.suppressor_on_stop && std::abs(s.v_h - s.v_c) < 5e-3;
@@ -83,6 +93,26 @@ TEST_CASE("HP3 preset in free space: ~900 N drive, 5-7 N residual recoil, a seco
   CHECK(std::abs(r.closure) < 1e-6 * E);
   // The mechanism comes to rest within the stroke (the stroke cycle ends at rest), well before 0.6 s.
   CHECK(r.rest_time > 0.0);
+  // How far the casing itself moves in free space (the mechanism's share of a stroke's recoil in soil):
+  // the centre of mass stays put (zero momentum from release, internal forces only), so the casing
+  // moves by -(m_h dr_h + m_s dr_s) / M for the hammer's and suppressor's moves dr relative to it: while
+  // the suppressor travels back against the soft brake, the casing and hammer swing forward, and they
+  // come back together at the second blow.
+  std::printf("HP3 free space: casing excursion %+.2f / %+.2f mm, suppressor travel %.2f mm, centre-of-mass drift %.1e m\n",
+              1e3 * r.zc_min, 1e3 * r.zc_max, 1e3 * r.supp_travel, r.com_drift);
+  CHECK(r.com_drift < 1e-9);  // CVODE's atol 1e-12 m per state, over the stroke
+  const double M = p.m_hammer + p.m_casing + p.m_suppressor;
+  // Leaving the drive, the suppressor carries p = m_s v_s = m_h v_h (p^2 = 2 E m_h m_s / (m_h + m_s)) and
+  // hammer + casing carry -p; their relative motion holds p^2 / (2 mu), mu = m_s (m_h + m_c) / M, which
+  // the hammer-anvil impacts cannot change (internal to hammer + casing) and the push-only drive spring
+  // can only raise (it pushes the two apart).  The brake takes it at no more than its peak force, so the
+  // suppressor travels at least p^2 / (2 mu F_max) (41.8 mm for this preset) ...
+  const double p2 = 2.0 * E * p.m_hammer * p.m_suppressor / (p.m_hammer + p.m_suppressor);
+  const double mu = p.m_suppressor * (p.m_hammer + p.m_casing) / M;
+  CHECK(r.supp_travel >= p2 / (2.0 * mu * r.peak_recoil));
+  // ... and the casing swings forward less than the suppressor travels back (m_s / M < 1 of it)
+  CHECK(r.zc_max > 0.0);
+  CHECK(r.zc_max < r.supp_travel);
 }
 
 TEST_CASE("HP3 preset: the brake preload holds the suppressor on its stop, the push-only drive never pulls", "[mole][hp3]") {
