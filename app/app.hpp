@@ -56,7 +56,9 @@ struct Prepared {
   std::unique_ptr<io::Checkpoints> ck;  // null: checkpoints off
 };
 Prepared prepare(const Common& o, const std::string& command);
-Prepared prepare_resume(const std::string& dir, std::string& command);
+// threads > 0: resume on that many threads (run.threads of the resumed scenario; the results do not
+// depend on it, docs/checkpoints.md); 0: the original run's count.
+Prepared prepare_resume(const std::string& dir, std::string& command, int threads = 0);
 void prepare_out(const std::string& dir);
 double seconds_since(std::chrono::steady_clock::time_point t0);
 // summary.json's common part: the command, the scenario file, the bed (analysis::bed_json), the ranks.

@@ -176,6 +176,9 @@ int main(int argc, char** argv) {
   resume->add_option("dir", resume_dir, "the --out directory of the run")->required();
   resume->add_flag("--quiet,-q", resume_o.quiet, "no progress on stderr");
   resume->add_flag("--no-plot", resume_o.no_plot, "do not write PNG plots");
+  int resume_threads = 0;
+  resume->add_option("--threads", resume_threads, "go on with this many threads (default: the original run's; the results are the same at any count)")
+      ->check(CLI::Range(1, 256));
   auto* keys = app.add_subcommand("keys", "print every scenario key (markdown table)");
   auto* effects = app.add_subcommand("effects", "list the candidate physics effects and their parameters");
   bool effects_json_flag = false;
@@ -201,7 +204,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("hammer")) return cmd_hammer(hammer_o, prepare(hammer_o, "hammer"));
     if (resume->parsed()) {
       std::string command;
-      Prepared p = prepare_resume(resume_dir, command);
+      Prepared p = prepare_resume(resume_dir, command, resume_threads);
       resume_o.out = resume_dir;
       resume_o.scenario = p.sc.origin;
       if (!resume_o.quiet) std::cerr << "molesim: resuming the " << command << " run in " << resume_dir << "\n";

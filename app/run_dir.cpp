@@ -106,7 +106,7 @@ Prepared prepare(const Common& o, const std::string& command) {
   return p;
 }
 
-Prepared prepare_resume(const std::string& dir, std::string& command) {
+Prepared prepare_resume(const std::string& dir, std::string& command, int threads_now) {
   Prepared p{Scenario::defaults(), {}, {}, std::chrono::steady_clock::now(), Checkpoints::open(dir)};
   h5::remove_stale_temporaries(dir);
   h5::remove_stale_temporaries(Checkpoints::dir_of(dir));
@@ -120,7 +120,14 @@ Prepared prepare_resume(const std::string& dir, std::string& command) {
   coupling::set_lammps_domains(domains);
   spread_set_replicated(domains);
   if (domains && !spread_is_root()) p.ck->set_read_only();
-  // bit-for-bit continuation needs the original thread count (the force sums are per-thread partial sums)
+  // The results do not depend on the thread count (the force sums are cut into chunks by the bed's size,
+  // granular/forces.cpp), so a run may go on with another one (`resume --threads`); the resumed scenario
+  // then says so.  Without it, the original count, and a scenario that disagrees with the manifest is refused.
+  if (threads_now > 0) {
+    p.sc.set("run.threads=" + std::to_string(threads_now));
+    set_default_threads(threads_now);
+    return p;
+  }
   set_default_threads(m.threads);
   if (threads(p.sc) != m.threads)
     throw InputError("resume '" + dir + "': run.threads = " + std::to_string(p.sc.i("run.threads")) + " gives " +

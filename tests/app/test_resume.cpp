@@ -125,7 +125,8 @@ long checkpoint_stroke(const fs::path& file) {
 // The reference run (checkpoints off), then the same run with checkpoints every `every` s, SIGKILLed
 // as soon as `ready()` says a usable checkpoint is there, resumed; the two results.h5 are compared.
 void kill_resume_compare(const std::string& tag, const std::string& command, const std::string& toml,
-                         const std::string& every, const std::function<bool(const fs::path&)>& ready) {
+                         const std::string& every, const std::function<bool(const fs::path&)>& ready,
+                         const std::vector<std::string>& resume_args = {}) {
   TempDir d(tag);
   const fs::path scen = d.p / "s.toml", ref = d.p / "ref", cut = d.p / "cut";
   std::ofstream(scen) << toml;
@@ -151,7 +152,9 @@ void kill_resume_compare(const std::string& tag, const std::string& command, con
   REQUIRE_FALSE(fs::exists(cut / "summary.json"));  // killed mid-run
   REQUIRE_FALSE(fs::exists(cut / "results.h5"));
 
-  const int rc_res = run({"resume", cut.string(), "--quiet"}, d.p / "resume.log");
+  std::vector<std::string> res_args = {"resume", cut.string(), "--quiet"};
+  res_args.insert(res_args.end(), resume_args.begin(), resume_args.end());
+  const int rc_res = run(res_args, d.p / "resume.log");
   INFO("resume log: " << slurp(d.p / "resume.log"));
   REQUIRE(rc_res == 0);
   CHECK(fs::exists(cut / "summary.json"));
@@ -223,6 +226,33 @@ strokes = 3
 stroke_max_time = 0.06
 )";
   kill_resume_compare("hammer", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; });
+}
+
+TEST_CASE("resume: a SIGKILLed 2-thread hammer run resumed on 1 thread gives byte-identical results", "[resume][cli]") {
+  // the results do not depend on the thread count (granular/forces.cpp's chunks), so `resume --threads`
+  // may change it: test_coupled's small bed, 3 strokes on 2 threads, strokes 2 and 3 on 1
+  const std::string toml = R"(
+[run]
+dt = 2e-5
+integrator = "verlet"
+threads = 2
+plot = false
+[bed]
+width = 0.1
+particles = 4000
+relax_max_time = 1.0
+[material]
+k = 1.5e3
+tangential = "spring"
+[mole]
+length = 0.12
+initial_depth = 0.05
+settle_time = 0.03
+[hammer]
+strokes = 3
+stroke_max_time = 0.06
+)";
+  kill_resume_compare("threads", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; }, {"--threads", "1"});
 }
 
 TEST_CASE("resume: a SIGKILLed hammer run whose bed followed the mole resumes after the extension to byte-identical results", "[resume][cli][window]") {
