@@ -126,6 +126,7 @@ json strokes_json(const io::HammerResult& r) {
                  {"work_bed_bedside_J", s.work_bed_bedside}, {"max_overlap_fraction", s.max_overlap_fraction},
                  {"peak_tip_force_N", s.peak_tip_force}, {"peak_recoil_force_N", s.peak_recoil_force},
                  {"rest_phase_start_s", s.rest_phase_start}, {"work_rest_damping_J", s.work_rest_damping},
+                 {"end_mole_speed_mps", s.end_mole_speed}, {"end_grain_ke_ratio", s.end_grain_ke_ratio},
                  {"wait_drift_m", s.wait_drift},
                  {"3d", {{"peak_tip_force_N", s.peak_tip_force / f}, {"peak_recoil_force_N", s.peak_recoil_force / f},
                          {"released_J", s.released / f}, {"work_bed_J", s.work_bed / f},

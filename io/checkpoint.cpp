@@ -20,7 +20,7 @@ std::mutex& h5_mutex() {
   return m;
 }
 
-constexpr int kFormat = 4;  // layout version of the checkpoint files (3: StrokeRecord::scoop_load; 4: the arm's re-press)
+constexpr int kFormat = 4;  // layout version of the checkpoint files (3: StrokeRecord::scoop_load; 4: the arm's re-press, the rest criterion at the stroke's end)
 
 template <class T>
 void write_vec(H5::Group& g, const std::string& name, const std::vector<T>& v, const H5::PredType& t) {

@@ -16,7 +16,7 @@
 // The one remaining guard against a member added to a struct but not to its list below.
 static_assert(sizeof(molesim::io::ImpactResult) == 448 && sizeof(molesim::io::Snapshot) == 296,
               "ImpactResult/Snapshot changed: list the new member in io/fields.hpp, then update this size");
-static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 296,
+static_assert(sizeof(molesim::io::HammerResult) == 536 + sizeof(molesim::io::HammerTiming) && sizeof(molesim::io::StrokeRecord) == 312,
               "HammerResult/StrokeRecord changed: list the new member in io/fields.hpp, then update this size");
 static_assert(sizeof(molesim::granular::BedState) == 344 && sizeof(molesim::io::BedInfo) == 120 &&
                   sizeof(molesim::granular::RelaxReport) == 40,
@@ -165,6 +165,8 @@ void fields(A& a, HammerResult& r) {
     e("peak_tip_force", s.peak_tip_force);
     e("peak_recoil_force", s.peak_recoil_force);
     e("rest_phase_start", s.rest_phase_start);
+    e("end_mole_speed", s.end_mole_speed);
+    e("end_grain_ke_ratio", s.end_grain_ke_ratio);
     e("work_rest_damping", s.work_rest_damping);
     e("wait_drift", s.wait_drift);
     e("second_blow_impulse", s.second_blow_impulse);

@@ -71,6 +71,10 @@ struct StrokeRecord {
   double peak_tip_force = 0.0;     // N (slice), largest step-averaged grain force resisting the casing (-z, backwards)
   double peak_recoil_force = 0.0;  // N (slice), largest backward push of the suppressor's brake spring + damper on the casing
   double rest_phase_start = -1.0;  // s into the stroke when the mechanism came to rest and the rest phase began (-1: never)
+  // the rest criterion's two parts when the stroke ended: the mole's largest speed (casing, hammer and
+  // suppressor relative to it, sideways; m/s, against hammer.rest_speed) and the grains' kinetic energy
+  // over its threshold (hammer.rest_tolerance x mean(m) g mean(r) N; at rest: < 1)
+  double end_mole_speed = 0.0, end_grain_ke_ratio = 0.0;
   double work_rest_damping = 0.0;  // J (slice), work of the rest phase's damping on the casing (<= 0)
   double wait_drift = 0.0;         // m, casing displacement during hammer.wait after the rest (+ = deeper)
   double second_blow_impulse = 0.0;  // N s (slice), impulse of the suppressor's first return impact on the casing

@@ -97,6 +97,8 @@ void write_hammer(H5::Group& g, const HammerResult& r) {
   h5::attr(sg, "units", "forces N in the 2D slice (divide by the group's slice_fraction for the whole mole)");
   h5::write(sg, "peak_tip_force_N", col([](const StrokeRecord& s) { return s.peak_tip_force; }));
   h5::write(sg, "peak_recoil_force_N", col([](const StrokeRecord& s) { return s.peak_recoil_force; }));
+  h5::write(sg, "end_mole_speed_mps", col([](const StrokeRecord& s) { return s.end_mole_speed; }));
+  h5::write(sg, "end_grain_ke_ratio", col([](const StrokeRecord& s) { return s.end_grain_ke_ratio; }));
   if (pinned(r)) {  // the scoop (coupling/lateral_load.hpp)
     h5::write(sg, "lateral_offset_m", col([](const StrokeRecord& s) { return s.lateral_offset; }));
     h5::write(sg, "scoop_load_N", col([](const StrokeRecord& s) { return s.scoop_load; }));

@@ -650,6 +650,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
       }
     }
     close_step();
+    // what the rest criterion saw when the stroke ended (at rest, or at the cap: which part held it up)
+    rec.end_mole_speed = std::max({std::abs(ms.v_c), std::abs(ms.v_h - ms.v_c), std::abs(ms.v_s - ms.v_c), std::abs(coupler.lateral_velocity())});
+    rec.end_grain_ke_ratio = ke_rest > 0.0 ? bed_view.grain_kinetic_energy() / ke_rest : 0.0;
     bed_view.set_velocity_damping(0.0);
     coupler.set_lateral_damping(0.0);
     bed_view.set_velocity_quench(false);

@@ -254,6 +254,12 @@ TEST_CASE("coupled: the quench rest solver ends every stroke at rest and its led
   for (const auto& s : r.strokes) {
     INFO("stroke " << s.index);
     CHECK(s.at_rest);
+    // at rest, the criterion's last check held at the stroke's last step: the recorded parts are under
+    // their thresholds (hammer.rest_speed 5e-3 m/s; the grains' energy below its threshold), and the
+    // grains still carry some energy (the ratio is computed, not a default)
+    CHECK(s.end_mole_speed < 5e-3);
+    CHECK(s.end_grain_ke_ratio < 1.0);
+    CHECK(s.end_grain_ke_ratio > 0.0);
     CHECK(s.closure < 1e-6);
     std::printf("  stroke %d: the quench took %.3e J of the mole's kinetic energy (%.2e of the released)\n", s.index,
                 -s.work_rest_damping, -s.work_rest_damping / s.released);
