@@ -488,8 +488,9 @@ HammerResult run_hammer(const Scenario& sc, granular::BedState bed, const mole::
     // the mole (its mechanism at rest: one body) free along its axis under gravity, the grains, the
     // tether drag and the scoop's friction, until the rest criterion holds or hammer.window_settle has
     // passed.  This is before the stroke's release, so its work is in no stroke's ledger; its axial move
-    // is the stroke's repress_drift (and part of its progress).  After the checkpoint of this boundary:
-    // a resumed run redoes it from the same state.
+    // is the stroke's repress_drift (and part of its progress), its steps are charged to the "wait"
+    // phase of time_split.  After the checkpoint of this boundary: a resumed run redoes it from the same
+    // state.
     double repress_drift = 0.0, repress_shift = 0.0;
     bool repressed = false;
     if (hs.lateral_load_repress > 0 && pin.on() && st > 1 && (st - 1) % hs.lateral_load_repress == 0 && res.incomplete.empty()) {
