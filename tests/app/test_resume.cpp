@@ -201,10 +201,10 @@ speed = 1.0
   kill_resume_compare("impact", "impact", toml, "0.3", [](const fs::path& f) { return fs::exists(f); });
 }
 
-TEST_CASE("resume: a SIGKILLed hammer run resumes at a stroke boundary to byte-identical results", "[resume][cli]") {
-  // test_coupled's small bed and mole, 3 strokes; checkpoint at every stroke boundary, kill once the
-  // one before stroke 2 is written (so strokes 2 and 3 run in the resumed process).
-  const std::string toml = R"(
+// test_coupled's small bed and mole (4,000 discs, a 12 cm mole 5 cm in, strokes capped at 0.06 s) on 2
+// threads, with `mole` and `hammer` lines added to those tables.
+std::string small_hammer(long strokes, const std::string& mole_extra = "", const std::string& hammer_extra = "") {
+  return R"(
 [run]
 dt = 2e-5
 integrator = "verlet"
@@ -221,38 +221,20 @@ tangential = "spring"
 length = 0.12
 initial_depth = 0.05
 settle_time = 0.03
-[hammer]
-strokes = 3
-stroke_max_time = 0.06
-)";
-  kill_resume_compare("hammer", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; });
+)" + mole_extra + "[hammer]\nstrokes = " + std::to_string(strokes) + "\nstroke_max_time = 0.06\n" + hammer_extra;
+}
+
+TEST_CASE("resume: a SIGKILLed hammer run resumes at a stroke boundary to byte-identical results", "[resume][cli]") {
+  // 3 strokes; checkpoint at every stroke boundary, kill once the one before stroke 2 is written (so
+  // strokes 2 and 3 run in the resumed process).
+  kill_resume_compare("hammer", "hammer", small_hammer(3), "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; });
 }
 
 TEST_CASE("resume: a SIGKILLed 2-thread hammer run resumed on 1 thread gives byte-identical results", "[resume][cli]") {
   // the results do not depend on the thread count (granular/forces.cpp's chunks), so `resume --threads`
-  // may change it: test_coupled's small bed, 3 strokes on 2 threads, strokes 2 and 3 on 1
-  const std::string toml = R"(
-[run]
-dt = 2e-5
-integrator = "verlet"
-threads = 2
-plot = false
-[bed]
-width = 0.1
-particles = 4000
-relax_max_time = 1.0
-[material]
-k = 1.5e3
-tangential = "spring"
-[mole]
-length = 0.12
-initial_depth = 0.05
-settle_time = 0.03
-[hammer]
-strokes = 3
-stroke_max_time = 0.06
-)";
-  kill_resume_compare("threads", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; }, {"--threads", "1"});
+  // may change it: 3 strokes on 2 threads, strokes 2 and 3 on 1
+  kill_resume_compare("threads", "hammer", small_hammer(3), "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 2; },
+                      {"--threads", "1"});
 }
 
 TEST_CASE("resume: a SIGKILLed hammer run whose bed followed the mole resumes after the extension to byte-identical results", "[resume][cli][window]") {
@@ -288,32 +270,8 @@ TEST_CASE("resume: a SIGKILLed pinned run resumes after the arm's re-press to by
   // the arm re-pressed every 2 strokes (mole.lateral_load_repress): before stroke 3 its contact point
   // moves to the casing, and stroke 4 presses from there; kill once the checkpoint before stroke 4 is
   // written, so the resumed process must take the re-pressed contact point from the checkpoint.
-  const std::string toml = R"(
-[run]
-dt = 2e-5
-integrator = "verlet"
-threads = 2
-plot = false
-[bed]
-width = 0.1
-particles = 4000
-relax_max_time = 1.0
-[material]
-k = 1.5e3
-tangential = "spring"
-[mole]
-length = 0.12
-initial_depth = 0.05
-settle_time = 0.03
-lateral_load = 2.0
-lateral_load_stiffness = 2e3
-lateral_load_repress = 2
-[hammer]
-strokes = 4
-stroke_max_time = 0.06
-rest_damping = 60.0
-window_settle = 0.02
-)";
+  const std::string toml = small_hammer(4, "lateral_load = 2.0\nlateral_load_stiffness = 2e3\nlateral_load_repress = 2\n",
+                                        "rest_damping = 60.0\nwindow_settle = 0.02\n");
   kill_resume_compare("repress", "hammer", toml, "0.001", [](const fs::path& f) { return checkpoint_stroke(f) >= 4; });
 }
 
