@@ -669,12 +669,14 @@ double elastic_energy(const BedModel& model, const std::vector<Body>& bodies, co
       e += hz.enabled ? hertz_energy(kw, delta, hz.ref_overlap * s.r[i], hz.exponent) : 0.5 * kw * delta * delta;
     if (sp && s.id[i] < w.wall_xi.size()) e += 0.5 * model.grain.kt_factor * kw * w.wall_xi[s.id[i]] * w.wall_xi[s.id[i]];
   }
+  std::vector<EdgeGeom> edges;  // once per body, not per disc
   for (std::size_t b = 0; b < bodies.size() && b < w.body_candidates.size(); ++b) {
     const double* bq = q + 6 * n + kBodyBlock * b;
     const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
+    body_edges(bodies[b], edges);
     for (const std::uint32_t i : w.body_candidates[b]) {
       const double dxw = wrap_dx(x[i] - bq[BX], model.width), dyw = y[i] - bq[BY];
-      const SurfaceContact sc = disc_vs_body(bodies[b], cs * dxw + sn * dyw, -sn * dxw + cs * dyw, s.r[i]);
+      const SurfaceContact sc = disc_vs_body(bodies[b], edges, cs * dxw + sn * dyw, -sn * dxw + cs * dyw, s.r[i]);
       if (!sc.touching) continue;
       e += 0.5 * bodies[b].k_factor * model.grain.k * sc.delta * sc.delta;
       const std::size_t slot = b * w.id_count + s.id[i];

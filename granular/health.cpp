@@ -138,13 +138,15 @@ std::optional<std::string> find_blow_up(const BedModel& model, const std::vector
     const double f = (s.r[i] - (q[n + i] - model.bottom.y)) / s.r[i];
     if (f > lim.max_overlap_fraction) return disc_name(s, i) + " overlaps the bottom wall by " + pct(f) + " of its radius";
   }
+  std::vector<EdgeGeom> edges;  // once per body: disc_vs_body(b, px, py, r) would allocate them per disc
   for (std::size_t b = 0; b < bodies.size() && b < w.body_candidates.size(); ++b) {
     const double* bq = s.body(b);
     const double cs = std::cos(bq[BTH]), sn = std::sin(bq[BTH]);
+    body_edges(bodies[b], edges);
     for (std::uint32_t i : w.body_candidates[b]) {
       if (i >= n) continue;
       const double dx = wrap_dx(q[i] - bq[BX], model.width), dy = q[n + i] - bq[BY];
-      const SurfaceContact c = disc_vs_body(bodies[b], cs * dx + sn * dy, -sn * dx + cs * dy, s.r[i]);
+      const SurfaceContact c = disc_vs_body(bodies[b], edges, cs * dx + sn * dy, -sn * dx + cs * dy, s.r[i]);
       if (c.touching && c.delta > lim.max_overlap_fraction * s.r[i])
         return disc_name(s, i) + " overlaps body '" + bodies[b].name + "' by " + pct(c.delta / s.r[i]) + " of its radius";
     }

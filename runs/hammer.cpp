@@ -36,12 +36,14 @@ double max_overlap_near(const granular::Simulation& sim, std::size_t b, double r
   const double W = sim.model().width;
   double worst = 0.0;
   std::vector<char> near(s.n, 0);
+  std::vector<granular::EdgeGeom> edges;  // once, not twice per disc
+  granular::body_edges(body, edges);
   for (std::size_t i = 0; i < s.n; ++i) {
     const double dx = granular::wrap_dx(s.x()[i] - bq[granular::BX], W), dy = s.y()[i] - bq[granular::BY];
-    const auto c = granular::disc_vs_body(body, dx, dy, s.r[i] + reach);
+    const auto c = granular::disc_vs_body(body, edges, dx, dy, s.r[i] + reach);
     if (!c.touching) continue;
     near[i] = 1;
-    const auto c0 = granular::disc_vs_body(body, dx, dy, s.r[i]);
+    const auto c0 = granular::disc_vs_body(body, edges, dx, dy, s.r[i]);
     if (c0.touching) worst = std::max(worst, c0.delta / s.r[i]);
   }
   for (std::size_t i = 0; i < s.n; ++i) {
@@ -65,13 +67,15 @@ double max_overlap_near(const coupling::BedFrame& fr, const granular::Body& body
   double worst = 0.0;
   const std::size_t n = fr.x.size();
   const bool three_d = !fr.z.empty();  // 3D: a body of revolution about the axis through (p.x, W/2)
+  std::vector<granular::EdgeGeom> edges;
+  granular::body_edges(body, edges);
   for (std::size_t i = 0; i < n; ++i) {
     double dxw = granular::wrap_dx(fr.x[i] - p.x, W);
     if (three_d) dxw = std::hypot(dxw, granular::wrap_dx(fr.z[i] - 0.5 * W, W));
     const double dyw = fr.y[i] - p.y;
     const double dx = c * dxw + sn * dyw, dy = -sn * dxw + c * dyw;  // the body's frame
-    if (!granular::disc_vs_body(body, dx, dy, fr.r[i] + reach).touching) continue;
-    const auto c0 = granular::disc_vs_body(body, dx, dy, fr.r[i]);
+    if (!granular::disc_vs_body(body, edges, dx, dy, fr.r[i] + reach).touching) continue;
+    const auto c0 = granular::disc_vs_body(body, edges, dx, dy, fr.r[i]);
     if (c0.touching) worst = std::max(worst, c0.delta / fr.r[i]);
     for (std::size_t j = 0; j < n; ++j) {
       if (j == i) continue;
