@@ -1,6 +1,7 @@
 #include "io/checkpoint.hpp"
 
 #include <filesystem>
+#include <stdexcept>
 
 #include "io/fields.hpp"
 #include "io/h5.hpp"
@@ -20,7 +21,8 @@ std::mutex& h5_mutex() {
   return m;
 }
 
-constexpr int kFormat = 4;  // layout version of the checkpoint files (3: StrokeRecord::scoop_load; 4: the arm's re-press, the rest criterion at the stroke's end)
+constexpr int kFormat = 5;  // layout version of the checkpoint files (3: StrokeRecord::scoop_load; 4: the arm's re-press, the rest criterion at the stroke's end; 5: the strokes as a table)
+constexpr int kOldestReadable = 4;  // format 4 differs only in the strokes' layout, which Archive::table reads too
 
 template <class T>
 void write_vec(H5::Group& g, const std::string& name, const std::vector<T>& v, const H5::PredType& t) {
@@ -54,51 +56,112 @@ Archive Archive::sub(const std::string& name) {
   return Archive(saving_ ? g_.createGroup(name) : g_.openGroup(name), saving_);
 }
 
+// A table's cell (row_) of column `name`: saving appends the row, loading reads the column once.
+double& Archive::real_cell(const std::string& name) {
+  auto& col = cols_->real[name];
+  if (saving_) {
+    if (row_ == 0) cols_->order.push_back(name);
+    col.push_back(0.0);
+  } else if (col.empty()) {
+    read_vec(g_, name, col, H5::PredType::NATIVE_DOUBLE);
+  }
+  if (row_ >= col.size())
+    throw InputError("checkpoint table column '" + name + "' has " + std::to_string(col.size()) +
+                     " rows, row " + std::to_string(row_) + " asked; allowed: a checkpoint written by this molesim");
+  return col[row_];
+}
+std::int64_t& Archive::int_cell(const std::string& name) {
+  auto& col = cols_->integer[name];
+  if (saving_) {
+    if (row_ == 0) cols_->order.push_back(name);
+    col.push_back(0);
+  } else if (col.empty()) {
+    read_vec(g_, name, col, H5::PredType::NATIVE_INT64);
+  }
+  if (row_ >= col.size())
+    throw InputError("checkpoint table column '" + name + "' has " + std::to_string(col.size()) +
+                     " rows, row " + std::to_string(row_) + " asked; allowed: a checkpoint written by this molesim");
+  return col[row_];
+}
+void Archive::write_columns(const Columns& c) {
+  for (const auto& name : c.order) {
+    if (auto r = c.real.find(name); r != c.real.end()) write_vec(g_, name, r->second, H5::PredType::NATIVE_DOUBLE);
+    else write_vec(g_, name, c.integer.at(name), H5::PredType::NATIVE_INT64);
+  }
+}
+
 void Archive::operator()(const std::string& name, double& v) {
-  if (saving_) h5::attr(g_, name, v);
+  if (cols_) {
+    double& c = real_cell(name);
+    if (saving_) c = v;
+    else v = c;
+  } else if (saving_) h5::attr(g_, name, v);
   else v = h5::attr_double(g_, name);
 }
 void Archive::operator()(const std::string& name, long& v) {
-  if (saving_) attr_i64(g_, name, v);
+  if (cols_) {
+    std::int64_t& c = int_cell(name);
+    if (saving_) c = v;
+    else v = static_cast<long>(c);
+  } else if (saving_) attr_i64(g_, name, v);
   else v = static_cast<long>(read_i64(g_, name));
 }
 void Archive::operator()(const std::string& name, int& v) {
-  if (saving_) attr_i64(g_, name, v);
+  if (cols_) {
+    std::int64_t& c = int_cell(name);
+    if (saving_) c = v;
+    else v = static_cast<int>(c);
+  } else if (saving_) attr_i64(g_, name, v);
   else v = static_cast<int>(read_i64(g_, name));
 }
 void Archive::operator()(const std::string& name, std::size_t& v) {
-  if (saving_) attr_i64(g_, name, static_cast<std::int64_t>(v));
+  if (cols_) {
+    std::int64_t& c = int_cell(name);
+    if (saving_) c = static_cast<std::int64_t>(v);
+    else v = static_cast<std::size_t>(c);
+  } else if (saving_) attr_i64(g_, name, static_cast<std::int64_t>(v));
   else v = static_cast<std::size_t>(read_i64(g_, name));
 }
 void Archive::operator()(const std::string& name, bool& v) {
-  if (saving_) attr_i64(g_, name, v ? 1 : 0);
+  if (cols_) {
+    std::int64_t& c = int_cell(name);
+    if (saving_) c = v ? 1 : 0;
+    else v = c != 0;
+  } else if (saving_) attr_i64(g_, name, v ? 1 : 0);
   else v = read_i64(g_, name) != 0;
 }
 void Archive::operator()(const std::string& name, std::string& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is a string, not a scalar");
   if (saving_) h5::attr(g_, name, v);
   else v = h5::attr_str(g_, name);
 }
 void Archive::operator()(const std::string& name, std::vector<double>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_DOUBLE);
   else read_vec(g_, name, v, H5::PredType::NATIVE_DOUBLE);
 }
 void Archive::operator()(const std::string& name, std::vector<int>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_INT);
   else read_vec(g_, name, v, H5::PredType::NATIVE_INT);
 }
 void Archive::operator()(const std::string& name, std::vector<std::uint32_t>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_UINT32);
   else read_vec(g_, name, v, H5::PredType::NATIVE_UINT32);
 }
 void Archive::operator()(const std::string& name, std::vector<std::uint8_t>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_UINT8);
   else read_vec(g_, name, v, H5::PredType::NATIVE_UINT8);
 }
 void Archive::operator()(const std::string& name, std::vector<std::int8_t>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   if (saving_) write_vec(g_, name, v, H5::PredType::NATIVE_INT8);
   else read_vec(g_, name, v, H5::PredType::NATIVE_INT8);
 }
 void Archive::operator()(const std::string& name, std::vector<granular::Vec2>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   std::vector<double> flat;
   if (saving_)
     for (const auto& p : v) { flat.push_back(p.x); flat.push_back(p.y); }
@@ -109,6 +172,7 @@ void Archive::operator()(const std::string& name, std::vector<granular::Vec2>& v
   }
 }
 void Archive::operator()(const std::string& name, std::vector<std::vector<std::uint32_t>>& v) {
+  if (cols_) throw std::logic_error("Archive::table: member '" + name + "' is an array, not a scalar");
   // CSR: offsets + items
   std::vector<std::uint32_t> items;
   std::vector<std::uint32_t> start{0};
@@ -291,9 +355,10 @@ std::unique_ptr<Checkpoints> Checkpoints::open(const std::string& dir) {
   try {
     H5::H5File f(man, H5F_ACC_RDONLY);
     H5::Group root = f.openGroup("/");
-    if (h5::attr_double(root, "format") != kFormat)
-      throw InputError("resume '" + dir + "': checkpoint format " + std::to_string(h5::attr_double(root, "format")) +
-                       "; allowed: format " + std::to_string(kFormat));
+    const double format = h5::attr_double(root, "format");
+    if (!(format >= kOldestReadable && format <= kFormat))
+      throw InputError("resume '" + dir + "': checkpoint format " + std::to_string(format) + "; allowed: formats " +
+                       std::to_string(kOldestReadable) + " to " + std::to_string(kFormat));
     Archive a(root, false);
     Manifest& m = ck->manifest_;
     a("command", m.command);

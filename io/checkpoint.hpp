@@ -62,10 +62,47 @@ class Archive {
       each(e, v[k]);
     }
   }
+  // A list of structs of scalars (the strokes), one dataset per member over all elements: a long run's
+  // checkpoint holds 1,000 strokes, and one group of ~40 attributes per stroke cost HDF5 ~50 KB of
+  // metadata cache each while the file was written (heaptrack, 561 strokes: 29 MB), a table 8 B per
+  // member.  Reads the per-element layout of `list` as well (checkpoints of format 4).
+  template <class T, class F>
+  void table(const std::string& name, std::vector<T>& v, F&& each) {
+    Archive a = sub(name);
+    std::size_t n = v.size();
+    a("count", n);
+    if (!saving_ && a.g_.nameExists("0")) {  // format 4: one subgroup per element
+      v.assign(n, T{});
+      for (std::size_t k = 0; k < n; ++k) {
+        Archive e = a.sub(std::to_string(k));
+        each(e, v[k]);
+      }
+      return;
+    }
+    if (!saving_) v.assign(n, T{});
+    auto cols = std::make_shared<Columns>();
+    for (std::size_t k = 0; k < n; ++k) {
+      Archive e(a.g_, saving_);
+      e.cols_ = cols;
+      e.row_ = k;
+      each(e, v[k]);
+    }
+    if (saving_) a.write_columns(*cols);
+  }
 
  private:
+  struct Columns {  // a table's members, in the order first met (so a file's layout is fixed)
+    std::vector<std::string> order;
+    std::map<std::string, std::vector<double>> real;
+    std::map<std::string, std::vector<std::int64_t>> integer;
+  };
+  double& real_cell(const std::string& name);
+  std::int64_t& int_cell(const std::string& name);
+  void write_columns(const Columns& c);
   H5::Group g_;
   bool saving_;
+  std::shared_ptr<Columns> cols_;  // set inside table(): scalars are cells of row_
+  std::size_t row_ = 0;
 };
 
 void archive(Archive& a, granular::BedState& s);

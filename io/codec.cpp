@@ -1,5 +1,7 @@
 #include "io/codec.hpp"
 
+#include <utility>
+
 #include <nlohmann/json.hpp>
 
 #include "io/fields.hpp"
@@ -30,6 +32,10 @@ class JsonArchive {
       v.resize(xy.size() / 2);
       for (std::size_t k = 0; k < v.size(); ++k) v[k] = {xy[2 * k], xy[2 * k + 1]};
     }
+  }
+  template <class T, class F>
+  void table(const char* name, std::vector<T>& v, F&& each) {  // the HDF5 Archive's columns; here a list
+    list(name, v, std::forward<F>(each));
   }
   template <class T, class F>
   void list(const char* name, std::vector<T>& v, F&& each) {

@@ -1,6 +1,7 @@
 #pragma once
 // ONE field list per run record and state struct: fields(a, x) names every member of x once, for any
-// archive `a` with operator()(name, member&) and list(name, vector, each) -- the HDF5 checkpoints
+// archive `a` with operator()(name, member&), list(name, vector, each) and table(...) (a list of structs of
+// scalars, which an archive may store by column) -- the HDF5 checkpoints
 // (io/checkpoint.hpp, Archive), the CBOR codec between MPI ranks (io/codec.cpp) and the bed cache
 // (io/bed_cache.cpp) all read and write through these.  A new member is listed here, once.
 // (results.h5 and summary.json are presentations with their own documented names and units,
@@ -139,7 +140,7 @@ void fields(A& a, HammerResult& r) {
   a("settle_time", r.settle_time);
   // r.timing: wall times of this process, deliberately not archived (io/results.hpp PhaseTiming)
   a.list("snapshots", r.snapshots, [](auto& e, Snapshot& s) { fields(e, s); });
-  a.list("strokes", r.strokes, [](auto& e, StrokeRecord& s) {
+  a.table("strokes", r.strokes, [](auto& e, StrokeRecord& s) {
     e("index", s.index);
     e("depth", s.depth);
     e("progress", s.progress);
