@@ -57,32 +57,22 @@ Archive Archive::sub(const std::string& name) {
 }
 
 // A table's cell (row_) of column `name`: saving appends the row, loading reads the column once.
-double& Archive::real_cell(const std::string& name) {
-  auto& col = cols_->real[name];
+template <class V>
+V& Archive::cell(std::map<std::string, std::vector<V>>& cols, const std::string& name, const H5::PredType& t) {
+  auto& col = cols[name];
   if (saving_) {
     if (row_ == 0) cols_->order.push_back(name);
-    col.push_back(0.0);
+    col.push_back(V{});
   } else if (col.empty()) {
-    read_vec(g_, name, col, H5::PredType::NATIVE_DOUBLE);
+    read_vec(g_, name, col, t);
   }
   if (row_ >= col.size())
     throw InputError("checkpoint table column '" + name + "' has " + std::to_string(col.size()) +
                      " rows, row " + std::to_string(row_) + " asked; allowed: a checkpoint written by this molesim");
   return col[row_];
 }
-std::int64_t& Archive::int_cell(const std::string& name) {
-  auto& col = cols_->integer[name];
-  if (saving_) {
-    if (row_ == 0) cols_->order.push_back(name);
-    col.push_back(0);
-  } else if (col.empty()) {
-    read_vec(g_, name, col, H5::PredType::NATIVE_INT64);
-  }
-  if (row_ >= col.size())
-    throw InputError("checkpoint table column '" + name + "' has " + std::to_string(col.size()) +
-                     " rows, row " + std::to_string(row_) + " asked; allowed: a checkpoint written by this molesim");
-  return col[row_];
-}
+double& Archive::real_cell(const std::string& name) { return cell(cols_->real, name, H5::PredType::NATIVE_DOUBLE); }
+std::int64_t& Archive::int_cell(const std::string& name) { return cell(cols_->integer, name, H5::PredType::NATIVE_INT64); }
 void Archive::write_columns(const Columns& c) {
   for (const auto& name : c.order) {
     if (auto r = c.real.find(name); r != c.real.end()) write_vec(g_, name, r->second, H5::PredType::NATIVE_DOUBLE);

@@ -96,6 +96,8 @@ class Archive {
     std::map<std::string, std::vector<double>> real;
     std::map<std::string, std::vector<std::int64_t>> integer;
   };
+  template <class V>
+  V& cell(std::map<std::string, std::vector<V>>& cols, const std::string& name, const H5::PredType& t);
   double& real_cell(const std::string& name);
   std::int64_t& int_cell(const std::string& name);
   void write_columns(const Columns& c);
