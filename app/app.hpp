@@ -111,6 +111,7 @@ struct DiagOpts {
   bool no_extra_conditions = false;
   bool bed_covariance = false;
   std::string jacobian = "finite-difference";
+  bool stop_at_noise = false;
   double depth_offset_sigma = 0.0, time_origin_sigma = 0.0;  // nuisance priors (0: not fitted)
 };
 int cmd_export_data(const DataOpts& o);        // cmd_diagnose.cpp

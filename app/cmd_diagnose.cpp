@@ -102,6 +102,7 @@ int cmd_diagnose(const DiagOpts& o) {
   dopt.extra_conditions = !o.no_extra_conditions;
   dopt.bed_covariance = o.bed_covariance;
   dopt.broyden = o.jacobian == "broyden";
+  dopt.noise_stop = o.stop_at_noise;
   dopt.nuisance.depth_offset_sigma = o.depth_offset_sigma;
   dopt.nuisance.time_origin_sigma = o.time_origin_sigma;
   const bool root = spread_is_root();  // under mpirun every rank runs its share of the model runs

@@ -700,6 +700,31 @@ Prior base_prior(const Parameters& par, const Calibration& cal) {
 // confounded without realistic priors).
 using SetsOf = std::function<std::vector<std::string>(const VectorXd&)>;
 
+// The cost's noise at a prediction y, an ensemble mean of M beds (DiagnoseOptions::noise_stop, lm.hpp
+// cost_noise).  y carries a chaotic error e (which packing the M beds happen to be) whose whitened
+// covariance Sigma = W S W^T / M, S the bed-to-bed covariance across rows, is sampled by the scatter
+// beds' whitened deviations d_q from their mean (Noise::dev, K of them): Sigma ~ sum_q d_q d_q^T / ((K - 1) M).
+// With r = W (z - y), cost = |r - W e|^2 = |r|^2 - 2 r^T W e + |W e|^2, so for Gaussian e
+//   Var(cost) = 4 r^T Sigma r + 2 tr(Sigma^2),
+// with r^T Sigma r = sum_q (r . d_q)^2 / ((K - 1) M) and tr(Sigma^2) = sum_{q,q'} (d_q . d_q')^2 / ((K - 1) M)^2.
+// The measurement noise is the same at every point (the same data), so it is not in it.
+double cost_noise(const Problem& P, const Noise& nz, const VectorXd& y) {
+  const std::size_t K = nz.dev.size();
+  if (K < 2) return 0.0;
+  const VectorXd r = nz.white(VectorXd(P.value - y));
+  const double c = 1.0 / ((static_cast<double>(K) - 1.0) * static_cast<double>(std::max(1, nz.ensemble)));
+  double lin = 0, quad = 0;
+  for (std::size_t a = 0; a < K; ++a) {
+    const double rd = r.dot(nz.dev[a]);
+    lin += rd * rd;
+    for (std::size_t b = 0; b < K; ++b) {
+      const double dd = nz.dev[a].dot(nz.dev[b]);
+      quad += dd * dd;
+    }
+  }
+  return std::sqrt(4.0 * c * lin + 2.0 * c * c * quad);
+}
+
 LmProblem lm_problem(const Problem& P, const Parameters& par, const Noise& nz, const DiagnoseOptions& opt,
                      const VectorXd& max_step) {
   LmProblem pb;
@@ -711,6 +736,7 @@ LmProblem lm_problem(const Problem& P, const Parameters& par, const Noise& nz, c
   pb.iterations = std::max(1, opt.calib_iterations);
   pb.broyden = opt.broyden;
   pb.final_fd = opt.broyden;  // the intervals from finite differences at the end point (lm.hpp)
+  if (opt.noise_stop) pb.cost_noise = [&P, &nz](const VectorXd& y) { return cost_noise(P, nz, y); };
   pb.max_step = max_step;
   // converged: the next step moves no parameter by 1/70 of its cap (1 % in log theta)
   pb.tolerance.resize(max_step.size());
@@ -886,6 +912,7 @@ Calibration calibrate(const Problem& P, const Parameters& par, const Noise& nz, 
   cal.y = f.y;
   cal.J = f.J;
   cal.log = fit_log(f, [&par](const VectorXd& q) { return named(par, q); });
+  cal.end = {f.stopped, f.predicted_gain, f.noise_floor};
   cal.r_si = P.value - cal.y;
   cal.r = nz.white(cal.r_si);
   cal.Jw = nz.white(cal.J);
@@ -1107,6 +1134,7 @@ Refits refit(const Problem& P, const Parameters& par, const Noise& nz, const Cal
     rf.theta = f.p.head(npl);
     rf.s_all = s_of(f.p(npl));
     rf.y_all = f.y;
+    rf.fit_end = {f.stopped, f.predicted_gain, f.noise_floor};
     rf.fit_log = fit_log(f, [&](const VectorXd& p) {
       auto d = named(par, p);
       d.emplace_back(e.key, s_of(p(npl)));
@@ -1424,6 +1452,7 @@ Verdict judge(const Problem& P, const Parameters& par, const GapMap& g, const Sc
       r.calibration_interval.push_back({par.names[q], {std::exp(rf.theta(j) - rf.theta_sd(j)), std::exp(rf.theta(j) + rf.theta_sd(j))}});
     }
     r.fit_iterations = rf.fit_log;
+    r.fit_end = rf.fit_end;
     r.verified_with_runs = rf.verified;
     out.ranking.push_back(r);
   }
@@ -1730,6 +1759,7 @@ Diagnosis diagnose(const Scenario& model, const Dataset& data, const DiagnoseOpt
   d.model_runs = predict.runs_done();
   d.runs_by_stage = predict.runs_by_stage();
   d.broyden = opt.broyden;
+  d.noise_stop = opt.noise_stop;
   d.sim_wall_s = predict.sim_wall_s();
   return d;
 }

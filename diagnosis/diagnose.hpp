@@ -67,6 +67,10 @@ struct DiagnoseOptions {
   // finite differences once, the refits starting from the calibration's directions and the
   // fingerprint already run, and Broyden's secant update after each batch (true; lm.hpp, docs/diagnosis.md "Cost")
   bool broyden = false;
+  // the calibration and the refits also stop when the next step's predicted gain is below the noise
+  // of comparing two ensemble means (lm.hpp cost_noise; docs/diagnosis.md "Cost"): fewer runs where
+  // the fit would only sample the chaos
+  bool noise_stop = false;
   std::function<void(const std::string& stage, long done, long total)> progress;
 };
 
@@ -158,6 +162,14 @@ struct FitStep {
   std::string rejected;
 };
 
+// How a fit ended (LmResult::stopped): "iterations", "tolerance", "noise" (DiagnoseOptions::noise_stop),
+// and with the noise stop the gain the linear model promised for the next step against sqrt(2) x the
+// cost's noise there (cost units).
+struct FitEnd {
+  std::string stopped;
+  double predicted_gain = 0.0, noise_floor = 0.0;
+};
+
 // 3. calibration: the baseline's parameters fitted without any effect (step 2), and the weighted
 //    residual and calibration directions everything after it is judged with.
 struct Calibration {
@@ -169,6 +181,7 @@ struct Calibration {
   Eigen::VectorXd theta_sd;            // one standard deviation of theta (log), Cov = s^2 (J_w^T J_w + prior)^-1,
                                        // s^2 = max(1, chi^2/dof) (1 + rho)/(1 - rho) (as the refits' intervals)
   std::vector<FitStep> log;
+  FitEnd end;
 };
 
 // A cell of the gap map: one observable x phase x depth band.
@@ -231,6 +244,7 @@ struct Refit {
   double base = 0, base_region = 0;    // held-out baseline gap this entry is compared with
   Eigen::VectorXd y_all;
   std::vector<FitStep> fit_log;
+  FitEnd fit_end;
 };
 
 // 6. refits: the best screened candidates refitted with real runs, the calibration together with
@@ -299,6 +313,7 @@ struct RankedEffect {
   std::vector<std::pair<std::string, double>> calibration;
   std::vector<std::pair<std::string, std::array<double, 2>>> calibration_interval;  // one standard deviation
   std::vector<FitStep> fit_iterations;
+  FitEnd fit_end;
   bool verified_with_runs = false;
 };
 
@@ -379,6 +394,7 @@ struct Diagnosis {
   long model_runs = 0;
   std::vector<std::pair<std::string, long>> runs_by_stage;  // model runs per stage, in the order the stages ran
   bool broyden = false;                                     // DiagnoseOptions::broyden
+  bool noise_stop = false;                                  // DiagnoseOptions::noise_stop
   double sim_wall_s = 0.0;
 };
 

@@ -18,6 +18,9 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
   double lambda = 1e-3;
   const double ip = 1.0 / (pb.prior_sigma * pb.prior_sigma);
   auto prior = [&](const VectorXd& q) { return (q.head(npl) - pb.prior_centre).squaredNorm() * ip; };
+  auto whiten_residual = [&](const VectorXd& y) {
+    return pb.whiten ? VectorXd(pb.whiten(pb.data - y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - y));
+  };
   auto clamp_p = [&](VectorXd q) {
     for (long j = 0; j < n; ++j) q(j) = std::clamp(q(j), pb.lo(j), pb.hi(j));
     return q;
@@ -28,7 +31,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
   auto step_from_best = [&]() {
     const MatrixXd Jw = pb.whiten ? pb.whiten(f.J) : MatrixXd(pb.weight.asDiagonal() * f.J);
     MatrixXd A = Jw.transpose() * Jw;
-    VectorXd g = Jw.transpose() * (pb.whiten ? VectorXd(pb.whiten(pb.data - f.y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - f.y)));
+    VectorXd g = Jw.transpose() * whiten_residual(f.y);
     A.diagonal() += lambda * A.diagonal();
     const double ridge = 1e-12 * (1.0 + A.trace());
     for (long j = 0; j < n; ++j) {
@@ -79,6 +82,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
     if (!ev.refused.empty()) {
       if (it == 0) {
         f.refused = ev.refused;
+        f.stopped = "refused";
         return f;
       }
       LmStep rejected;
@@ -87,12 +91,15 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
       f.log.push_back(rejected);
       // back off: a stronger damping and half the step from the best point
       lambda *= 10.0;
-      if (it + 1 == iters) break;
+      if (it + 1 == iters) {
+        f.stopped = "iterations";
+        break;
+      }
       p = clamp_p(f.p + 0.5 * step_from_best());
       continue;
     }
     const VectorXd& y = ev.y[0];
-    const double cost = (pb.whiten ? VectorXd(pb.whiten(pb.data - y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - y))).squaredNorm() + prior(p);
+    const double cost = whiten_residual(y).squaredNorm() + prior(p);
     f.log.push_back({it + 1, p, cost, ""});
     const bool better = cost < f.cost;
     if (fd) {
@@ -127,13 +134,48 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
       lambda *= 10.0;
       if (++fails >= 2 && pb.broyden) need_fd = true;
     }
-    if (n == 0 || it + 1 == iters) break;
+    if (n == 0 || it + 1 == iters) {
+      f.stopped = n == 0 ? "start" : "iterations";
+      break;
+    }
     const VectorXd d = step_from_best();
     bool small = true;
     for (long j = 0; j < n; ++j)
       if (std::abs(d(j)) >= pb.tolerance(j)) small = false;
-    if (small) break;
-    p = clamp_p(f.p + d);
+    if (small) {
+      f.stopped = "tolerance";
+      break;
+    }
+    VectorXd next = clamp_p(f.p + d);
+    if (pb.cost_noise && f.cost < 1e299) {
+      // The gain the linear model promises for the step, against the noise of comparing two points.
+      // A step clamped at a bound or at max_step can point uphill in the model (k and mu lie along a
+      // valley, and clamping one of them leaves it); a stronger damping then gives a shorter step
+      // nearer the gradient.  So the damping is raised (x10, up to 6 times, no runs needed) until a
+      // step promises at least the floor; if none does, the fit ends here.
+      const VectorXd r = whiten_residual(f.y);
+      const MatrixXd Jw = pb.whiten ? pb.whiten(f.J) : MatrixXd(pb.weight.asDiagonal() * f.J);
+      const double c_here = r.squaredNorm() + prior(f.p);
+      auto gain_of = [&](const VectorXd& q) { return c_here - ((r - Jw * (q - f.p)).squaredNorm() + prior(q)); };
+      f.noise_floor = std::sqrt(2.0) * pb.cost_noise(f.y);
+      f.predicted_gain = gain_of(next);
+      const double lambda0 = lambda;
+      for (int k = 0; k < 6 && f.predicted_gain < f.noise_floor; ++k) {
+        lambda *= 10.0;
+        const VectorXd q = clamp_p(f.p + step_from_best());
+        const double gq = gain_of(q);
+        if (gq > f.predicted_gain) {
+          f.predicted_gain = gq;
+          next = q;
+        }
+      }
+      if (f.predicted_gain < f.noise_floor) {
+        lambda = lambda0;
+        f.stopped = "noise";
+        break;
+      }
+    }
+    p = next;
   }
   if (pb.broyden && pb.final_fd && n > 0 && f.cost < 1e299) {
     // the intervals' Jacobian at the best point: its neighbours only (y there is known); a refused

@@ -61,6 +61,12 @@ struct LmProblem {
   // J returned (which the intervals are built from) is the model's local one, not the secant's (the
   // secant steers the steps well but does not converge to the Jacobian: docs/diagnosis.md, "Cost")
   bool final_fd = false;
+  // set: the standard deviation of the cost at a point whose ensemble-mean prediction is y, from the
+  // ensemble's own chaos (diagnose.cpp, cost_noise).  The fit then also stops when the next step's
+  // predicted gain (the linearised cost at the best point minus at the step) is below sqrt(2) times it,
+  // the noise of comparing two points each run on their own: such a step can neither be confirmed nor
+  // refuted by a run, and trying it only samples the chaos (docs/diagnosis.md, "Cost").
+  std::function<double(const Eigen::VectorXd& y)> cost_noise;
 };
 
 // One batch of the fit: the point tried and its cost, or why the model refused it.
@@ -79,6 +85,12 @@ struct LmResult {
   std::string refused;            // non-empty: the model refused the start point (nothing fitted)
   int points = 0;                 // parameter points asked of the model (each is one ensemble of runs per condition)
   int fd_batches = 0;             // batches that took finite differences
+  // why the fit ended: "iterations" (the cap), "tolerance" (the next step moves no parameter by its
+  // tolerance), "noise" (the next step's predicted gain is below the cost's noise, cost_noise), "start"
+  // (no parameter), "refused" (the model refused the start point)
+  std::string stopped;
+  double noise_floor = 0.0;       // with cost_noise: sqrt(2) x the cost's noise at the best point when the fit ended
+  double predicted_gain = 0.0;    // the linearised gain of the step the fit would have tried next
 };
 
 LmResult lm_fit(const LmProblem& problem, Eigen::VectorXd start);

@@ -54,6 +54,15 @@ json intervals_json(const std::vector<std::pair<std::string, std::array<double, 
   return d;
 }
 
+json fit_end_json(const FitEnd& e) {
+  json j = {{"stopped", e.stopped}};
+  if (e.stopped == "noise" || e.noise_floor > 0) {
+    j["predicted_gain"] = e.predicted_gain;
+    j["noise_floor"] = e.noise_floor;
+  }
+  return j;
+}
+
 json fit_json(const std::vector<FitStep>& log) {
   json a = json::array();
   for (const FitStep& s : log) {
@@ -218,6 +227,15 @@ json to_json(const Diagnosis& d) {
   j["model_runs_by_stage"] = json::array();  // in the order the stages ran
   for (const auto& [k, v] : d.runs_by_stage) j["model_runs_by_stage"].push_back({{"stage", k}, {"runs", v}});
   j["jacobian"] = d.broyden ? "broyden" : "finite-difference";
+  j["stop_at_noise"] = d.noise_stop;
+  {  // how each fit ended (a key of its own, so that the entries above keep their layout)
+    json ends = {{"calibration", fit_end_json(d.calibration.end)}};
+    json refits = json::object();
+    for (const auto& r : d.verdict.ranking)
+      if (r.refitted) refits[r.effect] = fit_end_json(r.fit_end);
+    ends["refits"] = refits;
+    j["fit_ends"] = ends;
+  }
   j["ensemble_beds"] = d.noise.ensemble;
   j["sim_wall_s"] = d.sim_wall_s;
   j["candidates"] = json::array();

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "diagnosis/data.hpp"
@@ -782,4 +783,24 @@ TEST_CASE("diagnose --jacobian broyden: the same drag named from fewer model run
   CHECK(runs_of(br, "refit") <= runs_of(fd, "refit") / 2);
   CHECK(runs_of(br, "calibration") < runs_of(fd, "calibration"));
   CHECK(br["model_runs"].get<long>() < fd["model_runs"].get<long>());
+  // --stop-at-noise on top (DiagnoseOptions::noise_stop): a fit also ends when its next step promises
+  // less than the noise of comparing two ensemble means.  It can only end fits sooner, so never more
+  // runs; the drag must still be first, its strength within three combined sd of the full fit's, and
+  // every fit must say how it ended.
+  REQUIRE(run("diagnose --data '" + (d.p / "drag.h5").string() + "'" + small + diag + " --jacobian broyden --stop-at-noise --out '" +
+                  (d.p / "noise").string() + "'", d.p, &err) == 0);
+  std::ifstream in(d.p / "noise" / "diagnosis.json");
+  const auto ns = nlohmann::json::parse(in);
+  INFO("broyden, stop at noise: " << ns["verdict"] << ", " << ns["model_runs"] << " runs " << ns["model_runs_by_stage"].dump() << " "
+                                  << ns["fit_ends"].dump());
+  CHECK(ns["stop_at_noise"] == true);
+  CHECK(br["stop_at_noise"] == false);
+  CHECK(ns["ranking"][0]["effect"] == "tether_drag");
+  CHECK(std::abs(strength(ns) - strength(br)) < 3.0 * std::hypot(sd(ns), sd(br)));
+  CHECK(ns["model_runs"].get<long>() <= br["model_runs"].get<long>());
+  const std::set<std::string> ends = {"iterations", "tolerance", "noise"};
+  CHECK(ends.count(ns["fit_ends"]["calibration"]["stopped"].get<std::string>()) == 1);
+  CHECK(ns["fit_ends"]["calibration"]["noise_floor"].get<double>() > 0.0);  // the noise of these runs is never zero
+  for (const auto& [name, e] : ns["fit_ends"]["refits"].items()) CHECK(ends.count(e["stopped"].get<std::string>()) == 1);
+  CHECK(ns["fit_ends"]["refits"].contains("tether_drag"));
 }

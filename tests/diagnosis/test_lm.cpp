@@ -5,9 +5,12 @@
 // step (at the start: the fit ends).
 #include <catch2/catch.hpp>
 
-#include <Eigen/Core>
+#include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <functional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -265,4 +268,130 @@ TEST_CASE("lm_fit with Broyden updates and final_fd: the Jacobian returned is th
   CHECK(f.log.size() == sec.log.size());
   CHECK(f.points == sec.points + 2);
   CHECK(f.fd_batches == sec.fd_batches + 1);
+}
+
+TEST_CASE("lm_fit with cost_noise: the predicted gain of the next step against the noise floor", "[diagnosis][lm]") {
+  // y = a + b t on data 1 - 2 t from (0, 0): a linear model, so the linearised gain of the step the
+  // fit would take next is that step's exact gain (the cost there, computed here, minus the cost at
+  // the start).  A floor above it stops the fit after the first batch, at the start, with the floor
+  // sqrt(2) x the given noise; a floor of 0 lets it run to the minimum as without cost_noise.  The
+  // step cap is wide: unclamped, a stronger damping only shortens the step and lowers its gain (the
+  // Levenberg-Marquardt path), so no damper step the fit tries instead can pass the floor either.
+  const VectorXd t = grid(9);
+  auto y = [](const VectorXd& p, double x) { return p(0) + p(1) * x; };
+  const VectorXd data = (1.0 - 2.0 * t.array()).matrix();
+  LmProblem pb = problem(t, data, 2, y);
+  pb.max_step = VectorXd::Constant(2, 10.0);
+  pb.tolerance = VectorXd::Constant(2, 1e-10);
+  pb.iterations = 2;  // the start and one step: the step it takes is the one the stopped fit declined
+  const LmResult two = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  REQUIRE(two.log.size() == 2);
+  const double c0 = data.squaredNorm(), c1 = two.log[1].cost;
+  CHECK(two.stopped == "iterations");
+  pb.iterations = 50;
+  const double sigma = (c0 - c1) / std::sqrt(2.0) * 1.01;  // the floor just above the gain
+  pb.cost_noise = [sigma](const VectorXd&) { return sigma; };
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  CHECK(f.stopped == "noise");
+  CHECK(f.log.size() == 1);
+  CHECK(f.points == 3);  // the start and its two finite-difference neighbours
+  CHECK(f.p.norm() == 0.0);
+  CHECK(f.noise_floor == Approx(std::sqrt(2.0) * sigma).epsilon(1e-12));
+  CHECK(f.predicted_gain == Approx(c0 - c1).epsilon(1e-6));  // exact but for the finite differences' 1e-7
+  CHECK(c0 - c1 > 0.99 * c0);  // that step went (nearly) all the way
+  pb.cost_noise = [sigma](const VectorXd&) { return sigma / 1.02; };  // the floor just below: it steps
+  const LmResult g = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  CHECK(g.log.size() >= 2);
+  pb.cost_noise = [](const VectorXd&) { return 0.0; };
+  const LmResult h = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  CHECK(h.stopped == "tolerance");
+  CHECK(h.p(0) == Approx(1.0).margin(1e-6));
+  CHECK(h.p(1) == Approx(-2.0).margin(1e-6));
+}
+
+TEST_CASE("lm_fit with cost_noise: on a chaotic model it stops sampling the chaos, as accurate as the full run", "[diagnosis][lm]") {
+  // y = a + b t + c xi(p): xi a standard normal per row that changes with every parameter point (as an
+  // ensemble mean of chaotic runs does), c = 0.01; data 1 - 2 t plus noise of s = 0.05.  Weights
+  // 1 / sigma_tot, sigma_tot^2 = s^2 + c^2 (as the diagnosis weighs), so the chaos's whitened covariance
+  // is k I, k = c^2 / sigma_tot^2, and the cost's noise at a whitened residual r is sqrt(4 k |r|^2 + 2 N k^2)
+  // (diagnose.cpp cost_noise).  Without the stop the fit goes on proposing ever smaller steps that the
+  // chaos accepts or rejects at random until the tolerance; with it, it ends within a few batches.  Both
+  // must land within the statistical error of a straight-line fit: sd(a), sd(b) from sigma_tot^2 (X^T X)^-1
+  // (the data noise) plus the chaos of the one point the fit ends on (c^2 per row), 4 sd.
+  const int N = 60;
+  const double s = 0.05, c = 0.01, st = std::sqrt(s * s + c * c), k = c * c / (st * st);
+  const VectorXd t = grid(N);
+  auto xi = [](const VectorXd& p, long i) {
+    std::uint64_t h = 1469598103934665603ULL;
+    for (long j = 0; j < p.size(); ++j) {
+      std::uint64_t bits;
+      const double v = p(j);
+      std::memcpy(&bits, &v, sizeof bits);
+      h = (h ^ bits) * 1099511628211ULL;
+    }
+    std::mt19937_64 g(h + static_cast<std::uint64_t>(i));
+    return std::normal_distribution<double>(0.0, 1.0)(g);
+  };
+  VectorXd data(N);
+  std::mt19937_64 gd(7);
+  std::normal_distribution<double> nd(0.0, s);
+  for (long i = 0; i < N; ++i) data(i) = 1.0 - 2.0 * t(i) + nd(gd);
+  LmProblem pb = problem(t, data, 2, [&](const VectorXd& p, double x) { return p(0) + p(1) * x; });
+  pb.weight = VectorXd::Constant(N, 1.0 / st);
+  pb.model = [t, xi, c](int, const std::vector<VectorXd>& points) {
+    LmEvaluation ev;
+    for (const VectorXd& p : points) {
+      VectorXd v(t.size());
+      for (long i = 0; i < t.size(); ++i) v(i) = p(0) + p(1) * t(i) + c * xi(p, i);
+      ev.y.push_back(v);
+    }
+    return ev;
+  };
+  pb.fd_step = [](const VectorXd& p) { return VectorXd::Constant(p.size(), 0.2); };  // steps well above the chaos, as the diagnosis's 10 %
+  pb.tolerance = VectorXd::Constant(2, 1e-6);
+  pb.iterations = 30;
+  pb.broyden = true;
+  const VectorXd start = (VectorXd(2) << 0.5, -1.0).finished();
+  const LmResult full = molesim::diagnosis::lm_fit(pb, start);
+  pb.cost_noise = [&pb, N, k](const VectorXd& y) {
+    const VectorXd r = pb.weight.cwiseProduct(pb.data - y);
+    return std::sqrt(4.0 * k * r.squaredNorm() + 2.0 * N * k * k);
+  };
+  const LmResult stop = molesim::diagnosis::lm_fit(pb, start);
+  WARN("chaotic line: " << full.points << " points (" << full.stopped << ") without the noise stop, " << stop.points << " ("
+                        << stop.stopped << ") with it; a, b = " << full.p.transpose() << " and " << stop.p.transpose()
+                        << "; gain " << stop.predicted_gain << " below the floor " << stop.noise_floor);
+  CHECK(stop.stopped == "noise");
+  CHECK(stop.points < full.points);
+  CHECK(stop.log.size() >= 2);  // it did step from the far start: the gain there is far above the floor
+  Eigen::MatrixXd X(N, 2);
+  X.col(0).setOnes();
+  X.col(1) = t;
+  const Eigen::MatrixXd cov = (st * st + c * c) * (X.transpose() * X).inverse();
+  for (const LmResult* f : {&full, &stop}) {
+    CHECK(std::abs(f->p(0) - 1.0) < 4.0 * std::sqrt(cov(0, 0)));
+    CHECK(std::abs(f->p(1) + 2.0) < 4.0 * std::sqrt(cov(1, 1)));
+  }
+}
+
+TEST_CASE("lm_fit with cost_noise: a step clamped uphill is replaced by a damper one before any run", "[diagnosis][lm]") {
+  // y = a + b t on data 1 - 2 t from (0, 0) with the step capped at 1 per parameter: the capped first
+  // step (b -> -1, a unrestricted) gains less than the damped steps nearer the gradient.  With a floor
+  // between the two gains, the fit must not stop: it raises the damping, takes the step that passes,
+  // and goes on; the capped step's gain (what the fit without the search would have judged) is below it.
+  const VectorXd t = grid(9);
+  auto y = [](const VectorXd& p, double x) { return p(0) + p(1) * x; };
+  const VectorXd data = (1.0 - 2.0 * t.array()).matrix();
+  LmProblem pb = problem(t, data, 2, y);
+  pb.iterations = 2;
+  const LmResult two = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  const double capped_gain = data.squaredNorm() - two.log[1].cost;
+  pb.iterations = 50;
+  pb.tolerance = VectorXd::Constant(2, 1e-10);
+  pb.cost_noise = [capped_gain](const VectorXd&) { return 1.05 * capped_gain / std::sqrt(2.0); };
+  const LmResult f = molesim::diagnosis::lm_fit(pb, VectorXd::Zero(2));
+  INFO("capped step's gain " << capped_gain << ", the fit: " << f.log.size() << " batches, ended by " << f.stopped << " at "
+                             << f.p.transpose());
+  CHECK(f.log.size() >= 2);
+  CHECK(f.log[1].cost < data.squaredNorm() - 1.05 * capped_gain);  // the damper step gained more than the floor
 }
