@@ -148,6 +148,11 @@ int cmd_diagnose(const DiagOpts& o) {
   }
   if (o.data.empty()) throw InputError("diagnose: --data DATA.h5|manifest.toml is required (or --selfcheck)");
   const dg::Dataset data = dg::read_data(o.data);
+  if (root && o.stop_at_noise && !data.runs.empty() && data.runs.front().command == "impact")
+    // measured (docs/diagnosis.md, "Cost"): on impact data nearby points share their packings' chaos, the
+    // floor is too high, calibrations end at their start; 22 null cases gave 6 false alarms instead of 2
+    std::fprintf(stderr, "molesim: warning: --stop-at-noise is made for hammering data; on impact data its noise floor is too high "
+                         "and raised false alarms in the self-check (docs/diagnosis.md, \"Cost\")\n");
   if (root) prepare_out(o.out);
   const dg::Diagnosis r = dg::diagnose(model, data, dopt);
   if (!root) return 0;

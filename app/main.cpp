@@ -141,7 +141,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"finite-difference", "broyden"}));
   diag->add_flag("--stop-at-noise", diag_o.stop_at_noise,
                  "end the calibration and each refit when the next step's predicted gain is below the noise of comparing two "
-                 "ensemble means (fewer runs where a step could only sample the chaos; docs/diagnosis.md \"Cost\")");
+                 "ensemble means (fewer runs where a step could only sample the chaos; for hammering data: on impact data its "
+                 "floor is too high; docs/diagnosis.md \"Cost\")");
   diag->add_option("--depth-offset-sigma", diag_o.depth_offset_sigma,
                    "fit a depth offset per condition with a Gaussian prior of this width (m; 0: none; docs/diagnosis.md, step 2b)")->check(CLI::Range(0.0, 1.0));
   diag->add_option("--time-origin-sigma", diag_o.time_origin_sigma,
