@@ -162,9 +162,9 @@ struct FitStep {
   std::string rejected;
 };
 
-// How a fit ended (LmResult::stopped): "iterations", "tolerance", "noise" (DiagnoseOptions::noise_stop),
-// and with the noise stop the gain the linear model promised for the next step against sqrt(2) x the
-// cost's noise there (cost units).
+// How a fit ended (LmResult::stopped: "iterations", "tolerance", "noise" with DiagnoseOptions::noise_stop,
+// "start" or "refused"), and with the noise stop the gain the linear model promised for the next step
+// against sqrt(2) x the cost's noise there (cost units).
 struct FitEnd {
   std::string stopped;
   double predicted_gain = 0.0, noise_floor = 0.0;
