@@ -21,6 +21,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
   auto whiten_residual = [&](const VectorXd& y) {
     return pb.whiten ? VectorXd(pb.whiten(pb.data - y)) : VectorXd(pb.weight.asDiagonal() * (pb.data - y));
   };
+  auto whiten_jacobian = [&]() { return pb.whiten ? pb.whiten(f.J) : MatrixXd(pb.weight.asDiagonal() * f.J); };
   auto clamp_p = [&](VectorXd q) {
     for (long j = 0; j < n; ++j) q(j) = std::clamp(q(j), pb.lo(j), pb.hi(j));
     return q;
@@ -29,7 +30,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
   // a tiny ridge on the parameters without a prior (an effect's strength the rows barely see stays
   // bounded); capped at max_step
   auto step_from_best = [&]() {
-    const MatrixXd Jw = pb.whiten ? pb.whiten(f.J) : MatrixXd(pb.weight.asDiagonal() * f.J);
+    const MatrixXd Jw = whiten_jacobian();
     MatrixXd A = Jw.transpose() * Jw;
     VectorXd g = Jw.transpose() * whiten_residual(f.y);
     A.diagonal() += lambda * A.diagonal();
@@ -154,7 +155,7 @@ LmResult lm_fit(const LmProblem& pb, VectorXd p) {
       // nearer the gradient.  So the damping is raised (x10, up to 6 times, no runs needed) until a
       // step promises at least the floor; if none does, the fit ends here.
       const VectorXd r = whiten_residual(f.y);
-      const MatrixXd Jw = pb.whiten ? pb.whiten(f.J) : MatrixXd(pb.weight.asDiagonal() * f.J);
+      const MatrixXd Jw = whiten_jacobian();
       const double c_here = r.squaredNorm() + prior(f.p);
       auto gain_of = [&](const VectorXd& q) { return c_here - ((r - Jw * (q - f.p)).squaredNorm() + prior(q)); };
       f.noise_floor = std::sqrt(2.0) * pb.cost_noise(f.y);
